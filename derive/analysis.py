@@ -1,0 +1,149 @@
+"""The whole analysis of a model as plain data, and its JSON document (schema ``derive.results/1``).
+
+>>> from derive import analyze, preset
+>>> a = analyze(preset())
+>>> a.spectrum.classification, a.stability.hurwitz, a.reduction.holds
+('asymptotically stable, aperiodic', True, True)
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from . import derivation as dv
+from . import impedance as imp
+from . import response as rsp
+from . import solution as sol
+from .errors import ResonanceError
+from .model import Model
+from .spectrum import Spectrum, spectrum
+from .stability import Stability, assess
+
+__all__ = ["Analysis", "analyze", "SCHEMA", "to_json", "frequency_grid"]
+
+SCHEMA = "derive.results/1"
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Every result of one model. Symbolic objects are in ``derivation``; exact numbers in ``numeric``."""
+
+    model: Model
+    derivation: dv.Derivation
+    numeric: dv.Numeric
+    stability: Stability
+    spectrum: Spectrum
+    steady: dict[str, sol.SteadyState | None]
+    resonance: dict[str, str]
+    reduction: imp.Reduction
+
+    # -- on-demand numeric products (figures, notebooks)
+    def frequency_response(self, omega: np.ndarray | None = None) -> rsp.FrequencyResponse:
+        w = frequency_grid(self) if omega is None else omega
+        return rsp.frequency_response(self.numeric.char, self.numeric.network, self.model.mass_names, w)
+
+    def reduction_curve(self, omega: np.ndarray | None = None) -> imp.ReductionCurve:
+        w = frequency_grid(self) if omega is None else omega
+        return imp.reduction_curve(self.model, self.numeric.network, w)
+
+    def time_grid(self, variant: str) -> np.ndarray:
+        return sol.default_time_grid(self.model, self.spectrum.roots, self.steady.get(variant))
+
+    def general_solution(self, variant: str, t: np.ndarray | None = None) -> sol.GeneralSolution:
+        ss = self.steady.get(variant)
+        if ss is None:
+            raise ResonanceError(self.resonance[variant])
+        v = next(v for v in self.model.variants if v.name == variant)
+        grid = self.time_grid(variant) if t is None else t
+        return sol.general_solution(self.model, self.numeric.network, ss, v, grid)
+
+    def as_dict(self) -> dict[str, Any]:
+        return _document(self)
+
+
+def analyze(model: Model) -> Analysis:
+    """Derive and evaluate everything for ``model`` (symbolic parts are cached per topology)."""
+    d = dv.derive(model)
+    num = dv.numeric(model)
+    stab = assess(num.char.delta)
+    spec = spectrum(num.char.delta)
+    steady: dict[str, sol.SteadyState | None] = {}
+    resonance: dict[str, str] = {}
+    for v in model.variants:
+        try:
+            steady[v.name] = sol.steady_state(model, num.network, num.char, v)
+        except ResonanceError as exc:
+            steady[v.name] = None
+            resonance[v.name] = str(exc)
+    red = imp.reduction(model, num.network)
+    return Analysis(model, d, num, stab, spec, steady, resonance, red)
+
+
+def frequency_grid(a: Analysis) -> np.ndarray:
+    """Log grid covering the loads, the impedance frequency and the oscillatory modes (at least 3 decades)."""
+    st = a.model.settings
+    marks = [float(ld.omega) for v in a.model.variants for ld in v.loads] + [float(a.model.impedance.omega)]
+    marks += [m.natural_frequency for m in a.spectrum.modes if m.root.imag != 0]
+    lo = float(st.omega_min) if st.omega_min is not None else min(marks) / 10
+    hi = float(st.omega_max) if st.omega_max is not None else max(marks) * 10
+    if st.omega_min is None and st.omega_max is None and hi / lo < 1e3:
+        mid = math.sqrt(lo * hi)
+        lo, hi = mid / math.sqrt(1e3), mid * math.sqrt(1e3)
+    return np.logspace(math.log10(lo), math.log10(hi), st.n_omega)
+
+
+def _f(x: sp.Expr) -> float:
+    return float(x)
+
+
+def _document(a: Analysis) -> dict[str, Any]:
+    m = a.model
+    st = a.stability
+    spec = a.spectrum
+    variants = {}
+    for v in m.variants:
+        ss = a.steady[v.name]
+        if ss is None:
+            variants[v.name] = {"terms": None, "rhs": None, "error": a.resonance[v.name]}
+        else:
+            variants[v.name] = {"terms": [t.as_dict() for t in ss.terms], "rhs": [t.as_dict() for t in ss.rhs]}
+    return {
+        "schema": SCHEMA,
+        "model": m.as_dict(),
+        "coefficients": {k: _f(v) for k, v in a.numeric.coefficients.items()},
+        "matrices": {k: [[_f(x) for x in getattr(a.numeric.network, k).row(i)] for i in range(m.n)]
+                     for k in ("M", "B", "C")}
+                    | {k: [_f(x) for x in getattr(a.numeric.network, k)] for k in ("b0", "c0")},
+        "characteristic": {
+            "Delta": [_f(x) for x in a.numeric.char.delta],
+            "roots": [[r.real, r.imag] for r in spec.roots],
+            "modes": [md.as_dict() for md in spec.modes],
+            "classification": spec.classification,
+        },
+        "stability": {
+            "hurwitz": st.hurwitz,
+            "lienard_chipart": st.verdict("lienard_chipart"),
+            "hurwitz_minors": [_f(x) for x in st.minors],
+            "s": [None if x is None else _f(x) for x in st.s],
+            "W": [None if x is None else _f(x) for x in st.W],
+            "Omega": [None if x is None else _f(x) for x in st.Omega],
+            "alpha": [None if x is None else _f(x) for x in st.alpha],
+            "aperiodic": spec.all_real and spec.stable,
+            "aperiodic_sufficient": st.aperiodic_sufficient,
+            "stable": spec.stable,
+            "marginal": spec.marginal,
+            "criteria": [c.as_dict() for c in st.criteria],
+        },
+        "variants": variants,
+        "impedance": a.reduction.as_dict(),
+    }
+
+
+def to_json(a: Analysis) -> str:
+    """The JSON document: floats with full double precision (``repr``), keys in a fixed order."""
+    return json.dumps(_document(a), indent=2, allow_nan=False) + "\n"

@@ -1,0 +1,246 @@
+"""Symbolic derivation: network matrices, the paper's per-mass coefficients, Q(lambda) and adj(Z).
+
+Force form, for N masses on a moving base x0::
+
+    M x'' + B x' + C x = b0 x0' + c0 x0 + F
+
+Divided by the masses this is the paper's form (1)-(2): ``x_i'' = b_i0 x0' - b_ii x_i' + sum b_ij x_j' + ...``
+with ``B~ = M^-1 B`` (so ``b_ii = B~_ii`` and ``b_ij = -B~_ij``). ``Z(lambda) = lambda^2 I + lambda B~ + C~``,
+``Q = det Z`` and every coordinate obeys ``Q(D) x_i = sum_j adj(Z(D))_ij g_j``.
+
+Determinants and adjugates are fraction-free over a polynomial ring (``DomainMatrix``) of
+``K(lambda) = lambda^2 M + lambda B + C``; then ``Q = det K / prod(m)`` and ``adj Z = adj(K) M / prod(m)``
+(because ``adj(M^-1 K) = adj(K) adj(M^-1)``). The same code runs on symbols and on exact numbers.
+
+>>> from derive.model import preset
+>>> d = derive(preset())
+>>> b, b1, m1, m2 = (d.symbols[k] for k in ("b", "b1", "m1", "m2"))
+>>> d.char.delta[3] == b/m1 + b1/m1 + b1/m2
+True
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Mapping
+
+import sympy as sp
+from sympy.polys.matrices import DomainMatrix
+
+from .model import Model
+
+__all__ = [
+    "LAMBDA",
+    "OMEGA",
+    "T",
+    "Network",
+    "Characteristic",
+    "Derivation",
+    "assemble",
+    "characteristic",
+    "coefficients",
+    "coefficient_names",
+    "derive",
+    "numeric",
+    "symbols_of",
+    "generic_characteristic",
+    "paper_determinant_forms",
+]
+
+LAMBDA = sp.Symbol("lambda")
+OMEGA = sp.Symbol("omega", positive=True)
+T = sp.Symbol("t", real=True)
+
+
+@dataclass(frozen=True)
+class Network:
+    """Force-form matrices of a network: M, B, C (N x N) and base couplings b0, c0 (N x 1)."""
+
+    M: sp.ImmutableMatrix
+    B: sp.ImmutableMatrix
+    C: sp.ImmutableMatrix
+    b0: sp.ImmutableMatrix
+    c0: sp.ImmutableMatrix
+
+    @property
+    def n(self) -> int:
+        return self.M.shape[0]
+
+
+@dataclass(frozen=True)
+class Characteristic:
+    """Q(lambda) = det Z(lambda) and adj Z(lambda), as coefficient lists (lowest power first).
+
+    ``delta[k]`` is the coefficient of lambda**k (the paper's Delta_k; ``delta[2N] == 1``).
+    ``adj[i][j][k]`` is the coefficient of lambda**k in adj(Z)_ij.
+    """
+
+    delta: tuple[sp.Expr, ...]
+    adj: tuple[tuple[tuple[sp.Expr, ...], ...], ...]
+
+    @property
+    def degree(self) -> int:
+        return len(self.delta) - 1
+
+    def Q(self, x: sp.Expr = LAMBDA) -> sp.Expr:
+        """Q as an expression in ``x``."""
+        return sum((c * x**k for k, c in enumerate(self.delta)), sp.S.Zero)
+
+    def adj_entry(self, i: int, j: int, x: sp.Expr = LAMBDA) -> sp.Expr:
+        return sum((c * x**k for k, c in enumerate(self.adj[i][j])), sp.S.Zero)
+
+    def adj_matrix(self, x: sp.Expr = LAMBDA) -> sp.Matrix:
+        n = len(self.adj)
+        return sp.Matrix(n, n, lambda i, j: self.adj_entry(i, j, x))
+
+
+@dataclass(frozen=True)
+class Derivation:
+    """Everything symbolic about a topology (independent of the parameter values)."""
+
+    symbols: Mapping[str, sp.Symbol]
+    mass_symbols: tuple[sp.Symbol, ...]
+    network: Network
+    coefficients: Mapping[str, sp.Expr]
+    char: Characteristic
+
+    def Z(self, x: sp.Expr = LAMBDA) -> sp.Matrix:
+        """Z(x) = x^2 I + x B~ + C~ (per-mass form)."""
+        net = self.network
+        minv = sp.diag(*[1 / m for m in self.mass_symbols])
+        return sp.eye(net.n) * x**2 + minv * net.B * x + minv * net.C
+
+
+def symbols_of(model: Model) -> dict[str, sp.Symbol]:
+    """One positive real symbol per mass and element name."""
+    return {name: sp.Symbol(name, positive=True) for name in model.values()}
+
+
+def assemble(model: Model, values: Mapping[str, sp.Expr] | None = None) -> Network:
+    """Build M, B, C, b0, c0 from the elements; ``values`` maps names to numbers or symbols."""
+    vals = symbols_of(model) if values is None else values
+    idx = {name: i for i, name in enumerate(model.mass_names)}
+    n = model.n
+    M = sp.diag(*[vals[nm] for nm in model.mass_names]) if n > 1 else sp.Matrix([[vals[model.mass_names[0]]]])
+    B, C = sp.zeros(n, n), sp.zeros(n, n)
+    b0, c0 = sp.zeros(n, 1), sp.zeros(n, 1)
+    for e in model.elements:
+        v = vals[e.name]
+        mat, base = (C, c0) if e.kind == "spring" else (B, b0)
+        a, b = e.nodes
+        ia, ib = idx.get(a), idx.get(b)
+        for i in (ia, ib):
+            if i is not None:
+                mat[i, i] += v
+        if ia is not None and ib is not None:
+            mat[ia, ib] -= v
+            mat[ib, ia] -= v
+        else:
+            base[ia if ia is not None else ib] += v
+    return Network(*(sp.ImmutableMatrix(x) for x in (M, B, C, b0, c0)))
+
+
+def coefficient_names(n: int) -> list[str]:
+    """The paper's coefficient names b_ij, c_ij for i = 1..n, j = 0..n (``b10``, ``b11``, ...)."""
+    return [f"{p}{i}{j}" for p in "bc" for i in range(1, n + 1) for j in range(0, n + 1)]
+
+
+def coefficients(net: Network) -> dict[str, sp.Expr]:
+    """Per-mass coefficients with the paper's signs: x_i'' = b_i0 x0' - b_ii x_i' + b_ij x_j' + ..."""
+    out: dict[str, sp.Expr] = {}
+    for p, mat, base in (("b", net.B, net.b0), ("c", net.C, net.c0)):
+        for i in range(net.n):
+            m = net.M[i, i]
+            out[f"{p}{i + 1}0"] = base[i] / m
+            for j in range(net.n):
+                out[f"{p}{i + 1}{j + 1}"] = (mat[i, j] if i == j else -mat[i, j]) / m
+    return out
+
+
+def characteristic(net: Network) -> Characteristic:
+    """Q and adj Z of a network by fraction-free determinants of K(lambda) over a polynomial ring."""
+    n = net.n
+    K = (net.M * LAMBDA**2 + net.B * LAMBDA + net.C).as_mutable()
+    dK = DomainMatrix.from_Matrix(K)
+    dom = dK.domain
+    det = dom.to_sympy(dK.det())
+    adjK = dK.adjugate().to_Matrix() if n > 1 else sp.Matrix([[1]])
+    prod_m = sp.Mul(*[net.M[i, i] for i in range(n)])
+
+    def coeffs(expr: sp.Expr, scale: sp.Expr) -> tuple[sp.Expr, ...]:
+        poly = sp.Poly(expr, LAMBDA)
+        cs = [sp.expand(c / scale) for c in reversed(poly.all_coeffs())]
+        return tuple(cs)
+
+    delta = coeffs(det, prod_m)
+    adj = tuple(
+        tuple(_pad(coeffs(adjK[i, j] * net.M[j, j], prod_m) if adjK[i, j] != 0 else (sp.S.Zero,), 2 * n - 1)
+              for j in range(n))
+        for i in range(n)
+    )
+    return Characteristic(delta, adj)
+
+
+def _pad(cs: tuple[sp.Expr, ...], length: int) -> tuple[sp.Expr, ...]:
+    return tuple(cs) + (sp.S.Zero,) * max(0, length - len(cs))
+
+
+@lru_cache(maxsize=64)
+def _derive_topology(topology: tuple) -> Derivation:
+    mass_names, elements = topology
+    # A values-free stand-in model with the same topology.
+    from .model import Element, Impedance, Model as _M
+
+    stub = _M("", "", "", tuple((m, sp.S.One) for m in mass_names),
+              tuple(Element(nm, k, nodes, sp.S.One) for nm, k, nodes in elements), (), Impedance(mass_names[-1], sp.S.One))
+    syms = symbols_of(stub)
+    net = assemble(stub, syms)
+    return Derivation(syms, tuple(syms[m] for m in mass_names), net, coefficients(net), characteristic(net))
+
+
+def derive(model: Model) -> Derivation:
+    """The symbolic derivation of a model's topology (cached per topology within the process)."""
+    return _derive_topology(model.topology())
+
+
+@dataclass(frozen=True)
+class Numeric:
+    """The same objects as :class:`Derivation` with the model's exact numbers in place of symbols."""
+
+    network: Network
+    coefficients: Mapping[str, sp.Rational]
+    char: Characteristic
+
+
+def numeric(model: Model) -> Numeric:
+    """Exact rational network, coefficients and characteristic data of a model."""
+    net = assemble(model, model.values())
+    return Numeric(net, coefficients(net), characteristic(net))
+
+
+# --------------------------------------------------------------------------- the paper's N = 2 forms
+
+def generic_characteristic(n: int) -> tuple[dict[str, sp.Symbol], Characteristic]:
+    """Q and adj Z in *independent* coefficient symbols b_ij, c_ij (for identities such as the paper's)."""
+    s = {nm: sp.Symbol(nm) for nm in coefficient_names(n)}
+    Bt = sp.Matrix(n, n, lambda i, j: s[f"b{i + 1}{j + 1}"] * (1 if i == j else -1))
+    Ct = sp.Matrix(n, n, lambda i, j: s[f"c{i + 1}{j + 1}"] * (1 if i == j else -1))
+    net = Network(sp.ImmutableMatrix(sp.eye(n)), sp.ImmutableMatrix(Bt), sp.ImmutableMatrix(Ct),
+                  sp.ImmutableMatrix(sp.zeros(n, 1)), sp.ImmutableMatrix(sp.zeros(n, 1)))
+    return s, characteristic(net)
+
+
+def paper_determinant_forms() -> dict[int, list[sp.Matrix]]:
+    """The paper's Delta_k (N = 2) as sums of 2x2 determinants in the coefficient symbols.
+
+    >>> forms = paper_determinant_forms()
+    >>> sum(M.det() for M in forms[3])
+    b11 + b22
+    """
+    b11, b12, b21, b22, c11, c12, c21, c22 = sp.symbols("b11 b12 b21 b22 c11 c12 c21 c22")
+    return {
+        3: [sp.Matrix([[b11, -1], [b22, 1]])],
+        2: [sp.Matrix([[b11, b12], [b21, b22]]), sp.Matrix([[c11, -1], [c22, 1]])],
+        1: [sp.Matrix([[c11, c12], [b21, b22]]), sp.Matrix([[b11, b12], [c21, c22]])],
+        0: [sp.Matrix([[c11, c12], [c21, c22]])],
+    }

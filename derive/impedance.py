@@ -1,0 +1,200 @@
+"""Impedance-method reduction of the network to a single-mass system on the output mass.
+
+The dynamic stiffness (force form) is ``K(w) = C - w^2 M + i w B``. Eliminating every coordinate but the
+output one is exact dynamic condensation, the Schur complement ``K_oo - K_or K_rr^-1 K_ro``. Adding back
+the output mass's own inertia ``w^2 m`` leaves the mount's complex stiffness ``K*(w) = c(w) + i w b(w)``:
+reduced stiffness ``c = Re K*``, reduced damping ``b = Im K* / w``, loss angle ``atan2(Im, Re)``.
+The paper's criterion (11) ``b > 2 sqrt(c m)`` is critical damping of that single-mass equivalent
+(exact only for a true single-mass system; with frequency-dependent c and b it is a heuristic).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+from sympy.polys.matrices import DomainMatrix
+
+from .derivation import OMEGA, Network, assemble, symbols_of
+from .model import Model
+
+__all__ = [
+    "Reduction",
+    "ReductionCurve",
+    "dynamic_stiffness",
+    "condense",
+    "reduction",
+    "reduction_curve",
+    "reduction_symbolic",
+    "paper_printed_reduction",
+]
+
+
+@dataclass(frozen=True)
+class Reduction:
+    """Exact single-mass equivalent at one frequency and the paper's criterion there."""
+
+    output: str
+    omega: sp.Rational
+    m: sp.Rational
+    c: sp.Expr
+    b: sp.Expr
+
+    @property
+    def bound(self) -> float | None:
+        """2 sqrt(c m); None when c <= 0 (no single-mass equivalent with a real critical damping)."""
+        return 2.0 * math.sqrt(float(self.c) * float(self.m)) if self.c > 0 else None
+
+    @property
+    def holds(self) -> bool:
+        return self.bound is not None and float(self.b) > self.bound
+
+    @property
+    def modulus(self) -> float:
+        return math.hypot(float(self.c), float(self.omega * self.b))
+
+    @property
+    def loss_angle_deg(self) -> float:
+        return math.degrees(math.atan2(float(self.omega * self.b), float(self.c)))
+
+    @property
+    def damping_ratio(self) -> float | None:
+        """b / (2 sqrt(c m)): above 1 the criterion holds."""
+        return None if self.bound is None else float(self.b) / self.bound
+
+    def as_dict(self) -> dict:
+        return {
+            "output": self.output, "omega": float(self.omega), "c": float(self.c), "b": float(self.b),
+            "m": float(self.m), "modulus": self.modulus, "loss_angle_deg": self.loss_angle_deg,
+            "criterion": {"b": float(self.b), "bound": self.bound, "holds": self.holds,
+                          "ratio": self.damping_ratio},
+        }
+
+
+def dynamic_stiffness(net: Network, w: sp.Expr) -> sp.Matrix:
+    """K(w) = C - w^2 M + i w B."""
+    return (net.C - w**2 * net.M + sp.I * w * net.B).as_mutable()
+
+
+def condense(K: sp.Matrix, o: int) -> sp.Expr:
+    """Schur complement of ``K`` onto coordinate ``o`` (fraction-free: adjugate over det)."""
+    n = K.shape[0]
+    if n == 1:
+        return K[0, 0]
+    rest = [i for i in range(n) if i != o]
+    Krr = K.extract(rest, rest)
+    Kor, Kro = K.extract([o], rest), K.extract(rest, [o])
+    dK = DomainMatrix.from_Matrix(Krr)
+    det = dK.domain.to_sympy(dK.det())
+    adj = dK.adjugate().to_Matrix() if len(rest) > 1 else sp.Matrix([[1]])
+    return K[o, o] - (Kor * adj * Kro)[0, 0] / det
+
+
+def reduction(model: Model, net: Network | None = None) -> Reduction:
+    """The exact single-mass equivalent of ``model`` at its impedance frequency."""
+    net = net or assemble(model, model.values())
+    imp = model.impedance
+    o = model.mass_names.index(imp.output)
+    w = imp.omega
+    m = net.M[o, o]
+    Kstar = sp.expand_complex(condense(dynamic_stiffness(net, w), o) + w**2 * m)
+    re, im = Kstar.as_real_imag()
+    return Reduction(imp.output, w, m, sp.sympify(re), sp.sympify(im / w))
+
+
+@lru_cache(maxsize=32)
+def _symbolic(topology: tuple, output: str) -> tuple[sp.Expr, sp.Expr]:
+    from .derivation import _derive_topology  # the same symbols as the derivation
+
+    d = _derive_topology(topology)
+    names = topology[0]
+    o = names.index(output)
+    K = dynamic_stiffness(d.network, OMEGA)
+    n = K.shape[0]
+    m = d.mass_symbols[o]
+    if n == 1:
+        num, den = K[0, 0] + OMEGA**2 * m, sp.S.One
+    else:
+        rest = [i for i in range(n) if i != o]
+        dK = DomainMatrix.from_Matrix(K.extract(rest, rest))
+        den = dK.domain.to_sympy(dK.det())
+        adj = dK.adjugate().to_Matrix() if len(rest) > 1 else sp.Matrix([[1]])
+        num = (K[o, o] + OMEGA**2 * m) * den - (K.extract([o], rest) * adj * K.extract(rest, [o]))[0, 0]
+    num_c = sp.expand(num * sp.conjugate(den).subs(sp.conjugate(OMEGA), OMEGA))
+    mag = sp.expand(den * sp.conjugate(den))
+    re, im = num_c.subs(sp.I, 0), num_c.coeff(sp.I)
+    # Polynomials in omega with coefficients in the symbols; no factor() (it does not scale past N = 2).
+    def tidy(e: sp.Expr) -> sp.Expr:
+        return sp.collect(sp.expand(e), OMEGA)
+
+    return tidy(re) / tidy(mag), tidy(sp.cancel(im / OMEGA)) / tidy(mag)
+
+
+def reduction_symbolic(model: Model) -> tuple[sp.Expr, sp.Expr]:
+    """(c(w), b(w)) of the reduction in the physical symbols and ``OMEGA`` (cached per topology)."""
+    return _symbolic(model.topology(), model.impedance.output)
+
+
+@dataclass(frozen=True)
+class ReductionCurve:
+    """c(w), b(w), |K*|, loss angle and the criterion bound over a frequency grid (floats)."""
+
+    output: str
+    omega: np.ndarray
+    c: np.ndarray
+    b: np.ndarray
+    m: float
+
+    @property
+    def modulus(self) -> np.ndarray:
+        return np.hypot(self.c, self.omega * self.b)
+
+    @property
+    def loss_angle_deg(self) -> np.ndarray:
+        return np.degrees(np.arctan2(self.omega * self.b, self.c))
+
+    @property
+    def bound(self) -> np.ndarray:
+        """2 sqrt(c m), NaN where c <= 0."""
+        with np.errstate(invalid="ignore"):
+            return np.where(self.c > 0, 2.0 * np.sqrt(np.abs(self.c) * self.m), np.nan)
+
+    @property
+    def holds(self) -> np.ndarray:
+        return np.nan_to_num(self.b - self.bound, nan=-1.0) > 0
+
+
+def reduction_curve(model: Model, net: Network, omega: np.ndarray) -> ReductionCurve:
+    """The reduction over ``omega`` by batched complex solves (numpy)."""
+    w = np.asarray(omega, dtype=float)
+    o = model.mass_names.index(model.impedance.output)
+    M, B, C = (np.array(x.tolist(), dtype=float) for x in (net.M, net.B, net.C))
+    K = C[None] - (w**2)[:, None, None] * M[None] + 1j * w[:, None, None] * B[None]
+    n = M.shape[0]
+    if n == 1:
+        Kred = K[:, 0, 0]
+    else:
+        rest = [i for i in range(n) if i != o]
+        Krr = K[:, rest][:, :, rest]
+        Kro = K[:, rest, o][:, :, None]
+        Kor = K[:, o, rest][:, None, :]
+        Kred = K[:, o, o] - (Kor @ np.linalg.solve(Krr, Kro))[:, 0, 0]
+    Ks = Kred + w**2 * M[o, o]
+    return ReductionCurve(model.impedance.output, w, Ks.real, Ks.imag / w, float(M[o, o]))
+
+
+def paper_printed_reduction(m1, b, b1, c0, c1, w):
+    """The closed forms for c and b printed under the paper's eq. (11), transcribed term by term.
+
+    Works on numbers or SymPy symbols; returns ``(c, b)``. This is data from the paper, not a derivation:
+    :mod:`derive.paper` compares it with the condensation.
+    """
+    D = 2 * b * b1 * m1**2 * w**5 + m1**2 * w**3 * (c1**2 + b1**2 * w**2) + b**2 * w * (
+        c1**2 + b1**2 * w**2 - 2 * c1 * m1 * w**2 + m1**2 * w**4)
+    c = w * (b**2 * (m1 * w**2 * (-c1**2 - b1**2 * w**2 + c1 * m1 * w**2)
+                     + c0 * (c1**2 + b1**2 * w**2 - 2 * c1 * m1 * w**2 + m1**2 * w**4))) / D \
+        + w * (2 * b * b1 * c0 * m1**2 * w**4 + c0 * m1**2 * w**2 * (c1**2 + b1**2 * w**2)) / D
+    bb = (b * c1**2 * m1**2 * w**3 + b**2 * b1 * m1**2 * w**5 + b * b1**2 * m1**2 * w**5) / D
+    return c, bb

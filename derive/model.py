@@ -1,0 +1,493 @@
+"""Parameter files: read once, validate once, and turn into a typed, frozen :class:`Model`.
+
+Every number becomes an exact :class:`sympy.Rational` written the way the file writes it
+(``0.08`` is ``2/25``, not the nearest double), so every derived number stays exact until printed.
+Nothing from a file is ever evaluated or parsed as an expression: strings stay strings.
+
+>>> m = loads('''
+... title = "One mass"
+... [masses]
+... m = 2.0
+... [[elements]]
+... name = "k"
+... kind = "spring"
+... between = ["base", "m"]
+... value = 8.0
+... ''')
+>>> m.mass_names, m.elements[0].value
+(('m',), 8)
+"""
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import sympy as sp
+
+from .errors import ModelError, ParameterError
+
+__all__ = [
+    "Element",
+    "Load",
+    "Variant",
+    "Impedance",
+    "Settings",
+    "Model",
+    "load",
+    "loads",
+    "preset",
+    "preset_path",
+    "PRESETS",
+    "MAX_FILE_BYTES",
+]
+
+MAX_FILE_BYTES = 1_000_000
+#: Magnitudes outside this window would overflow or underflow the double-precision stages.
+MAX_MAGNITUDE, MIN_MAGNITUDE = 1e15, 1e-15
+RESERVED = frozenset({"base", "t", "lambda", "D", "omega"})
+ELEMENT_KINDS = ("spring", "damper")
+LOAD_KINDS = ("force", "specific_force", "base_acceleration")
+SHAPES = ("sin", "cos")
+PRESETS = ("paper",)
+
+_TOP_KEYS = ("title", "masses", "elements", "variants", "impedance", "analysis")
+_ELEMENT_KEYS = ("name", "kind", "between", "value")
+_VARIANT_KEYS = ("name", "loads", "initial")
+_LOAD_KEYS = ("kind", "on", "amplitude", "omega", "shape", "phase", "symbol")
+_IMPEDANCE_KEYS = ("output", "omega")
+_ANALYSIS_KEYS = ("t_end", "samples", "omega_min", "omega_max", "n_omega")
+
+
+@dataclass(frozen=True)
+class Element:
+    """A spring (N/m) or a viscous damper (N s/m) between two nodes (``"base"`` or mass names)."""
+
+    name: str
+    kind: str
+    nodes: tuple[str, str]
+    value: sp.Rational
+
+
+@dataclass(frozen=True)
+class Load:
+    """One harmonic load ``amplitude * shape(omega t + phase)``.
+
+    ``kind`` is ``force`` (N on mass ``on``), ``specific_force`` (N/kg, the paper's f_i = F_i/m_i)
+    or ``base_acceleration`` (x0'' in m/s^2; x0' and x0 follow by integration with zero mean).
+    ``symbol`` names the frequency in symbolic output (the paper's eta, mu, omega).
+    """
+
+    kind: str
+    on: str | None
+    amplitude: sp.Rational
+    omega: sp.Rational
+    shape: str
+    phase: sp.Rational
+    symbol: str
+
+    def describe(self) -> str:
+        """Human-readable one-liner, e.g. ``specific force on m1: 10 sin(15.7 t)``."""
+        what = {"force": "force", "specific_force": "specific force", "base_acceleration": "base acceleration"}
+        where = f" on {self.on}" if self.on else ""
+        ph = f" + {float(self.phase):g}" if self.phase else ""
+        return f"{what[self.kind]}{where}: {float(self.amplitude):g} {self.shape}({float(self.omega):g} t{ph})"
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A load case: its loads and the initial state (x, x' at t = 0) of the general solution."""
+
+    name: str
+    loads: tuple[Load, ...]
+    x_init: tuple[sp.Rational, ...]
+    v_init: tuple[sp.Rational, ...]
+
+
+@dataclass(frozen=True)
+class Impedance:
+    """Single-mass reduction onto mass ``output``, evaluated at ``omega`` (rad/s)."""
+
+    output: str
+    omega: sp.Rational
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Grids for the time and frequency plots; ``None`` means chosen from the roots."""
+
+    t_end: sp.Rational | None = None
+    samples: int = 2001
+    omega_min: sp.Rational | None = None
+    omega_max: sp.Rational | None = None
+    n_omega: int = 801
+
+
+@dataclass(frozen=True)
+class Model:
+    """A validated lumped network on a moving base with its load cases."""
+
+    title: str
+    name: str
+    source: str
+    masses: tuple[tuple[str, sp.Rational], ...]
+    elements: tuple[Element, ...]
+    variants: tuple[Variant, ...]
+    impedance: Impedance
+    settings: Settings = field(default_factory=Settings)
+
+    @property
+    def mass_names(self) -> tuple[str, ...]:
+        return tuple(n for n, _ in self.masses)
+
+    @property
+    def n(self) -> int:
+        return len(self.masses)
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        """x1, x2, ...: the displacement of each mass, in the order of ``masses``."""
+        return tuple(f"x{i + 1}" for i in range(self.n))
+
+    def topology(self) -> tuple:
+        """What the symbolic derivation depends on: names, kinds and connections, not values."""
+        return (self.mass_names, tuple((e.name, e.kind, e.nodes) for e in self.elements))
+
+    def values(self) -> dict[str, sp.Rational]:
+        """Every physical parameter by name (masses and elements)."""
+        return {**dict(self.masses), **{e.name: e.value for e in self.elements}}
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain data (floats) for JSON."""
+        return {
+            "title": self.title,
+            "masses": {n: float(v) for n, v in self.masses},
+            "elements": [
+                {"name": e.name, "kind": e.kind, "between": list(e.nodes), "value": float(e.value)}
+                for e in self.elements
+            ],
+            "variants": [
+                {
+                    "name": v.name,
+                    "loads": [
+                        {"kind": ld.kind, "on": ld.on, "amplitude": float(ld.amplitude),
+                         "omega": float(ld.omega), "shape": ld.shape, "phase": float(ld.phase),
+                         "symbol": ld.symbol}
+                        for ld in v.loads
+                    ],
+                    "initial": {"x": [float(x) for x in v.x_init], "v": [float(x) for x in v.v_init]},
+                }
+                for v in self.variants
+            ],
+            "impedance": {"output": self.impedance.output, "omega": float(self.impedance.omega)},
+        }
+
+
+# --------------------------------------------------------------------------- reading
+
+def preset_path(name: str) -> Path:
+    """Path of a packaged preset (``paper``)."""
+    if name not in PRESETS:
+        raise ParameterError(name, "", f"unknown preset (known: {', '.join(PRESETS)})")
+    return Path(str(resources.files("derive.presets").joinpath(f"{name}.toml")))
+
+
+def preset(name: str = "paper") -> Model:
+    """Load a packaged preset; ``preset()`` is the paper's parameter set."""
+    return load(preset_path(name), name=name)
+
+
+def load(path: str | Path, *, name: str | None = None) -> Model:
+    """Read and validate a TOML parameter file.
+
+    Raises
+    ------
+    ParameterError
+        With the file, the key and the broken rule in one line.
+    """
+    p = Path(path)
+    src = str(path)
+    if not p.exists():
+        raise ParameterError(src, "", "file not found")
+    if p.is_dir():
+        raise ParameterError(src, "", "is a directory, not a parameter file")
+    try:
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ParameterError(src, "", f"file is {size} bytes; parameter files are limited to 1 MB")
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ParameterError(src, "", f"cannot be read ({exc.strerror or exc})") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ParameterError(src, "", "file is larger than 1 MB")
+    if b"\x00" in raw:
+        raise ParameterError(src, "", "is a binary file (contains NUL bytes), not a TOML text file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ParameterError(src, "", f"is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})") from None
+    return loads(text, source=src, name=name or p.stem)
+
+
+def loads(text: str, *, source: str = "<string>", name: str = "model") -> Model:
+    """Validate TOML text (see :func:`load`)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(source, "", f"TOML syntax error: {exc}") from None
+    return _Reader(source).model(data, name)
+
+
+class _Reader:
+    """Turns parsed TOML into a Model; every failure names ``source``, the key path and the rule."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, key: str, rule: str) -> None:
+        raise ParameterError(self.source, key, rule)
+
+    # -- primitives
+    def keys(self, table: Any, allowed: tuple[str, ...], where: str) -> None:
+        if not isinstance(table, dict):
+            self.fail(where, f"must be a table, not {_kind(table)}")
+        for k in table:
+            if k not in allowed:
+                near = difflib.get_close_matches(k, allowed, n=1)
+                hint = f" (did you mean '{near[0]}'?)" if near else f" (allowed: {', '.join(allowed)})"
+                self.fail(_join(where, k), f"unknown key{hint}")
+
+    def text(self, value: Any, key: str, *, limit: int = 64) -> str:
+        if not isinstance(value, str):
+            self.fail(key, f"must be a string, not {_kind(value)}")
+        if not value.strip():
+            self.fail(key, "must not be empty")
+        if len(value) > limit:
+            self.fail(key, f"must be at most {limit} characters")
+        if any(ord(ch) < 32 or ord(ch) == 127 for ch in value):
+            self.fail(key, "must not contain control characters")
+        return value
+
+    def number(self, value: Any, key: str, *, rule: str = "any") -> sp.Rational:
+        if isinstance(value, bool):
+            self.fail(key, f"must be a number, not a boolean ({str(value).lower()})")
+        if isinstance(value, str):
+            self.fail(key, f"must be a number, not a string ({value[:30]!r}); write it without quotes")
+        if not isinstance(value, (int, float)):
+            self.fail(key, f"must be a number, not {_kind(value)}")
+        if isinstance(value, float) and not math.isfinite(value):
+            self.fail(key, f"must be a finite number, not {value}")
+        mag = abs(value)
+        if mag > MAX_MAGNITUDE or (0 < mag < MIN_MAGNITUDE):
+            self.fail(key, f"magnitude {value:g} is outside [1e-15, 1e15] (the numeric stages use doubles)")
+        if rule == "positive" and not value > 0:
+            self.fail(key, f"must be > 0, got {value:g}")
+        if rule == "nonnegative" and value < 0:
+            self.fail(key, f"must be >= 0, got {value:g}")
+        # repr() is the shortest decimal that round-trips: the digits the file wrote.
+        return sp.Rational(repr(value)) if isinstance(value, float) else sp.Integer(value)
+
+    def integer(self, value: Any, key: str, lo: int, hi: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(key, f"must be an integer, not {_kind(value)}")
+        if not lo <= value <= hi:
+            self.fail(key, f"must be between {lo} and {hi}, got {value}")
+        return value
+
+    def array(self, value: Any, key: str) -> list:
+        if not isinstance(value, list):
+            self.fail(key, f"must be an array, not {_kind(value)}")
+        return value
+
+    # -- sections
+    def model(self, data: dict, name: str) -> Model:
+        self.keys(data, _TOP_KEYS, "")
+        title = self.text(data.get("title", name), "title", limit=200)
+        masses = self.masses(data.get("masses"))
+        mass_names = [n for n, _ in masses]
+        elements = self.elements(data.get("elements", []), mass_names)
+        self.connectivity(mass_names, elements)
+        variants = self.variants(data.get("variants", []), mass_names, {e.name for e in elements})
+        impedance = self.impedance(data.get("impedance"), mass_names, variants)
+        settings = self.settings(data.get("analysis", {}))
+        return Model(title, name, self.source, tuple(masses), tuple(elements), tuple(variants), impedance, settings)
+
+    def masses(self, table: Any) -> list[tuple[str, sp.Rational]]:
+        if table is None:
+            self.fail("masses", "missing: give at least one mass, e.g. [masses] m1 = 0.08")
+        if not isinstance(table, dict):
+            self.fail("masses", f"must be a table of name = kg, not {_kind(table)}")
+        if not table:
+            self.fail("masses", "is empty: give at least one mass")
+        if len(table) > 8:
+            self.fail("masses", f"{len(table)} masses; derive handles at most 8")
+        out = []
+        for n, v in table.items():
+            key = f"masses.{n}"
+            self.text(n, key, limit=40)
+            if n in RESERVED:
+                self.fail(key, f"'{n}' is reserved (reserved names: {', '.join(sorted(RESERVED))})")
+            out.append((n, self.number(v, key, rule="positive")))
+        return out
+
+    def elements(self, items: Any, mass_names: list[str]) -> list[Element]:
+        items = self.array(items, "elements")
+        nodes = {"base", *mass_names}
+        seen = set(mass_names)
+        out = []
+        for i, it in enumerate(items):
+            where = f"elements[{i}]"
+            self.keys(it, _ELEMENT_KEYS, where)
+            for k in _ELEMENT_KEYS:
+                if k not in it:
+                    self.fail(where, f"missing key '{k}'")
+            nm = self.text(it["name"], f"{where}.name", limit=40)
+            if nm in RESERVED:
+                self.fail(f"{where}.name", f"'{nm}' is reserved (reserved names: {', '.join(sorted(RESERVED))})")
+            if nm in seen:
+                self.fail(f"{where}.name", f"duplicate name '{nm}' (names of masses and elements must be unique)")
+            seen.add(nm)
+            kind = it["kind"]
+            if kind not in ELEMENT_KINDS:
+                self.fail(f"{where}.kind", f"unknown element kind {kind!r} (allowed: spring, damper)")
+            btw = self.array(it["between"], f"{where}.between")
+            if len(btw) != 2 or not all(isinstance(b, str) for b in btw):
+                self.fail(f"{where}.between", "must be two node names, e.g. [\"base\", \"m1\"]")
+            for j, b in enumerate(btw):
+                if b not in nodes:
+                    near = difflib.get_close_matches(b, sorted(nodes), n=1)
+                    hint = f" (did you mean '{near[0]}'?)" if near else f" (nodes: {', '.join(['base', *mass_names])})"
+                    self.fail(f"{where}.between[{j}]", f"unknown node {b!r}{hint}")
+            if btw[0] == btw[1]:
+                self.fail(f"{where}.between", f"connects {btw[0]!r} to itself")
+            val = self.number(it["value"], f"{where}.value", rule="nonnegative")
+            out.append(Element(nm, kind, (btw[0], btw[1]), val))
+        return out
+
+    def connectivity(self, mass_names: list[str], elements: list[Element]) -> None:
+        touched = {n for e in elements for n in e.nodes}
+        for i, m in enumerate(mass_names):
+            if m not in touched:
+                self.fail(f"masses.{m}", "is connected to nothing (add an element between it and a node)")
+        reach, frontier = {"base"}, ["base"]
+        while frontier:
+            a = frontier.pop()
+            for e in elements:
+                if a in e.nodes:
+                    b = e.nodes[1] if e.nodes[0] == a else e.nodes[0]
+                    if b not in reach:
+                        reach.add(b)
+                        frontier.append(b)
+        lost = [m for m in mass_names if m not in reach]
+        if lost:
+            raise ModelError(
+                f"{self.source}: elements: no path from {', '.join(lost)} to the base: "
+                "the network has a rigid-body mode (connect it to the base)"
+            )
+
+    def variants(self, items: Any, mass_names: list[str], element_names: set[str]) -> list[Variant]:
+        items = self.array(items, "variants")
+        out, names = [], set()
+        symbols: dict[str, sp.Rational] = {}
+        auto: dict[sp.Rational, str] = {}
+        for i, it in enumerate(items):
+            where = f"variants[{i}]"
+            self.keys(it, _VARIANT_KEYS, where)
+            vname = self.text(it.get("name", f"{i + 1}"), f"{where}.name", limit=40)
+            if vname in names:
+                self.fail(f"{where}.name", f"duplicate variant name '{vname}'")
+            names.add(vname)
+            loads = []
+            for j, ld in enumerate(self.array(it.get("loads", []), f"{where}.loads")):
+                loads.append(self.load(ld, f"{where}.loads[{j}]", mass_names, element_names, symbols, auto))
+            x0, v0 = self.initial(it.get("initial", {}), f"{where}.initial", len(mass_names))
+            out.append(Variant(vname, tuple(loads), x0, v0))
+        return out
+
+    def load(self, ld: Any, where: str, mass_names: list[str], element_names: set[str],
+             symbols: dict[str, sp.Rational], auto: dict[sp.Rational, str]) -> Load:
+        self.keys(ld, _LOAD_KEYS, where)
+        for k in ("kind", "amplitude", "omega"):
+            if k not in ld:
+                self.fail(where, f"missing key '{k}'")
+        kind = ld["kind"]
+        if kind not in LOAD_KINDS:
+            self.fail(f"{where}.kind", f"unknown load kind {kind!r} (allowed: {', '.join(LOAD_KINDS)})")
+        on = ld.get("on")
+        if kind == "base_acceleration":
+            if on is not None:
+                self.fail(f"{where}.on", "a base_acceleration acts on the base: leave 'on' out")
+        else:
+            if on is None:
+                self.fail(where, f"missing key 'on' (the mass a {kind} acts on)")
+            if on not in mass_names:
+                near = difflib.get_close_matches(str(on), mass_names, n=1)
+                hint = f" (did you mean '{near[0]}'?)" if near else f" (masses: {', '.join(mass_names)})"
+                self.fail(f"{where}.on", f"unknown mass {on!r}{hint}")
+        amp = self.number(ld["amplitude"], f"{where}.amplitude")
+        om = self.number(ld["omega"], f"{where}.omega", rule="positive")
+        shape = ld.get("shape", "sin")
+        if shape not in SHAPES:
+            self.fail(f"{where}.shape", f"unknown shape {shape!r} (allowed: sin, cos)")
+        phase = self.number(ld.get("phase", 0.0), f"{where}.phase")
+        if "symbol" in ld:
+            sym = self.text(ld["symbol"], f"{where}.symbol", limit=20)
+            if sym in RESERVED - {"omega"} or sym in mass_names or sym in element_names:
+                self.fail(f"{where}.symbol", f"'{sym}' is already a mass, element or reserved name")
+        else:
+            sym = auto.setdefault(om, f"omega_{len(auto) + 1}")
+        if symbols.setdefault(sym, om) != om:
+            self.fail(f"{where}.symbol", f"'{sym}' already names the frequency {float(symbols[sym]):g} rad/s")
+        return Load(kind, on, amp, om, shape, phase, sym)
+
+    def initial(self, tab: Any, where: str, n: int) -> tuple[tuple, tuple]:
+        self.keys(tab, ("x", "v"), where)
+        out = []
+        for k in ("x", "v"):
+            vals = self.array(tab.get(k, [0.0] * n), f"{where}.{k}")
+            if len(vals) != n:
+                self.fail(f"{where}.{k}", f"must list {n} values, one per mass")
+            out.append(tuple(self.number(v, f"{where}.{k}[{j}]") for j, v in enumerate(vals)))
+        return out[0], out[1]
+
+    def impedance(self, tab: Any, mass_names: list[str], variants: list[Variant]) -> Impedance:
+        tab = {} if tab is None else tab
+        self.keys(tab, _IMPEDANCE_KEYS, "impedance")
+        out = tab.get("output", mass_names[-1])
+        if out not in mass_names:
+            near = difflib.get_close_matches(str(out), mass_names, n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else f" (masses: {', '.join(mass_names)})"
+            self.fail("impedance.output", f"unknown mass {out!r}{hint}")
+        if "omega" in tab:
+            om = self.number(tab["omega"], "impedance.omega", rule="positive")
+        else:  # the fastest load frequency, else 1 Hz
+            freqs = [ld.omega for v in variants for ld in v.loads]
+            om = max(freqs) if freqs else sp.Rational(6283, 1000)
+        return Impedance(out, om)
+
+    def settings(self, tab: Any) -> Settings:
+        self.keys(tab, _ANALYSIS_KEYS, "analysis")
+        kw: dict[str, Any] = {}
+        for k in ("t_end", "omega_min", "omega_max"):
+            if k in tab:
+                kw[k] = self.number(tab[k], f"analysis.{k}", rule="positive")
+        if "samples" in tab:
+            kw["samples"] = self.integer(tab["samples"], "analysis.samples", 11, 200_001)
+        if "n_omega" in tab:
+            kw["n_omega"] = self.integer(tab["n_omega"], "analysis.n_omega", 11, 200_001)
+        if "omega_min" in kw and "omega_max" in kw and kw["omega_min"] >= kw["omega_max"]:
+            self.fail("analysis.omega_max", "must be greater than analysis.omega_min")
+        return Settings(**kw)
+
+
+def _join(where: str, key: str) -> str:
+    return f"{where}.{key}" if where else key
+
+
+def _kind(v: Any) -> str:
+    return {bool: "a boolean", str: "a string", int: "an integer", float: "a number", list: "an array",
+            dict: "a table"}.get(type(v), type(v).__name__)

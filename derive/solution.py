@@ -1,0 +1,269 @@
+"""Particular (steady-state) and general solutions of each load case.
+
+Every harmonic load is written ``g(t) = Re(G e^{i w t})`` (``sin`` -> ``G = -i A e^{i phase}``). For each
+distinct frequency the per-mass right-hand sides G_j give, exactly,
+
+* the decoupled right-hand side ``r_i = sum_j adj(Z(i w))_ij G_j``  (the paper's (7), (9)),
+* the steady state ``X_i = r_i / Q(i w)``,
+
+and ``x_i(t) = Re(X_i) cos(w t) - Im(X_i) sin(w t)``. Real and imaginary parts are taken by splitting
+polynomials into even and odd powers, so the same code gives exact numbers and closed forms in the symbols
+without any call to ``simplify``. The general solution adds the homogeneous part fitted to x(0), x'(0).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import sympy as sp
+
+from .derivation import Characteristic, Network
+from .errors import ResonanceError
+from .model import Load, Model, Variant
+
+__all__ = [
+    "Term",
+    "SteadyState",
+    "GeneralSolution",
+    "per_mass_amplitudes",
+    "forced_response",
+    "steady_state",
+    "state_matrix",
+    "general_solution",
+    "evaluate_terms",
+    "default_time_grid",
+]
+
+
+@dataclass(frozen=True)
+class Term:
+    """``sin * sin(omega t) + cos * cos(omega t)`` contributed to ``coordinate`` (exact or symbolic)."""
+
+    coordinate: str
+    omega: sp.Expr
+    symbol: str
+    sin: sp.Expr
+    cos: sp.Expr
+
+    def as_dict(self) -> dict:
+        return {"coordinate": self.coordinate, "omega": float(self.omega), "symbol": self.symbol,
+                "sin": float(self.sin), "cos": float(self.cos)}
+
+
+@dataclass(frozen=True)
+class SteadyState:
+    """Particular solution of one variant and its decoupled right-hand sides, term by term."""
+
+    variant: str
+    terms: tuple[Term, ...]
+    rhs: tuple[Term, ...]
+
+    def for_coordinate(self, name: str) -> list[Term]:
+        return [t for t in self.terms if t.coordinate == name]
+
+
+def _groups(variant: Variant) -> list[tuple[sp.Rational, str, list[Load]]]:
+    out: dict[sp.Rational, tuple[str, list[Load]]] = {}
+    for ld in variant.loads:
+        out.setdefault(ld.omega, (ld.symbol, []))[1].append(ld)
+    return [(w, s, lds) for w, (s, lds) in out.items()]
+
+
+def per_mass_amplitudes(model: Model, net: Network, loads: Sequence[Load], w: sp.Expr
+                        ) -> list[tuple[sp.Expr, sp.Expr]]:
+    """(Re G_j, Im G_j) of the per-mass right-hand sides g_j = Re(G_j e^{i w t}) of loads at frequency ``w``.
+
+    ``w`` may be the load's number or a symbol; base couplings and masses come from ``net``.
+    """
+    n = net.n
+    idx = {nm: i for i, nm in enumerate(model.mass_names)}
+    Gr, Gi = [sp.S.Zero] * n, [sp.S.Zero] * n
+    for ld in loads:
+        c, s = (sp.cos(ld.phase), sp.sin(ld.phase)) if ld.phase else (sp.S.One, sp.S.Zero)
+        # A e^{i phase} for cos, -i A e^{i phase} for sin
+        ar, ai = (ld.amplitude * c, ld.amplitude * s) if ld.shape == "cos" else (ld.amplitude * s, -ld.amplitude * c)
+        if ld.kind == "base_acceleration":
+            # x0 = -A/w^2 e^{iwt}, x0' = -i A/w e^{iwt}
+            for j in range(n):
+                b, k = net.b0[j] / net.M[j, j], net.c0[j] / net.M[j, j]
+                Gr[j] += b * ai / w - k * ar / w**2
+                Gi[j] += -b * ar / w - k * ai / w**2
+        else:
+            j = idx[ld.on]
+            scale = 1 / net.M[j, j] if ld.kind == "force" else sp.S.One
+            Gr[j] += ar * scale
+            Gi[j] += ai * scale
+    return Gr, Gi
+
+
+def _split(coeffs: Sequence[sp.Expr], w: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
+    """(Re p(i w), Im p(i w)) for a polynomial with real coefficients (lowest power first)."""
+    re = sum((c * (-1) ** (k // 2) * w**k for k, c in enumerate(coeffs) if k % 2 == 0), sp.S.Zero)
+    im = sum((c * (-1) ** (k // 2) * w**k for k, c in enumerate(coeffs) if k % 2 == 1), sp.S.Zero)
+    return re, im
+
+
+def forced_response(char: Characteristic, Gr: Sequence[sp.Expr], Gi: Sequence[sp.Expr], w: sp.Expr,
+                    *, expand: bool = False) -> tuple[list, list]:
+    """Decoupled right-hand sides r_i and steady-state amplitudes X_i as (re, im) pairs.
+
+    Returns ``([(Re r_i, Im r_i)], [(Re X_i, Im X_i)])``; raises :class:`ResonanceError` when ``Q(i w)`` is
+    exactly zero for numeric ``w``.
+    """
+    n = len(Gr)
+    E, O = _split(char.delta, w)
+    den = E**2 + O**2
+    if den.is_number and den == 0:
+        raise ResonanceError(f"Q(i*{w}) = 0: the load frequency {float(w):g} rad/s is an undamped natural "
+                             "frequency; the response grows without bound (no steady state)")
+    rhs, X = [], []
+    for i in range(n):
+        nr, ni = sp.S.Zero, sp.S.Zero
+        for j in range(n):
+            if Gr[j] == 0 and Gi[j] == 0:
+                continue
+            ar, ai = _split(char.adj[i][j], w)
+            nr += ar * Gr[j] - ai * Gi[j]
+            ni += ar * Gi[j] + ai * Gr[j]
+        if expand:
+            nr, ni = sp.expand(nr), sp.expand(ni)
+        rhs.append((nr, ni))
+        xr, xi = (nr * E + ni * O) / den, (ni * E - nr * O) / den
+        X.append((xr, xi))
+    return rhs, X
+
+
+def steady_state(model: Model, net: Network, char: Characteristic, variant: Variant, *,
+                 symbolic_frequency: bool = False) -> SteadyState:
+    """Steady state of ``variant``: one term per coordinate and frequency.
+
+    With the numeric ``net``/``char`` of :func:`derive.derivation.numeric` the terms are exact numbers; with a
+    :class:`~derive.derivation.Derivation`'s symbolic ones they are closed forms in the physical symbols.
+    ``symbolic_frequency=True`` keeps each frequency as its symbol (the paper's eta, mu, omega), as in the
+    paper's decoupled equations (7) and (9).
+    """
+    terms, rhs = [], []
+    for w, sym, lds in _groups(variant):
+        W = sp.Symbol(sym, positive=True) if symbolic_frequency else w
+        Gr, Gi = per_mass_amplitudes(model, net, lds, W)
+        try:
+            r, X = forced_response(char, Gr, Gi, W, expand=symbolic_frequency or bool(net.M.free_symbols))
+        except ResonanceError as exc:
+            raise ResonanceError(f"variant {variant.name}: {exc}") from None
+        for i, name in enumerate(model.coordinates):
+            # Re(V e^{iwt}) = Re V cos - Im V sin
+            rhs.append(Term(name, w, sym, -r[i][1], r[i][0]))
+            terms.append(Term(name, w, sym, -X[i][1], X[i][0]))
+    return SteadyState(variant.name, tuple(terms), tuple(rhs))
+
+
+# --------------------------------------------------------------------------- numeric time domain
+
+def state_matrix(net: Network) -> np.ndarray:
+    """2N x 2N first-order matrix A of y = [x, v]: y' = A y + forcing (floats)."""
+    n = net.n
+    minv = np.diag([1.0 / float(net.M[i, i]) for i in range(n)])
+    B = np.array(net.B.tolist(), dtype=float)
+    C = np.array(net.C.tolist(), dtype=float)
+    return np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ C, -minv @ B]])
+
+
+def evaluate_terms(terms: Sequence[Term], names: Sequence[str], t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x(t) and v(t) (shape N x len(t)) of a sum of sin/cos terms."""
+    t = np.asarray(t, dtype=float)
+    idx = {n: i for i, n in enumerate(names)}
+    x = np.zeros((len(names), t.size))
+    v = np.zeros_like(x)
+    for term in terms:
+        w, s, c = float(term.omega), float(term.sin), float(term.cos)
+        sn, cs = np.sin(w * t), np.cos(w * t)
+        i = idx[term.coordinate]
+        x[i] += s * sn + c * cs
+        v[i] += w * (s * cs - c * sn)
+    return x, v
+
+
+@dataclass(frozen=True)
+class GeneralSolution:
+    """x(t), v(t) = steady state + homogeneous part, sampled on ``t``; ``modal`` = (root, C_i) per root."""
+
+    variant: str
+    t: np.ndarray
+    x: np.ndarray
+    v: np.ndarray
+    x_steady: np.ndarray
+    v_steady: np.ndarray
+    method: str
+    modal: tuple[tuple[complex, tuple[complex, ...]], ...] | None
+
+
+def _expm(A: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring of a degree-20 Taylor polynomial (no scipy at run time)."""
+    norm = np.linalg.norm(A, 1)
+    s = max(0, int(math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0)
+    As = A / 2.0**s
+    E = np.eye(A.shape[0])
+    term = np.eye(A.shape[0])
+    for k in range(1, 21):
+        term = term @ As / k
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def general_solution(model: Model, net: Network, steady: SteadyState, variant: Variant, t: np.ndarray
+                     ) -> GeneralSolution:
+    """The full response from the variant's initial state: steady state plus the fitted homogeneous part.
+
+    Uses the modal form ``sum_k V_k (W y_h0)_k e^{lambda_k t}`` when the eigenvectors are well conditioned,
+    otherwise (repeated or nearly repeated roots) the matrix exponential applied point by point.
+    """
+    t = np.asarray(t, dtype=float)
+    n = net.n
+    xs, vs = evaluate_terms(steady.terms, model.coordinates, t)
+    xp0, vp0 = evaluate_terms(steady.terms, model.coordinates, np.zeros(1))
+    y0 = np.array([float(x) for x in variant.x_init] + [float(v) for v in variant.v_init])
+    yh0 = y0 - np.concatenate([xp0[:, 0], vp0[:, 0]])
+    A = state_matrix(net)
+    lam, V = np.linalg.eig(A)
+    modal = None
+    if np.linalg.cond(V) < 1e8:
+        c = np.linalg.solve(V, yh0.astype(complex))
+        yh = (V * c) @ np.exp(np.outer(lam, t))
+        yh = yh.real
+        method = "modal"
+        modal = tuple((complex(lam[k]), tuple(complex(V[i, k] * c[k]) for i in range(n))) for k in range(2 * n))
+    else:
+        yh = np.empty((2 * n, t.size))
+        for k, tk in enumerate(t):
+            yh[:, k] = _expm(A * tk) @ yh0
+        method = "expm"
+    return GeneralSolution(variant.name, t, xs + yh[:n], vs + yh[n:], xs, vs, method, modal)
+
+
+def default_time_grid(model: Model, roots: Sequence[complex], steady: SteadyState | None = None) -> np.ndarray:
+    """A grid long enough for the slowest decay and fine enough for the fastest forcing (>= 40 points/period)."""
+    st = model.settings
+    freqs = [float(t.omega) for t in steady.terms] if steady is not None else []
+    decay = [-1.0 / r.real for r in roots if r.real < 0]
+    osc = [abs(r.imag) for r in roots if r.imag != 0]
+    if st.t_end is not None:
+        t_end = float(st.t_end)
+    else:
+        cand = [5.0 * max(decay)] if decay else []
+        periods = [2 * math.pi / w for w in freqs + osc if w > 0]
+        if periods:
+            cand.append(3.0 * max(periods))
+        t_end = max(cand) if cand else 1.0
+        if not decay and periods:  # undamped: ten slowest periods
+            t_end = 10.0 * max(periods)
+    fastest = max(freqs + [0.0])
+    samples = st.samples
+    if fastest > 0:
+        samples = max(samples, int(math.ceil(t_end * fastest / (2 * math.pi) * 40)) + 1)
+    samples = min(samples, 200_001)
+    return np.linspace(0.0, t_end, samples)
+

@@ -1,0 +1,54 @@
+"""Plain-text summary of an analysis for the terminal (``derive analyze``)."""
+from __future__ import annotations
+
+from .analysis import Analysis
+
+__all__ = ["summary"]
+
+
+def _g(x, digits: int = 10) -> str:
+    return "undefined" if x is None else f"{float(x):.{digits}g}"
+
+
+def summary(a: Analysis) -> str:
+    """A readable overview: coefficients, Q, roots, stability verdicts, steady states, reduction."""
+    m = a.model
+    out = [m.title, "=" * len(m.title), f"source: {m.source}", ""]
+    out.append("Masses: " + ", ".join(f"{n} = {_g(v)} kg" for n, v in m.masses))
+    for e in m.elements:
+        unit = "N/m" if e.kind == "spring" else "N s/m"
+        out.append(f"  {e.kind:6s} {e.name:>8s}: {e.nodes[0]} -- {e.nodes[1]}, {_g(e.value)} {unit}")
+    out += ["", "Per-mass coefficients (paper's form (1)-(2)):"]
+    items = list(a.numeric.coefficients.items())
+    for k in range(0, len(items), 4):
+        out.append("  " + "   ".join(f"{n} = {_g(v)}" for n, v in items[k:k + 4]))
+    out += ["", "Characteristic polynomial Q(lambda):"]
+    out += [f"  Delta_{k} = {_g(v, 16)}" for k, v in enumerate(a.numeric.char.delta)]
+    out += ["", f"Roots ({a.spectrum.classification}):"]
+    for md in a.spectrum.modes:
+        r = md.root
+        extra = (f"tau = {_g(md.time_constant, 6)} s" if md.kind == "real"
+                 else f"omega_n = {_g(md.natural_frequency, 6)} rad/s, zeta = {_g(md.damping_ratio, 4)}"
+                 if md.kind in ("complex", "imaginary") else "")
+        mult = f" (x{md.multiplicity})" if md.multiplicity > 1 else ""
+        out.append(f"  {r.real:+.10g} {r.imag:+.10g}i{mult}   {extra}")
+    out += ["", "Stability and aperiodicity tests:"]
+    for c in a.stability.criteria:
+        vals = ", ".join(_g(v, 6) for v in c.values)
+        out.append(f"  [{'holds' if c.holds else 'FAILS'}] {c.name} ({c.logic} for {c.property}): {vals}")
+    for v in m.variants:
+        out += ["", f"Variant {v.name}: " + "; ".join(ld.describe() for ld in v.loads)]
+        ss = a.steady[v.name]
+        if ss is None:
+            out.append("  " + a.resonance[v.name])
+            continue
+        for name in m.coordinates:
+            terms = " ".join(f"{float(t.sin):+.10e} sin({_g(t.omega, 6)} t) {float(t.cos):+.10e} cos({_g(t.omega, 6)} t)"
+                             for t in ss.for_coordinate(name))
+            out.append(f"  {name}(t) = {terms}")
+    r = a.reduction
+    out += ["", f"Single-mass reduction onto {r.output} at omega = {_g(r.omega)} rad/s:",
+            f"  c = {_g(r.c)} N/m, b = {_g(r.b)} N s/m, |K*| = {_g(r.modulus)} N/m, "
+            f"loss angle = {_g(r.loss_angle_deg, 6)} deg",
+            f"  criterion b > 2 sqrt(c m): {_g(r.b)} > {_g(r.bound)}: {'holds' if r.holds else 'does not hold'}"]
+    return "\n".join(out) + "\n"
