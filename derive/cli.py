@@ -17,6 +17,7 @@ EXIT_CODES = """exit codes:
   3  the model cannot be analysed as asked (rigid-body mode, resonance)
   4  rendering failed (template, figure, TeX, notebook)
   5  the output location cannot be written
+  70 internal error (a bug in derive; --debug shows the traceback)
 """
 
 
@@ -35,6 +36,29 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _report(args: argparse.Namespace) -> int:
+    import time
+
+    from .analysis import analyze
+    from .report import write_report
+
+    t0 = time.perf_counter()
+    model = _model(args.params)
+    formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    out = Path(args.out) if args.out else Path("reports") / model.name
+    log = (lambda msg: print(f"  {msg}", file=sys.stderr)) if args.verbose else None
+    if args.verbose:
+        print(f"derive: analysing {model.source}", file=sys.stderr)
+    a = analyze(model)
+    if log:
+        log(f"analysis: {time.perf_counter() - t0:.2f} s")
+    files = write_report(a, out, formats, title=args.title, force=args.force, log=log)
+    print(f"derive: wrote {len(files)} files to {out}/ ({', '.join(p.name for p in files if p.parent == out)})")
+    if args.verbose:
+        print(f"  total: {time.perf_counter() - t0:.2f} s", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="derive", description="From the parameters of a vibration isolator to a checked engineering analysis.",
@@ -49,6 +73,16 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("params", nargs="?", help=params_help)
     a.add_argument("--json", action="store_true", help="print the results document (schema derive.results/1)")
     a.set_defaults(func=_analyze)
+
+    r = sub.add_parser("report", help="write the report (Markdown, LaTeX, PDF), results.json and figures",
+                       epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    r.add_argument("params", nargs="?", help=params_help)
+    r.add_argument("--out", help="output folder (default: reports/<name>)")
+    r.add_argument("--format", default="md,tex,pdf", help="comma-separated: md, tex, pdf (default: md,tex,pdf)")
+    r.add_argument("--title", help="report title (default: the parameter file's title)")
+    r.add_argument("--force", action="store_true", help="replace an output folder that holds other files")
+    r.add_argument("-v", "--verbose", action="store_true", help="print how long each stage took")
+    r.set_defaults(func=_report)
     return p
 
 
@@ -68,6 +102,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("derive: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug in derive: say so in one line, the traceback with --debug
+        if args.debug:
+            raise
+        print(f"derive: internal error: {type(exc).__name__}: {exc} (rerun with --debug for a traceback)",
+              file=sys.stderr)
+        return 70
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -245,7 +245,7 @@ def general_solution(model: Model, net: Network, steady: SteadyState, variant: V
 
 
 def default_time_grid(model: Model, roots: Sequence[complex], steady: SteadyState | None = None) -> np.ndarray:
-    """A grid long enough for the slowest decay and fine enough for the fastest forcing (>= 40 points/period)."""
+    """A grid long enough for the slowest decay and fine enough for the fastest forcing (20 points per period, at most 6001 unless asked)."""
     st = model.settings
     freqs = [float(t.omega) for t in steady.terms] if steady is not None else []
     decay = [-1.0 / r.real for r in roots if r.real < 0]
@@ -263,7 +263,7 @@ def default_time_grid(model: Model, roots: Sequence[complex], steady: SteadyStat
     fastest = max(freqs + [0.0])
     samples = st.samples
     if fastest > 0:
-        samples = max(samples, int(math.ceil(t_end * fastest / (2 * math.pi) * 40)) + 1)
-    samples = min(samples, 200_001)
+        samples = max(samples, int(math.ceil(t_end * fastest / (2 * math.pi) * 20)) + 1)
+    samples = min(samples, max(st.samples, 6001))
     return np.linspace(0.0, t_end, samples)
 

@@ -1,0 +1,152 @@
+"""Output-only formatting: LaTeX of expressions, numbers, user text, per target format (``tex`` or ``md``).
+
+User text is never trusted: it is escaped for the target, and user names inside maths are printed through
+placeholders that each format fills with its own escaping, so one ``sympy.latex`` call serves both formats.
+
+>>> latex_name("m1"), latex_name("eta"), latex_name("omega_2"), latex_name("b12")
+('m_{1}', '\\\\eta', '\\\\omega_{2}', 'b_{12}')
+>>> tex_escape("50% of $x_1 & {y}")
+'50\\\\% of \\\\$x\\\\_1 \\\\& \\\\{y\\\\}'
+"""
+from __future__ import annotations
+
+import math
+import re
+from typing import Iterable, Mapping
+
+import sympy as sp
+
+__all__ = ["latex_name", "tex_escape", "md_escape", "Latexer", "num_tex", "num_md", "sig"]
+
+_GREEK = {
+    "alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota", "kappa", "lambda", "mu", "nu",
+    "xi", "pi", "rho", "sigma", "tau", "upsilon", "phi", "chi", "psi", "omega", "Gamma", "Delta", "Theta",
+    "Lambda", "Xi", "Pi", "Sigma", "Phi", "Psi", "Omega",
+}
+_SAFE = re.compile(r"^([A-Za-z]+)_?(\d*)$")
+
+_TEX = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{",
+        "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}", "<": r"\textless{}", ">": r"\textgreater{}",
+        "|": r"\textbar{}"}
+_MD_SPECIAL = set("\\`*_{}[]#|$~^")
+
+
+def tex_escape(text: str) -> str:
+    """Escape text for LaTeX text mode: every special character prints literally."""
+    return "".join(_TEX.get(ch, ch) for ch in str(text))
+
+
+def md_escape(text: str) -> str:
+    """Escape text for Markdown (GitHub): punctuation that could start markup gets a backslash; HTML is neutralised."""
+    out = []
+    for ch in str(text):
+        if ch == "<":
+            out.append("&lt;")
+        elif ch == ">":
+            out.append("&gt;")
+        elif ch == "&":
+            out.append("&amp;")
+        elif ch in _MD_SPECIAL:
+            out.append("\\" + ch)
+        else:
+            out.append(ch)
+    return "".join(out)
+
+
+def _math_text_md(text: str) -> str:
+    """A user name inside MathJax maths: \\text{} with MathJax-safe escapes."""
+    repl = {"\\": r"\backslash ", "{": r"\{", "}": r"\}", "$": r"\$", "%": r"\%", "&": r"\&", "#": r"\#",
+            "_": r"\_", "~": r"\sim ", "^": r"\hat{}"}
+    return r"\mathrm{" + "".join(repl.get(ch, ch) for ch in text) + "}"
+
+
+def latex_name(name: str) -> str | None:
+    """LaTeX for a well-behaved name (letters, optional digits), or None when it needs escaping."""
+    m = _SAFE.match(name)
+    if not m:
+        return None
+    letters, digits = m.groups()
+    head = "\\" + letters if letters in _GREEK else letters if len(letters) == 1 else r"\mathrm{" + letters + "}"
+    return head + (f"_{{{digits}}}" if digits else "")
+
+
+class Latexer:
+    """``sympy.latex`` with the model's names, finished per format.
+
+    Unsafe user names become placeholders ``\\mathrm{DERIVEPH<k>X}`` in the shared LaTeX and are replaced
+    by :meth:`finish` with the escaping of the target format.
+    """
+
+    def __init__(self, names: Iterable[str]):
+        self.symbol_names: dict[sp.Symbol, str] = {}
+        self.raw: dict[str, str] = {}
+        self.place: dict[str, str] = {}
+        for k, n in enumerate(dict.fromkeys(names)):
+            safe = latex_name(n)
+            token = safe if safe is not None else rf"\mathrm{{DERIVEPH{k}X}}"
+            if safe is None:
+                self.place[token] = n
+            self.raw[n] = token
+            for assume in ({"positive": True}, {"real": True}, {}):
+                self.symbol_names[sp.Symbol(n, **assume)] = token
+
+    def __call__(self, expr, **kw) -> str:
+        return sp.latex(expr, symbol_names=self.symbol_names, **kw)
+
+    def name(self, n: str) -> str:
+        """Maths for a user name (placeholder where needed)."""
+        return self.raw.get(n) or latex_name(n) or self._add(n)
+
+    def _add(self, n: str) -> str:
+        token = rf"\mathrm{{DERIVEPH{len(self.raw)}X}}"
+        self.raw[n] = token
+        self.place[token] = n
+        return token
+
+    def finish(self, latex: str, fmt: str) -> str:
+        for token, n in self.place.items():
+            latex = latex.replace(token, r"\text{" + tex_escape(n) + "}" if fmt == "tex" else _math_text_md(n))
+        return latex
+
+    def finish_all(self, obj, fmt: str):
+        """Apply :meth:`finish` to every string inside nested dicts/lists (the report context)."""
+        if isinstance(obj, str):
+            return self.finish(obj, fmt) if "DERIVEPH" in obj else obj
+        if isinstance(obj, Mapping):
+            return {k: self.finish_all(v, fmt) for k, v in obj.items()}
+        if isinstance(obj, (list, tuple)):
+            return [self.finish_all(v, fmt) for v in obj]
+        return obj
+
+
+def sig(x: float, digits: int = 6) -> tuple[str, int]:
+    """(mantissa, exponent) with ``digits`` significant digits; exponent 0 for 1e-4 <= |x| < 1e9."""
+    if x == 0 or not math.isfinite(x):
+        return (f"{x:g}", 0)
+    e = math.floor(math.log10(abs(x)))
+    if -4 <= e < 9:
+        decimals = max(0, digits - 1 - e)
+        s = f"{x:.{decimals}f}"
+        if "." in s:
+            s = s.rstrip("0").rstrip(".")
+        return s, 0
+    m = f"{x / 10**e:.{digits - 1}f}"
+    if float(m) >= 10:  # rounding carried into a new digit
+        e += 1
+        m = f"{x / 10**e:.{digits - 1}f}"
+    if "." in m:
+        m = m.rstrip("0").rstrip(".")
+    return m, e
+
+
+def num_tex(x, digits: int = 6) -> str:
+    """A number in LaTeX maths: ``8.21429 \\cdot 10^{6}``."""
+    if x is None:
+        return r"\text{--}"
+    m, e = sig(float(x), digits)
+    return m if e == 0 else rf"{m} \cdot 10^{{{e}}}"
+
+
+def num_md(x, digits: int = 6) -> str:
+    """The same maths (GitHub renders both with MathJax)."""
+    return num_tex(x, digits)

@@ -1,0 +1,326 @@
+"""``derive report``: one shared context rendered by strict Jinja templates into Markdown and LaTeX (and PDF).
+
+The context is plain data: numbers as floats, maths as LaTeX strings (from ``sympy.latex``), user text raw;
+each template escapes text with its own ``text`` filter. Reports are built in a temporary folder and moved
+into place only when complete, so a failure leaves the previous report untouched.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import jinja2
+import sympy as sp
+
+from . import __version__
+from .analysis import Analysis, to_json
+from .derivation import LAMBDA, paper_determinant_forms
+from .errors import OutputError, RenderError
+from .formatting import Latexer, md_escape, num_tex, tex_escape
+from .impedance import reduction_symbolic
+from .solution import steady_state
+from .verdicts import conclusions, peaks
+
+__all__ = ["context", "render", "write_report", "templates_dir", "FORMATS", "MARKER"]
+
+FORMATS = ("md", "tex", "pdf")
+MARKER = ".derive-report"
+SIG = 7
+
+
+def templates_dir() -> Path:
+    """The templates: installed as ``derive.templates``, or ``templates/`` beside the package in a checkout."""
+    here = Path(__file__).resolve().parent
+    for cand in (here / "templates", here.parent / "templates"):
+        if (cand / "report.md.j2").is_file():
+            return cand
+    try:
+        from importlib import resources
+
+        p = Path(str(resources.files("derive.templates")))
+        if (p / "report.md.j2").is_file():
+            return p
+    except (ModuleNotFoundError, TypeError):
+        pass
+    raise RenderError("cannot find the report templates (report.md.j2); reinstall derive")
+
+
+# --------------------------------------------------------------------------- maths helpers
+
+def _n(expr: sp.Expr, digits: int = SIG) -> sp.Expr:
+    return sp.N(expr, digits)
+
+
+def _lines(lhs: str, terms: list[str], per_line: int = 3) -> list[str]:
+    """Rows of an aligned equation: ``lhs &= t1 + t2 + t3``, then ``&\\quad + t4 ...``."""
+    rows, cur = [], []
+    for k, t in enumerate(terms):
+        if k and not t.startswith(("-", "+")):
+            t = "+ " + t
+        cur.append(t)
+        if len(cur) == per_line:
+            rows.append(" ".join(cur))
+            cur = []
+    if cur:
+        rows.append(" ".join(cur))
+    if not rows:
+        rows = ["0"]
+    return [f"{lhs} &= {rows[0]}"] + [f"&\\quad {r}" for r in rows[1:]]
+
+
+def _terms(L: Latexer, expr: sp.Expr, **kw) -> list[str]:
+    expr = sp.sympify(expr)
+    parts = expr.as_ordered_terms() if isinstance(expr, sp.Add) else [expr]
+    return [L(p, **kw) for p in parts]
+
+
+def _deriv(c: str, k: int) -> str:
+    x, sub = c[0], f"_{{{c[1:]}}}"
+    return {0: x + sub, 1: rf"\dot{{{x}}}{sub}", 2: rf"\ddot{{{x}}}{sub}", 3: rf"\dddot{{{x}}}{sub}",
+            4: rf"\ddddot{{{x}}}{sub}"}.get(k, rf"{x}{sub}^{{({k})}}")
+
+
+def _trig_terms(L: Latexer, terms, value: Callable[[Any], sp.Expr], freq: Callable[[Any], str]) -> list[str]:
+    out = []
+    for t in terms:
+        for coef, fn in ((t.sin, r"\sin"), (t.cos, r"\cos")):
+            c = value(coef)
+            if c == 0:
+                continue
+            s = L(c, min=-3, max=5)
+            if isinstance(c, sp.Add):
+                s = rf"\left({s}\right)"
+            out.append(rf"{s} {fn}({freq(t)} t)")
+    return out
+
+
+# --------------------------------------------------------------------------- the context
+
+def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], Latexer]:
+    """Everything the templates show, as plain data (maths still holding name placeholders)."""
+    m = a.model
+    d, num = a.derivation, a.numeric
+    syms = list(m.values()) + [ld.symbol for v in m.variants for ld in v.loads]
+    L = Latexer(syms)
+    n = m.n
+    coords = m.coordinates
+    unit = {"spring": "N/m", "damper": "N s/m"}
+    ctx: dict[str, Any] = {"title": title or m.title, "source": Path(m.source).name, "version": __version__,
+                           "n": n, "degree": 2 * n, "coordinates": [_deriv(c, 0) for c in coords]}
+    ctx["masses"] = [{"name": nm, "tex": L.name(nm), "value": float(v), "coordinate": _deriv(coords[i], 0)}
+                     for i, (nm, v) in enumerate(m.masses)]
+    ctx["elements"] = [{"name": e.name, "tex": L.name(e.name), "kind": e.kind, "a": e.nodes[0], "b": e.nodes[1],
+                        "value": float(e.value), "unit": unit[e.kind]} for e in m.elements]
+    # equations of motion, general (paper (1)-(2)) and with numbers
+    eom, eom_num = [], []
+    for i in range(n):
+        terms = [rf"b_{{{i + 1}0}} \dot{{x}}_{{0}}", rf"c_{{{i + 1}0}} x_{{0}}"]
+        nterms = []
+        for p, dk in (("b", 1), ("c", 0)):
+            for j in range(n):
+                sgn = "-" if i == j else "+"
+                terms.append(rf"{sgn} {p}_{{{i + 1}{j + 1}}} {_deriv(coords[j], dk)}")
+                val = num.coefficients[f"{p}{i + 1}{j + 1}"] * (-1 if i == j else 1)
+                if val != 0:
+                    nterms.append(rf"{'-' if val < 0 else '+'} {num_tex(abs(val), SIG)} {_deriv(coords[j], dk)}")
+            base = num.coefficients[f"{p}{i + 1}0"]
+            if base != 0:
+                x0 = r"\dot{x}_{0}" if p == "b" else "x_{0}"
+                nterms.append(rf"+ {num_tex(base, SIG)} {x0}")
+        terms[1] = "+ " + terms[1]
+        terms.append(f"+ f_{{{i + 1}}}")
+        nterms.append(f"+ f_{{{i + 1}}}")
+        if nterms[0].startswith("+ "):
+            nterms[0] = nterms[0][2:]
+        eom.append(_lines(_deriv(coords[i], 2), terms, per_line=4))
+        eom_num.append(_lines(_deriv(coords[i], 2), nterms, per_line=4))
+    ctx["eom"], ctx["eom_numbers"] = eom, eom_num
+    ctx["matrices"] = {k: L(getattr(d.network, k)) for k in ("M", "B", "C", "b0", "c0")}
+    ctx["coefficients"] = [{"tex": f"{k[0]}_{{{k[1:]}}}", "name": k, "formula": L(v), "value": float(num.coefficients[k])}
+                           for k, v in d.coefficients.items()]
+    # determinants and the characteristic equation
+    ctx["delta"] = [{"k": k, "lines": _lines(rf"\Delta_{{{k}}}", _terms(L, expr), per_line=4),
+                     "value": float(num.char.delta[k])} for k, expr in enumerate(d.char.delta)]
+    if n == 2:
+        forms = paper_determinant_forms()
+        ctx["paper_forms"] = [{"k": k, "tex": " + ".join(sp.latex(M, mat_delim="", mat_str="vmatrix") for M in mats)}
+                              for k, mats in sorted(forms.items(), reverse=True)]
+    else:
+        ctx["paper_forms"] = []
+    Qnum = sum((_n(c) * LAMBDA**k for k, c in enumerate(num.char.delta)), sp.S.Zero)
+    ctx["char_eq"] = _lines("Q(\\lambda)", _terms(L, sp.Poly(Qnum, LAMBDA).as_expr(), min=-3, max=5), per_line=3)
+    ctx["char_general"] = " + ".join(
+        [rf"\lambda^{{{2 * n}}}"] + [rf"\Delta_{{{k}}} \lambda^{{{k}}}" if k > 1 else
+                                     (r"\Delta_{1} \lambda" if k == 1 else r"\Delta_{0}")
+                                     for k in range(2 * n - 1, -1, -1)])
+    # decoupled equations: general, and per variant with numbers (frequencies kept as symbols, paper (7), (9))
+    D = sp.Symbol("D")
+    dec = []
+    for i in range(n):
+        rhs = []
+        for j in range(n):
+            op = d.char.adj_entry(i, j, D)
+            if op != 0:
+                rhs.append(rf"\left({L(sp.collect(sp.expand(op), D))}\right) g_{{{j + 1}}}")
+        dec.append(_lines(rf"Q(D)\, {_deriv(coords[i], 0)}", rhs, per_line=1))
+    ctx["decoupled"] = dec
+    ctx["g_definition"] = [rf"g_{{{i + 1}}} = f_{{{i + 1}}} + b_{{{i + 1}0}} \dot{{x}}_{{0}} + c_{{{i + 1}0}} x_{{0}}"
+                           for i in range(n)]
+    Qlhs = lambda c: " + ".join(  # noqa: E731
+        [_deriv(c, 2 * n)] + [rf"{num_tex(num.char.delta[k], SIG)} {_deriv(c, k)}" for k in range(2 * n - 1, -1, -1)])
+    variants = []
+    for vi, v in enumerate(m.variants, 1):
+        entry: dict[str, Any] = {"name": v.name, "index": vi, "loads": [ld.describe() for ld in v.loads],
+                                 "load_tex": [], "resonance": a.resonance.get(v.name), "decoupled": [],
+                                 "solution": [], "figures": {}}
+        for ld in v.loads:
+            w = L.name(ld.symbol)
+            fn = r"\sin" if ld.shape == "sin" else r"\cos"
+            ph = f" + {num_tex(ld.phase, SIG)}" if ld.phase else ""
+            where = {"force": rf"F_{{{m.mass_names.index(ld.on) + 1}}}" if ld.on else "",
+                     "specific_force": rf"f_{{{m.mass_names.index(ld.on) + 1}}}" if ld.on else "",
+                     "base_acceleration": r"\ddot{x}_{0}"}[ld.kind]
+            entry["load_tex"].append(rf"{where} = {num_tex(ld.amplitude, SIG)} {fn}({w} t{ph}), \quad {w} = "
+                                     rf"{num_tex(ld.omega, SIG)}\ \mathrm{{rad/s}}")
+        ss = a.steady.get(v.name)
+        if ss is not None:
+            sym = steady_state(m, num.network, num.char, v, symbolic_frequency=True)
+            for c in coords:
+                rterms = _trig_terms(L, [t for t in sym.rhs if t.coordinate == c], lambda e: _n(sp.expand(e)),
+                                     lambda t: L.name(t.symbol))
+                entry["decoupled"].append(_lines(Qlhs(c), rterms, per_line=2))
+                xterms = _trig_terms(L, ss.for_coordinate(c), lambda e: _n(e, 10),
+                                     lambda t: num_tex(t.omega, SIG))
+                entry["solution"].append(_lines(rf"{_deriv(c, 0)}(t)", xterms, per_line=2))
+            entry["figures"] = {"time": f"time_v{vi}", "phase": f"phase_v{vi}"}
+        variants.append(entry)
+    ctx["variants"] = variants
+    # roots and stability
+    ctx["roots"] = [{"re": md.root.real, "im": md.root.imag, "kind": md.kind, "mult": md.multiplicity,
+                     "wn": md.natural_frequency, "zeta": md.damping_ratio, "tau": md.time_constant}
+                    for md in a.spectrum.modes]
+    ctx["classification"] = a.spectrum.classification
+    ctx["criteria"] = [{**c.as_dict(), "values": [None if x is None else float(x) for x in c.values]}
+                       for c in a.stability.criteria]
+    ctx["indices"] = {k: [None if x is None else float(x) for x in getattr(a.stability, k)]
+                      for k in ("s", "W", "Omega", "alpha")}
+    # frequency responses
+    ctx["peaks"] = peaks(a)
+    # reduction
+    r = a.reduction
+    red = {"output": r.output, "output_tex": L.name(r.output), "omega": float(r.omega), "c": float(r.c),
+           "b": float(r.b), "m": float(r.m), "modulus": r.modulus, "loss": r.loss_angle_deg, "bound": r.bound,
+           "holds": r.holds, "ratio": r.damping_ratio}
+    if n <= 2:
+        cs, bs = reduction_symbolic(m)
+        red["c_tex"], red["b_tex"] = L(cs), L(bs)
+    else:
+        red["c_tex"] = red["b_tex"] = None
+    ctx["reduction"] = red
+    ctx["conclusions"] = conclusions(a)
+    return ctx, L
+
+
+# --------------------------------------------------------------------------- rendering
+
+def _env(fmt: str) -> jinja2.Environment:
+    common = dict(loader=jinja2.FileSystemLoader(str(templates_dir())), undefined=jinja2.StrictUndefined,
+                  keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, autoescape=False)
+    if fmt == "tex":
+        env = jinja2.Environment(block_start_string=r"\BLOCK{", block_end_string="}", variable_start_string=r"\VAR{",
+                                 variable_end_string="}", comment_start_string=r"\#{", comment_end_string="}",
+                                 line_comment_prefix="%#", **common)
+        env.filters["text"] = tex_escape
+    else:
+        env = jinja2.Environment(**common)
+        env.filters["text"] = md_escape
+    env.filters["num"] = lambda x, digits=6: num_tex(x, digits)
+    env.filters["verdict"] = lambda ok: "holds" if ok else "fails"
+    return env
+
+
+def render(a: Analysis, fmt: str, *, title: str | None = None, ctx: tuple | None = None) -> str:
+    """The report text in ``md`` or ``tex``."""
+    c, L = ctx if ctx is not None else context(a, title=title)
+    data = L.finish_all(c, fmt)
+    name = {"md": "report.md.j2", "tex": "report.tex.j2"}[fmt]
+    try:
+        return _env(fmt).get_template(name).render(**data)
+    except jinja2.TemplateError as exc:
+        where = f" (line {exc.lineno})" if getattr(exc, "lineno", None) else ""
+        raise RenderError(f"template {name}{where}: {exc}") from None
+
+
+def _latexmk(folder: Path) -> None:
+    exe = shutil.which("latexmk")
+    if exe is None:
+        raise RenderError("PDF asked for but latexmk is not installed (install TeX Live: latexmk, "
+                          "texlive-latex-recommended, texlive-latex-extra)")
+    env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1"}
+    cmd = [exe, "-pdf", "-interaction=nonstopmode", "-halt-on-error", "-no-shell-escape", "report.tex"]
+    for _ in range(1):
+        res = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, env=env, timeout=600)
+        if res.returncode != 0:
+            log = (folder / "report.log")
+            lines = log.read_text(errors="replace").splitlines() if log.exists() else res.stdout.splitlines()
+            err = next((ln for ln in lines if ln.startswith("!")), lines[-1] if lines else "no log")
+            raise RenderError(f"LaTeX failed on report.tex: {err.strip()}")
+    for ext in ("aux", "log", "fls", "fdb_latexmk", "out"):
+        (folder / f"report.{ext}").unlink(missing_ok=True)
+
+
+def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex", "pdf"), *, title: str | None = None,
+                 force: bool = False, log: Callable[[str], None] | None = None) -> list[Path]:
+    """Write report files, ``results.json`` and ``figures/`` into ``out`` atomically; returns the files written."""
+    from . import figures
+
+    say = log or (lambda _msg: None)
+    for f in formats:
+        if f not in FORMATS:
+            raise OutputError(f"--format: unknown format {f!r} (allowed: {', '.join(FORMATS)})")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists() and not force:
+        raise OutputError(f"{out}: folder holds other files (not a derive report); use --force to replace it")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".derive-", dir=out.parent))
+    try:
+        t0 = time.perf_counter()
+        ctx = context(a, title=title)
+        say(f"context: {time.perf_counter() - t0:.2f} s")
+        figfmts = tuple(dict.fromkeys((["svg"] if "md" in formats else []) + (["pdf"] if {"tex", "pdf"} & set(formats) else [])))
+        t0 = time.perf_counter()
+        figures.render_all(a, tmp / "figures", figfmts)
+        say(f"figures ({', '.join(figfmts)}): {time.perf_counter() - t0:.2f} s")
+        t0 = time.perf_counter()
+        if "md" in formats:
+            (tmp / "report.md").write_text(render(a, "md", ctx=ctx), encoding="utf-8")
+        if "tex" in formats or "pdf" in formats:
+            (tmp / "report.tex").write_text(render(a, "tex", ctx=ctx), encoding="utf-8")
+        (tmp / "results.json").write_text(to_json(a), encoding="utf-8")
+        say(f"templates: {time.perf_counter() - t0:.2f} s")
+        if "pdf" in formats:
+            t0 = time.perf_counter()
+            _latexmk(tmp)
+            say(f"pdf: {time.perf_counter() - t0:.2f} s")
+            if "tex" not in formats:
+                (tmp / "report.tex").unlink()
+        (tmp / MARKER).write_text(json.dumps({"generator": f"derive {__version__}"}) + "\n", encoding="utf-8")
+        old = None
+        if out.exists():
+            old = out.parent / f".derive-old-{os.getpid()}-{out.name}"
+            out.rename(old)
+        tmp.rename(out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return sorted(p for p in out.rglob("*") if p.is_file() and p.name != MARKER)

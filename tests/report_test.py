@@ -1,0 +1,160 @@
+"""The report: templates, golden snippets, escaping, PDF, and the committed paper report being current."""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import derive
+from derive.report import render, templates_dir, write_report
+
+ROOT = Path(__file__).resolve().parents[1]
+GOLDEN = Path(__file__).parent / "golden"
+DATA = Path(__file__).parent / "data"
+HAVE_TEX = shutil.which("latexmk") is not None and shutil.which("pdftotext") is not None
+needs_tex = pytest.mark.skipif(not HAVE_TEX and not os.environ.get("CI"), reason="TeX Live not installed")
+
+
+def test_every_template_resolves():
+    d = templates_dir()
+    for name in ("report.md.j2", "report.tex.j2"):
+        assert (d / name).is_file()
+
+
+def test_installed_templates_resolve_through_the_package():
+    from importlib import resources
+
+    try:
+        files = resources.files("derive.templates")
+    except ModuleNotFoundError:  # running from a checkout without an install
+        pytest.skip("derive.templates not importable here")
+    assert files.joinpath("report.md.j2").is_file() and files.joinpath("report.tex.j2").is_file()
+
+
+def _section(text: str, start: str, end: str) -> str:
+    i = text.index(start)
+    return text[i: text.index(end, i + len(start))]
+
+
+def _golden(name: str, got: str):
+    path = GOLDEN / name
+    if os.environ.get("DERIVE_UPDATE_GOLDEN"):
+        path.write_text(got, encoding="utf-8")
+    assert got == path.read_text(encoding="utf-8"), f"{name} changed; rerun with DERIVE_UPDATE_GOLDEN=1 if intended"
+
+
+@pytest.fixture(scope="module")
+def rendered(paper_analysis):
+    return {fmt: render(paper_analysis, fmt) for fmt in ("md", "tex")}
+
+
+def test_golden_equations_of_motion(rendered):
+    _golden("paper_eom.md", _section(rendered["md"], "## 2. Equations of motion", "## 3."))
+    _golden("paper_eom.tex", _section(rendered["tex"], r"\section{Equations of motion}", r"\section{"))
+
+
+def test_golden_stability_table(rendered):
+    _golden("paper_stability.md", _section(rendered["md"], "| test | proves |", "## 5."))
+    _golden("paper_stability.tex", _section(rendered["tex"], r"test & proves", r"\section{Solutions}"))
+
+
+def test_markdown_math_is_github_friendly(rendered):
+    md = rendered["md"]
+    assert md.count("```math") == md.count("```") // 2  # every fenced block is maths, all closed
+    assert "\\begin{aligned}" in md and "DERIVEPH" not in md
+
+
+@pytest.fixture(scope="module")
+def special_report(tmp_path_factory):
+    model = derive.load(DATA / "special_chars.toml")
+    out = tmp_path_factory.mktemp("special") / "r"
+    fmts = ("md", "tex", "pdf") if HAVE_TEX else ("md", "tex")
+    write_report(derive.analyze(model), out, fmts)
+    return model, out
+
+
+def test_special_characters_are_escaped_in_markdown(special_report):
+    model, out = special_report
+    md = (out / "report.md").read_text()
+    assert "<b>" not in md and "&lt;b&gt;" in md
+    assert md.splitlines()[0].startswith("# Mount \\_ % \\$ &amp; \\# \\{ \\} \\\\ \\~ \\^")
+
+
+@needs_tex
+def test_special_characters_compile_and_print_literally(special_report):
+    model, out = special_report
+    tex = (out / "report.tex").read_text()
+    assert r"\input{/etc/passwd}" not in tex and r"\textbackslash{}input\{/etc/passwd\}" in tex
+    text = subprocess.run(["pdftotext", "-layout", str(out / "report.pdf"), "-"], capture_output=True, text=True,
+                          check=True).stdout
+    flat = re.sub(r"\s+", " ", text)
+    assert r"Mount _ % $ & # { } \ ~ ^ \input{/etc/passwd} <b>bold</b>" in flat
+    for name in ("m_1%", "M$&#", "case_#1 & {2}"):
+        assert name in flat, name
+    assert "root:" not in text  # /etc/passwd was not read
+
+
+def test_three_mass_report(three_analysis, tmp_path):
+    files = write_report(three_analysis, tmp_path / "three", ("md", "tex"))
+    names = {p.name for p in files}
+    assert {"report.md", "report.tex", "results.json", "afc.svg", "afc.pdf", "time_v2.svg"} <= names
+    md = (tmp_path / "three" / "report.md").read_text()
+    assert "x_{3}" in md and "Variant road" in md
+
+
+def test_report_refuses_a_foreign_folder_and_is_atomic(paper_analysis, tmp_path):
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "thesis.docx").write_text("precious")
+    with pytest.raises(derive.OutputError, match="--force"):
+        write_report(paper_analysis, foreign, ("md",))
+    assert (foreign / "thesis.docx").read_text() == "precious"
+    out = tmp_path / "r"
+    write_report(paper_analysis, out, ("md",))
+    before = (out / "report.md").read_bytes()
+    import derive.report as rep
+
+    def boom(*a, **k):
+        raise derive.RenderError("simulated failure")
+
+    orig = rep.render
+    rep.render = boom
+    try:
+        with pytest.raises(derive.RenderError):
+            write_report(paper_analysis, out, ("md",))
+    finally:
+        rep.render = orig
+    assert (out / "report.md").read_bytes() == before
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".derive-")]
+
+
+@needs_tex
+def test_committed_paper_report_is_current(tmp_path):
+    """Regenerates reports/paper and compares every committed file (PDF by its text)."""
+    out = tmp_path / "paper"
+    res = subprocess.run([sys.executable, "-m", "derive.cli", "report", "--out", str(out)], capture_output=True,
+                         text=True, cwd=ROOT)
+    assert res.returncode == 0, res.stderr
+    committed = ROOT / "reports" / "paper"
+    for p in sorted(out.rglob("*")):
+        if p.is_dir() or p.suffix == ".ipynb":
+            continue
+        rel = p.relative_to(out)
+        ref = committed / rel
+        assert ref.exists(), f"reports/paper/{rel} is missing: regenerate with 'derive report'"
+        if p.suffix == ".pdf" and rel.parent == Path("."):
+            got = subprocess.run(["pdftotext", str(p), "-"], capture_output=True, text=True).stdout
+            want = subprocess.run(["pdftotext", str(ref), "-"], capture_output=True, text=True).stdout
+            assert got == want, f"reports/paper/{rel} text differs from a fresh report"
+        else:
+            assert p.read_bytes() == ref.read_bytes(), f"reports/paper/{rel} differs from a fresh 'derive report'"
+    text = subprocess.run(["pdftotext", str(out / "report.pdf"), "-"], capture_output=True, text=True).stdout
+    flat = re.sub(r"\s+", " ", text)
+    for key in ("17882500", "312571.4286", "764.885", "50896.8", "82.1062", "9.3158", "5463.49",
+                "\u2212312514.2083", "\u22120.07572934559", "24267.38", "4000.028"):
+        assert key in flat, key
