@@ -59,6 +59,19 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_paper(args: argparse.Namespace) -> int:
+    import json
+
+    from .paper import report_data, table
+
+    data = report_data()
+    if args.json:
+        sys.stdout.write(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    else:
+        sys.stdout.write(table(data, "md" if args.markdown else "text"))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="derive", description="From the parameters of a vibration isolator to a checked engineering analysis.",
@@ -83,6 +96,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="replace an output folder that holds other files")
     r.add_argument("-v", "--verbose", action="store_true", help="print how long each stage took")
     r.set_defaults(func=_report)
+
+    c = sub.add_parser("check-paper", help="reproduce every number the paper prints, or find its error",
+                       epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    c.add_argument("--json", action="store_true", help="print the findings as JSON (schema derive.check-paper/1)")
+    c.add_argument("--markdown", action="store_true", help="print the table as Markdown")
+    c.set_defaults(func=_check_paper)
     return p
 
 

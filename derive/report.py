@@ -224,7 +224,22 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
         red["c_tex"] = red["b_tex"] = None
     ctx["reduction"] = red
     ctx["conclusions"] = conclusions(a)
+    ctx["errata"] = _errata(a)
     return ctx, L
+
+
+def _errata(a: Analysis) -> dict | None:
+    """check-paper's findings, for the paper preset only (the printed numbers belong to its parameters)."""
+    from .model import preset_path
+    from .paper import report_data
+
+    if Path(a.model.source).resolve() != preset_path("paper").resolve():
+        return None
+    data = report_data(a)
+    for it in data["items"]:
+        it["derived_str"] = f"{it['derived']:.10g}"
+        it["digits_str"] = f"{it['digits']:.1f}"
+    return data
 
 
 # --------------------------------------------------------------------------- rendering

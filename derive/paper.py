@@ -1,0 +1,485 @@
+"""``derive check-paper``: every number the paper prints, reproduced, or its error found by a search.
+
+The printed values are data (``data/paper_values.toml``); every comparison value is derived from the paper
+preset by the core. For each mismatch a search runs over simple hypotheses, simplest first:
+
+1. the paper computed from its own rounded intermediate coefficients (b_ij, c_ij as printed);
+2. one load with sin and cos swapped, or its sign flipped;
+3. one decimal digit inserted, deleted or changed, or two adjacent digits swapped, in one stated input;
+
+and, for the printed closed forms of the reduction, one element attached to another pair of nodes,
+compared symbolically. The first hypothesis class that reproduces the printed value to its printed
+precision wins; among its members the one that also reproduces most other numbers of the same equation.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, replace
+from decimal import Decimal
+from functools import lru_cache
+from importlib import resources
+from typing import Any, Callable, Iterator
+
+import sympy as sp
+
+from . import derivation as dv
+from .impedance import paper_printed_reduction, reduction, reduction_symbolic
+from .model import Load, Model, preset
+from .solution import steady_state
+
+__all__ = ["Item", "Check", "load_items", "check_paper", "evaluate", "typos"]
+
+
+@dataclass(frozen=True)
+class Item:
+    """One printed number: where it stands, what it is, and the string as printed."""
+
+    where: str
+    quantity: str
+    printed: str
+    factor: int = 1
+
+    @property
+    def value(self) -> float:
+        return self.factor * float(self.printed)
+
+    @property
+    def digits(self) -> int:
+        """Significant digits as printed (trailing zeros after the point count)."""
+        mant = self.printed.lower().split("e")[0].lstrip("-+").replace(".", "").lstrip("0")
+        return max(1, len(mant))
+
+    @property
+    def ulp(self) -> float:
+        """One unit in the last printed place."""
+        mant, _, exp = self.printed.lower().partition("e")
+        dec = len(mant.split(".")[1]) if "." in mant else 0
+        return 10.0 ** (-dec + (int(exp) if exp else 0))
+
+
+@dataclass(frozen=True)
+class Check:
+    """The verdict on one printed number."""
+
+    item: Item
+    derived: float
+    rel_error: float
+    digits: float
+    verdict: str
+    explanation: str | None
+    explains_also: tuple[str, ...] = ()
+
+    def as_dict(self) -> dict:
+        return {"where": self.item.where, "quantity": self.item.quantity, "printed": self.item.printed,
+                "printed_value": self.item.value, "derived": self.derived, "rel_error": self.rel_error,
+                "digits": self.digits, "verdict": self.verdict, "explanation": self.explanation,
+                "explains_also": list(self.explains_also)}
+
+
+@lru_cache(maxsize=1)
+def _data() -> dict:
+    return tomllib.loads(resources.files("derive").joinpath("data/paper_values.toml").read_text(encoding="utf-8"))
+
+
+def load_items() -> list[Item]:
+    return [Item(d["where"], d["quantity"], d["printed"], int(d.get("factor", 1))) for d in _data()["item"]]
+
+
+# --------------------------------------------------------------------------- evaluation
+
+class _Eval:
+    """Lazily derived quantities of one model (or of printed per-mass coefficients)."""
+
+    def __init__(self, model: Model, net: dv.Network | None = None):
+        self.model = model
+        self.net = net if net is not None else dv.assemble(model, model.values())
+        self._char = None
+        self._ss: dict = {}
+
+    @property
+    def char(self):
+        if self._char is None:
+            self._char = dv.characteristic(self.net)
+        return self._char
+
+    def steady(self, variant: str, symbolic: bool):
+        key = (variant, symbolic)
+        if key not in self._ss:
+            v = next(v for v in self.model.variants if v.name == variant)
+            self._ss[key] = steady_state(self.model, self.net, self.char, v, symbolic_frequency=symbolic)
+        return self._ss[key]
+
+    def __call__(self, q: str) -> float:
+        kind, *a = q.split(":")
+        if kind == "coef":
+            return float(dv.coefficients(self.net)[a[0]])
+        if kind == "eq6":
+            i, j, order = int(a[0]) - 1, int(a[1]) - 1, int(a[2])
+            mat = self.net.B if order == 1 else self.net.C
+            return float(-mat[i, j] / self.net.M[i, i])
+        if kind == "force":
+            # b_i0 x0' + c_i0 x0 with x0'' = A sin(wt): -(A b_i0) cos(wt)/w and -(A c_i0) sin(wt)/w^2
+            v = next(v for v in self.model.variants if v.name == a[0])
+            amp = sum(ld.amplitude for ld in v.loads if ld.kind == "base_acceleration")
+            i = int(a[1]) - 1
+            return float(-amp * (self.net.b0 if a[2] == "dx0" else self.net.c0)[i] / self.net.M[i, i])
+        if kind == "delta":
+            return float(self.char.delta[int(a[0])])
+        if kind == "index":
+            from .stability import indices
+
+            s, W, Om, _ = indices(self.char.delta)
+            return float({"s": s, "W": W, "Omega": Om}[a[0]][int(a[1])])
+        if kind == "rhs":
+            variant, coord, sym, trig, power = a
+            ss = self.steady(variant, True)
+            t = next(t for t in ss.rhs if t.coordinate == coord and t.symbol == sym)
+            expr = sp.expand(t.sin if trig == "sin" else t.cos)
+            return float(sp.Poly(expr, sp.Symbol(sym, positive=True)).coeff_monomial(sp.Symbol(sym, positive=True) ** int(power)))
+        if kind == "x":
+            variant, coord, sym, trig = a
+            ss = self.steady(variant, False)
+            t = next(t for t in ss.terms if t.coordinate == coord and t.symbol == sym)
+            return float(t.sin if trig == "sin" else t.cos)
+        raise KeyError(q)
+
+
+def evaluate(model: Model, quantity: str) -> float:
+    """The derived value of a quantity locator (see ``data/paper_values.toml``)."""
+    return _Eval(model)(quantity)
+
+
+def _agrees(item: Item, value: float) -> bool:
+    """Within half a unit of the last printed digit, or truncated (the paper does both)."""
+    p = item.value
+    d = value - p
+    tol = item.ulp * (1 + 1e-9)
+    return abs(d) <= tol / 2 or (0 <= d * math.copysign(1, p) < tol)
+
+
+def _close(item: Item, value: float) -> bool:
+    """A hypothesis reproduces a printed value: to its printed precision, or to 6 digits where the paper's own
+    arithmetic is visibly noisier than its printed digits (its matching numbers agree to 9 of 10)."""
+    p = item.value
+    return _agrees(item, value) or (p != 0 and abs(value - p) <= 1e-6 * abs(p))
+
+
+def _misprint(item: Item, value: float) -> str | None:
+    """The printed string itself one typo away from a string that agrees with the derived value."""
+    for new, how in typos(item.printed.lower().split("e")[0]):
+        exp = item.printed.lower().partition("e")[2]
+        try:
+            alt = Item(item.where, item.quantity, new + (f"e{exp}" if exp else ""), item.factor)
+            if _agrees(alt, value):
+                return f"misprint: the printed {item.printed} is one typo from {alt.printed} ({how}), which agrees"
+        except ValueError:
+            continue
+    return None
+
+
+def _verdict(item: Item, value: float) -> tuple[float, float, str]:
+    p = item.value
+    rel = abs(value - p) / abs(p) if p != 0 else abs(value)
+    digits = 16.0 if rel < 1e-16 else max(0.0, -math.log10(rel))  # 16: exact to double precision
+    if _agrees(item, value):
+        return rel, digits, "match"
+    if digits >= 2.5:
+        return rel, digits, "rounding"
+    return rel, digits, "mismatch"
+
+
+# --------------------------------------------------------------------------- hypotheses
+
+def typos(text: str) -> Iterator[tuple[str, str]]:
+    """Every string one typo away from a decimal ``text``: (new text, description)."""
+    digits = "0123456789"
+    seen = {text}
+    for i in range(len(text) + 1):
+        for d in digits:
+            s = text[:i] + d + text[i:]
+            if s not in seen:
+                seen.add(s)
+                yield s, f"digit {d} inserted"
+    for i, ch in enumerate(text):
+        if ch.isdigit():
+            s = text[:i] + text[i + 1:]
+            if s and s not in seen and s not in ("-", ".", "-."):
+                seen.add(s)
+                yield s, f"digit {ch} deleted"
+            for d in digits:
+                s = text[:i] + d + text[i + 1:]
+                if d != ch and s not in seen:
+                    seen.add(s)
+                    yield s, f"digit {ch} changed to {d}"
+    for i in range(len(text) - 1):
+        a, b = text[i], text[i + 1]
+        if a.isdigit() and b.isdigit() and a != b:
+            s = text[:i] + b + a + text[i + 2:]
+            if s not in seen:
+                seen.add(s)
+                yield s, "adjacent digits swapped"
+
+
+def _dec(x: sp.Rational) -> str:
+    s = format(Decimal(int(x.p)) / Decimal(int(x.q)), "f")
+    return s.rstrip("0").rstrip(".") if "." in s else s
+
+
+def _inputs(model: Model) -> Iterator[tuple[str, sp.Rational, Callable[[sp.Rational], Model]]]:
+    """(description, value, rebuild) for every stated input of the model."""
+    for k, (n, v) in enumerate(model.masses):
+        def mk(x, k=k, n=n):
+            ms = list(model.masses)
+            ms[k] = (n, x)
+            return replace(model, masses=tuple(ms))
+        yield f"mass {n}", v, mk
+    for k, e in enumerate(model.elements):
+        def mk(x, k=k):
+            es = list(model.elements)
+            es[k] = replace(es[k], value=x)
+            return replace(model, elements=tuple(es))
+        yield f"element {e.name}", e.value, mk
+    # a load is stated once in the text and applies to every variant that has it
+    seen: dict[tuple, list] = {}
+    for vi, v in enumerate(model.variants):
+        for li, ld in enumerate(v.loads):
+            seen.setdefault((ld.kind, ld.on, ld.symbol), []).append((vi, li))
+    for (kind, on, sym), where in seen.items():
+        vi, li = where[0]
+        ld = model.variants[vi].loads[li]
+        for attr in ("amplitude", "omega"):
+            def mk(x, where=where, attr=attr):
+                return _edit_loads(model, where, lambda l: replace(l, **{attr: x}))
+            yield f"{attr} of the load {ld.describe()}", getattr(ld, attr), mk
+
+
+def _edit_loads(model: Model, where, fn: Callable[[Load], Load]) -> Model:
+    vs = [list(v.loads) for v in model.variants]
+    for vi, li in where:
+        vs[vi][li] = fn(vs[vi][li])
+    return replace(model, variants=tuple(replace(v, loads=tuple(ls)) for v, ls in zip(model.variants, vs)))
+
+
+def _hypotheses(model: Model, items: list[Item]) -> Iterator[tuple[int, str, _Eval]]:
+    """(complexity, description, evaluator), simplest first."""
+    printed = {it.quantity.split(":")[1]: it for it in items if it.quantity.startswith("coef:")}
+    if printed and not all(it.quantity.startswith("coef:") for it in items):
+        n = model.n
+        M = sp.eye(n)
+        B = sp.Matrix(n, n, lambda i, j: (1 if i == j else -1) * sp.Rational(printed[f"b{i + 1}{j + 1}"].printed))
+        C = sp.Matrix(n, n, lambda i, j: (1 if i == j else -1) * sp.Rational(printed[f"c{i + 1}{j + 1}"].printed))
+        b0 = sp.Matrix([sp.Rational(printed[f"b{i + 1}0"].printed) for i in range(n)])
+        c0 = sp.Matrix([sp.Rational(printed[f"c{i + 1}0"].printed) for i in range(n)])
+        net = dv.Network(*(sp.ImmutableMatrix(x) for x in (M, B, C, b0, c0)))
+        yield 1, "computed from the paper's printed (rounded) coefficients b_ij, c_ij", _Eval(model, net)
+    seen = {}
+    for vi, v in enumerate(model.variants):
+        for li, ld in enumerate(v.loads):
+            seen.setdefault((ld.kind, ld.on, ld.symbol), []).append((vi, li))
+    for (kind, on, sym), where in seen.items():
+        ld = model.variants[where[0][0]].loads[where[0][1]]
+        other = "cos" if ld.shape == "sin" else "sin"
+        yield 2, f"the load {ld.describe()} taken as {other} instead of {ld.shape}", _Eval(
+            _edit_loads(model, where, lambda l, o=other: replace(l, shape=o)))
+        yield 2, f"the load {ld.describe()} taken with the opposite sign", _Eval(
+            _edit_loads(model, where, lambda l: replace(l, amplitude=-l.amplitude)))
+        for vi, li in where:  # the swap in one variant only
+            if len(where) > 1:
+                v = model.variants[vi]
+                yield 3, f"in variant {v.name} only, the load {ld.describe()} taken as {other}", _Eval(
+                    _edit_loads(model, [(vi, li)], lambda l, o=other: replace(l, shape=o)))
+    for desc, value, rebuild in _inputs(model):
+        text = _dec(value)
+        for new, how in typos(text):
+            try:
+                x = sp.Rational(new)
+            except (TypeError, ValueError):
+                continue
+            if x == value or x == 0:
+                continue
+            yield 4, f"{desc} = {new} instead of {text} ({how})", _Eval(rebuild(x))
+
+
+def check_paper(model: Model | None = None, items: list[Item] | None = None, *, search: bool = True) -> list[Check]:
+    """Compare every printed number with the derived one; explain each mismatch by the hypothesis search.
+
+    ``items`` defaults to the paper's transcribed numbers; tests pass synthetic ones.
+    """
+    model = model or preset("paper")
+    items = load_items() if items is None else items
+    base = _Eval(model)
+    results = {}
+    for it in items:
+        v = base(it.quantity)
+        results[it.quantity + it.where] = (it, v, *_verdict(it, v))
+    bad = [it for it, v, rel, dg, vd in results.values() if vd != "match"]
+    explanations: dict[str, tuple[int, int, str, tuple[str, ...]]] = {}
+    for it in bad:
+        if results[it.quantity + it.where][4] == "mismatch":
+            m = _misprint(it, results[it.quantity + it.where][1])
+            if m:
+                explanations[it.quantity + it.where] = (0, 0, m, ())
+    rounding = {it.quantity + it.where for it in bad if results[it.quantity + it.where][4] == "rounding"}
+    bad = [it for it in bad if it.quantity + it.where not in explanations]
+    if search and bad:
+        by_where: dict[str, list[Item]] = {}
+        for it in items:
+            by_where.setdefault(it.where, []).append(it)
+        best_level = {}
+        for level, desc, ev in _hypotheses(model, items):
+            # rounding: only "computed from the rounded coefficients" may explain it, and exactly
+            todo = [it for it in bad if best_level.get(it.quantity + it.where, 99) >= level
+                    and not (level == 1 and it.quantity.startswith("coef:"))
+                    and (level == 1 or it.quantity + it.where not in rounding)]
+            if not todo:
+                break
+            for it in todo:
+                key = it.quantity + it.where
+                try:
+                    close = _agrees if it.quantity + it.where in rounding else _close
+                    if not close(it, ev(it.quantity)):
+                        continue
+                    also = tuple(o.quantity for o in by_where[it.where]
+                                 if o is not it and results[o.quantity + o.where][4] != "match"
+                                 and _close(o, ev(o.quantity)))
+                except (ZeroDivisionError, ArithmeticError, ValueError, StopIteration):
+                    continue
+                score = (level, -len(also))
+                old = explanations.get(key)
+                if old is None or score < (old[0], -len(old[3])):
+                    explanations[key] = (level, len(also), desc, also)
+                    best_level[key] = level
+    out = []
+    for key, (it, v, rel, dg, vd) in results.items():
+        ex = explanations.get(key)
+        out.append(Check(it, v, rel, dg, vd, ex[2] if ex else ("unexplained" if vd == "mismatch" else None),
+                         ex[3] if ex else ()))
+    return out
+
+
+# --------------------------------------------------------------------------- claims and the closed form
+
+def closed_form_check(model: Model | None = None) -> dict[str, Any]:
+    """The paper's printed c and b under (11) against the condensation, and a search over re-attachments."""
+    model = model or preset("paper")
+    d = dv.derive(model)
+    s = d.symbols
+    args = [s[k] for k in ("m1", "b", "b1", "c0", "c1")] + [dv.OMEGA]
+    pc, pb = paper_printed_reduction(*args)
+    c, b = reduction_symbolic(model)
+    vals = {s[k]: v for k, v in model.values().items()} | {dv.OMEGA: model.impedance.omega}
+    same_c = sp.cancel(sp.together(pc - c)) == 0
+    same_b = sp.cancel(sp.together(pb - b)) == 0
+    found = None
+    if not (same_c and same_b):
+        nodes = ("base", *model.mass_names)
+        for k, e in enumerate(model.elements):
+            for a in nodes:
+                for bnode in nodes:
+                    if a >= bnode or {a, bnode} == set(e.nodes):
+                        continue
+                    es = list(model.elements)
+                    es[k] = replace(e, nodes=(a, bnode))
+                    alt = replace(model, elements=tuple(es))
+                    try:
+                        ac, ab = reduction_symbolic(alt)
+                    except Exception:  # noqa: BLE001 - a degenerate arrangement is simply not a match
+                        continue
+                    if sp.cancel(sp.together(pc - ac)) == 0 and sp.cancel(sp.together(pb - ab)) == 0:
+                        found = f"element {e.name} between {a} and {bnode} instead of {e.nodes[0]} and {e.nodes[1]}"
+                        break
+                if found:
+                    break
+            if found:
+                break
+    r = reduction(model)
+    pcv, pbv = float(pc.xreplace(vals)), float(pb.xreplace(vals))
+    bound_printed = 2 * math.sqrt(pcv * float(r.m)) if pcv > 0 else None
+    return {
+        "same_c": same_c, "same_b": same_b, "arrangement": found,
+        "printed": {"c": pcv, "b": pbv, "bound": bound_printed,
+                    "holds": bound_printed is not None and pbv > bound_printed},
+        "derived": {"c": float(r.c), "b": float(r.b), "bound": r.bound, "holds": r.holds},
+    }
+
+
+def claims(analysis=None) -> list[dict]:
+    """The paper's qualitative claims with verdicts from the core's criteria."""
+    from .analysis import analyze
+    from .verdicts import peaks
+
+    a = analysis or analyze(preset("paper"))
+    st = a.stability
+    out = []
+    cf = None
+    for c in _data()["claim"]:
+        chk = c["check"]
+        if chk == "W_sufficient":
+            holds = st.verdict("paper_W_necessary")
+            verdict = ("partly true: W_i > 1 holds, but it is only a necessary condition, not sufficient "
+                       "(l^4 + l^3 + 1.5 l^2 + l + 1 has W = 1.5, 1.5 and is unstable); stability itself is true "
+                       f"by the Hurwitz test ({'holds' if st.hurwitz else 'fails'})")
+            ok = holds and st.hurwitz
+        elif chk == "no_resonance":
+            pk = [p for p in peaks(a) if p["peaks"]]
+            ok = not pk and a.spectrum.all_real
+            verdict = ("true: all roots are real (no oscillatory mode) and no receptance has a peak on the analysed "
+                       "range" if ok else f"false: peaks at {pk}")
+        elif chk == "criterion_11_printed":
+            cf = cf or closed_form_check(a.model)
+            ok = cf["derived"]["holds"]
+            verdict = (f"with the exact condensation (11) {'holds' if ok else 'fails'}: b = {cf['derived']['b']:.6g} vs "
+                       f"2 sqrt(c m) = {cf['derived']['bound']:.6g}; with the paper's printed closed forms it "
+                       f"{'holds' if cf['printed']['holds'] else 'fails'}: b = {cf['printed']['b']:.4g} vs "
+                       f"2 sqrt(c m) = {cf['printed']['bound']:.6g}")
+        else:
+            crit = st.criterion(chk)
+            ok = crit.holds
+            verdict = f"{'true' if ok else 'false'} ({crit.logic} for {crit.property}; values " + ", ".join(
+                f"{float(x):.6g}" for x in crit.values if x is not None) + ")"
+        out.append({"where": c["where"], "claim": c["text"], "holds": bool(ok), "verdict": verdict})
+    return out
+
+
+def report_data(analysis=None) -> dict[str, Any]:
+    """Everything check-paper says, as plain data (the JSON document and the report section)."""
+    checks = check_paper()
+    return {"schema": "derive.check-paper/1", "items": [c.as_dict() for c in checks],
+            "closed_form": closed_form_check(), "claims": claims(analysis),
+            "summary": {v: sum(1 for c in checks if c.verdict == v) for v in ("match", "rounding", "mismatch")}}
+
+
+
+
+def table(data: dict[str, Any], fmt: str = "text") -> str:
+    """The check-paper findings as a terminal table (``text``) or Markdown (``md``)."""
+    from .formatting import md_escape
+
+    rows = [(c["where"], c["quantity"], c["printed"], f"{c['derived']:.10g}", f"{c['digits']:.1f}",
+             c["verdict"], c["explanation"] or "") for c in data["items"]]
+    head = ("where", "quantity", "printed", "derived", "digits", "verdict", "explanation")
+    out = []
+    if fmt == "md":
+        out.append("| " + " | ".join(head) + " |")
+        out.append("|" + " --- |" * len(head))
+        out += ["| " + " | ".join(md_escape(x) for x in r) + " |" for r in rows]
+    else:
+        w = [max(len(h), *(len(r[k]) for r in rows)) for k, h in enumerate(head[:-1])]
+        out.append("  ".join(h.ljust(w[k]) for k, h in enumerate(head[:-1])) + "  explanation")
+        out += ["  ".join(x.ljust(w[k]) for k, x in enumerate(r[:-1])) + "  " + r[-1] for r in rows]
+    sm = data["summary"]
+    out += ["", f"{sm['match']} match, {sm['rounding']} agree to fewer digits than printed, {sm['mismatch']} mismatch.",
+            ""]
+    cf = data["closed_form"]
+    out.append("Closed forms for c and b under (11): "
+               + ("identical to the condensation" if cf["same_c"] and cf["same_b"] else
+                  "they differ from the exact condensation" + (f"; reproduced by {cf['arrangement']}" if cf["arrangement"]
+                                                               else "; no re-attachment of one element reproduces them (unexplained)"))
+               + f". At omega = 62.8: printed c = {cf['printed']['c']:.6g}, b = {cf['printed']['b']:.4g}; "
+               f"derived c = {cf['derived']['c']:.6g}, b = {cf['derived']['b']:.6g}.")
+    out.append("")
+    for cl in data["claims"]:
+        line = f"[{'true' if cl['holds'] else 'FALSE'}] {cl['where']}: \"{cl['claim']}\": {cl['verdict']}"
+        out.append(("- " + md_escape(line)) if fmt == "md" else line)
+    return "\n".join(out) + "\n"

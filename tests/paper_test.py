@@ -1,0 +1,131 @@
+"""check-paper: the search recovers synthetic typos of every kind; the real table is regenerated."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+
+import pytest
+import sympy as sp
+
+from derive.model import preset
+from derive.paper import Item, _Eval, check_paper, closed_form_check, evaluate, load_items, typos
+
+QUANTITIES = ["x:I:x1:eta:sin", "x:I:x1:mu:cos", "x:I:x2:mu:sin", "x:I:x2:eta:cos", "delta:1", "index:W:0"]
+
+
+def _printed(model, quantities, where="synthetic"):
+    """'Print' the numbers of a (mutated) model to 10 significant digits, as the paper does."""
+    out = []
+    for q in quantities:
+        v = evaluate(model, q)
+        out.append(Item(where, q, f"{v:.9e}"))
+    return out
+
+
+def _explained(checks):
+    return {c.item.quantity: c.explanation for c in checks if c.verdict == "mismatch"}
+
+
+def test_items_are_transcribed_data():
+    items = load_items()
+    assert len(items) >= 60
+    assert all(isinstance(i.printed, str) for i in items)
+    assert {i.where for i in items} >= {"eq. (6)", "eq. (7)", "eq. (8)", "eq. (10)", "stability parameters"}
+
+
+def test_typos_generates_each_kind():
+    t = dict(typos("15.7"))
+    assert t["157.7"].startswith("digit") and "1.7" in t and "51.7" in t and "16.7" in t
+
+
+@pytest.mark.parametrize("element,typo", [("c0", "2300"), ("b1", "50000"), ("c1", "2200")])
+def test_recovers_a_digit_typo_in_an_element(element, typo):
+    paper = preset()
+    es = [replace(e, value=sp.Rational(typo)) if e.name == element else e for e in paper.elements]
+    wrong = replace(paper, elements=tuple(es))
+    ex = _explained(check_paper(paper, _printed(wrong, QUANTITIES)))
+    assert ex and all(f"element {element} = {typo} instead of" in e for e in ex.values()), ex
+
+
+def test_recovers_a_typo_in_a_load_frequency():
+    paper = preset()
+    wrong = replace(paper, variants=tuple(
+        replace(v, loads=tuple(replace(ld, omega=sp.Rational("15.2")) if ld.symbol == "eta" else ld
+                               for ld in v.loads)) for v in paper.variants))
+    ex = _explained(check_paper(paper, _printed(wrong, ["x:I:x1:eta:sin", "x:I:x2:eta:cos"])))
+    assert ex and all("omega of the load" in e and "15.2 instead of 15.7" in e for e in ex.values()), ex
+
+
+@pytest.mark.parametrize("edit,expect", [("shape", "taken as sin instead of cos"), ("sign", "opposite sign")])
+def test_recovers_a_load_swap_or_sign_flip(edit, expect):
+    paper = preset()
+
+    def mutate(ld):
+        if ld.symbol != "mu":
+            return ld
+        return replace(ld, shape="sin") if edit == "shape" else replace(ld, amplitude=-ld.amplitude)
+
+    wrong = replace(paper, variants=tuple(replace(v, loads=tuple(mutate(ld) for ld in v.loads)) for v in paper.variants))
+    ex = _explained(check_paper(paper, _printed(wrong, ["x:I:x1:mu:sin", "x:I:x2:mu:cos"])))
+    assert ex and all(expect in e for e in ex.values()), ex
+
+
+def test_recovers_rounded_intermediate_coefficients():
+    paper = preset()
+    items = [i for i in load_items() if i.quantity.startswith("coef:")]
+    rounded = next(ev for lvl, d, ev in __import__("derive.paper", fromlist=["_hypotheses"])._hypotheses(paper, items + [
+        Item("s", "delta:0", "1")]) if lvl == 1)
+    synthetic = [Item("synthetic", q, f"{rounded(q):.9e}") for q in ("x:I:x2:mu:sin", "delta:2")]
+    checks = check_paper(paper, items + synthetic)
+    ex = {c.item.quantity: c.explanation for c in checks if c.item.where == "synthetic"}
+    assert all(e and "printed (rounded) coefficients" in e for e in ex.values()), ex
+
+
+def test_a_printed_misprint_is_named():
+    paper = preset()
+    v = evaluate(paper, "delta:2")  # 17882500
+    checks = check_paper(paper, [Item("synthetic", "delta:2", "17832500.0")])
+    assert checks[0].verdict == "rounding" or "misprint" in (checks[0].explanation or "")
+    checks = check_paper(paper, [Item("synthetic", "coef:b12", "63500.0")])
+    assert checks[0].verdict == "mismatch" and "misprint" in checks[0].explanation
+    assert v == 17882500
+
+
+def test_unexplainable_values_say_so():
+    checks = check_paper(preset(), [Item("synthetic", "x:I:x1:eta:sin", "0.123456789e-3")])
+    assert checks[0].verdict == "mismatch" and checks[0].explanation == "unexplained"
+
+
+def test_the_paper_table():
+    checks = check_paper()
+    by = {(c.item.where, c.item.quantity): c for c in checks}
+    assert by[("eq. (7)", "delta:2")].verdict == "match"
+    assert by[("text after (5)", "coef:b12")].verdict == "mismatch"
+    assert "misprint" in by[("text after (5)", "coef:b12")].explanation
+    for q in ("x:II:x1:mu:cos", "x:II:x2:mu:sin"):
+        assert "taken as sin instead of cos" in by[("eq. (10)", q)].explanation
+    for q in ("x:I:x1:mu:sin", "x:I:x2:mu:cos"):
+        assert by[("eq. (8)", q)].explanation != "unexplained"
+    assert all(c.verdict != "mismatch" or c.explanation for c in checks)
+
+
+def test_printed_closed_forms_differ_from_the_condensation():
+    cf = closed_form_check()
+    assert not cf["same_b"] and cf["derived"]["holds"] and not cf["printed"]["holds"]
+
+
+def test_check_paper_cli_json():
+    out = subprocess.run([sys.executable, "-m", "derive.cli", "check-paper", "--json"], capture_output=True, text=True,
+                         check=True).stdout
+    doc = json.loads(out)
+    keys = {"where", "quantity", "printed", "derived", "rel_error", "digits", "verdict", "explanation"}
+    assert all(keys <= set(i) for i in doc["items"])
+    assert {i["verdict"] for i in doc["items"]} <= {"match", "rounding", "mismatch"}
+    assert len(doc["claims"]) >= 5
+
+
+def test_eval_rejects_unknown_locators():
+    with pytest.raises(KeyError):
+        _Eval(preset())("nonsense:1")
