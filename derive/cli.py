@@ -72,6 +72,16 @@ def _check_paper(args: argparse.Namespace) -> int:
     return 0
 
 
+def _notebook(args: argparse.Namespace) -> int:
+    from .notebook import write_notebook
+
+    model = _model(args.params)
+    out = Path(args.out) if args.out else Path("reports") / model.name / f"{model.name}.ipynb"
+    write_notebook(model, out, run=args.execute)
+    print(f"derive: wrote {out}{' (executed)' if args.execute else ''}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="derive", description="From the parameters of a vibration isolator to a checked engineering analysis.",
@@ -102,6 +112,13 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print the findings as JSON (schema derive.check-paper/1)")
     c.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     c.set_defaults(func=_check_paper)
+
+    nb = sub.add_parser("notebook", help="write a Jupyter notebook that re-derives everything live",
+                        epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    nb.add_argument("params", nargs="?", help=params_help)
+    nb.add_argument("--out", help="notebook file (default: reports/<name>/<name>.ipynb)")
+    nb.add_argument("--execute", action="store_true", help="run it (nbclient, ipykernel) and save the outputs")
+    nb.set_defaults(func=_notebook)
     return p
 
 

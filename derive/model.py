@@ -40,6 +40,7 @@ __all__ = [
     "Model",
     "load",
     "loads",
+    "with_values",
     "preset",
     "preset_path",
     "PRESETS",
@@ -185,6 +186,27 @@ class Model:
             ],
             "impedance": {"output": self.impedance.output, "omega": float(self.impedance.omega)},
         }
+
+
+def with_values(model: Model, overrides: dict[str, Any], *, source: str = "overrides") -> Model:
+    """A copy of ``model`` with some masses or element values replaced (validated like a file's).
+
+    >>> m = with_values(preset(), {"c0": 30000.0})
+    >>> dict(m.values())["c0"]
+    30000
+    """
+    r = _Reader(source)
+    known = dict(model.values())
+    for k, v in overrides.items():
+        if k not in known:
+            near = difflib.get_close_matches(str(k), list(known), n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else f" (known: {', '.join(known)})"
+            r.fail(str(k), f"unknown parameter{hint}")
+    masses = tuple((n, r.number(overrides[n], n, rule="positive") if n in overrides else v) for n, v in model.masses)
+    elements = tuple(Element(e.name, e.kind, e.nodes, r.number(overrides[e.name], e.name, rule="nonnegative"))
+                     if e.name in overrides else e for e in model.elements)
+    return Model(model.title, model.name, model.source, masses, elements, model.variants, model.impedance,
+                 model.settings)
 
 
 # --------------------------------------------------------------------------- reading

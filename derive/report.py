@@ -329,6 +329,11 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
                 (tmp / "report.tex").unlink()
         (tmp / MARKER).write_text(json.dumps({"generator": f"derive {__version__}"}) + "\n", encoding="utf-8")
         old = None
+        if out.exists() and (out / MARKER).exists():
+            # keep what other commands wrote beside the report (the notebook), unless regenerated here
+            for f in out.iterdir():
+                if f.is_file() and f.suffix == ".ipynb" and not (tmp / f.name).exists():
+                    shutil.copy2(f, tmp / f.name)
         if out.exists():
             old = out.parent / f".derive-old-{os.getpid()}-{out.name}"
             out.rename(old)

@@ -1,0 +1,134 @@
+"""``derive notebook``: an nbformat v4 notebook that re-derives the analysis live with derive's public API.
+
+The parameters cell is tagged ``parameters`` (papermill-compatible): a cell injected after it that sets
+``params`` or ``overrides`` changes every result. Execution goes through nbclient; a failing cell is named.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import nbformat
+from nbformat import v4
+
+from . import __version__
+from .errors import RenderError
+from .model import Model, preset_path
+
+__all__ = ["build", "execute", "write_notebook"]
+
+
+def _md(text: str):
+    return v4.new_markdown_cell(text)
+
+
+def _code(src: str, tags: list[str] | None = None):
+    cell = v4.new_code_cell(src)
+    if tags:
+        cell.metadata["tags"] = tags
+    return cell
+
+
+def build(model: Model) -> nbformat.NotebookNode:
+    """The notebook for ``model`` (its parameter file is referenced, not copied: change it and re-run)."""
+    is_paper = Path(model.source).resolve() == preset_path("paper").resolve()
+    params = "paper" if is_paper else str(Path(model.source).resolve())
+    nb = v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.metadata["language_info"] = {"name": "python"}
+    nb.metadata["derive"] = {"version": __version__, "params": params}
+    cells = [
+        _md(f"# {model.title}\n\nA live derivation with **derive** {__version__}. Change a parameter in the next cell "
+            "(or inject one, papermill-style) and re-run all cells: every result below is recomputed."),
+        _code(f"params = {params!r}  # a parameter file, or \"paper\" for the paper's preset\n"
+              "overrides = {}  # e.g. {\"c0\": 30000.0}: masses or element values by name", tags=["parameters"]),
+        _code("import json\n\nimport matplotlib.pyplot as plt\nimport sympy as sp\n\nimport derive\n"
+              "from derive import figures\nfrom derive.model import with_values\n\n"
+              "model = derive.preset(\"paper\") if params == \"paper\" else derive.load(params)\n"
+              "model = with_values(model, overrides)\n"
+              "a = derive.analyze(model)\n"
+              "d, num = a.derivation, a.numeric\n"
+              "print(model.title)\nprint({k: float(v) for k, v in model.values().items()})"),
+        _md("## Equations of motion\n\nForce form $M\\ddot x + B\\dot x + Cx = b_0\\dot x_0 + c_0 x_0 + F$, "
+            "then per mass (the paper's (1)-(2)) with the coefficients $b_{ij}$, $c_{ij}$."),
+        _code("display(d.network.M, d.network.B, d.network.C)\n"
+              "for k, expr in d.coefficients.items():\n    print(f\"{k} = {expr} = {float(num.coefficients[k]):.10g}\")"),
+        _md("## Determinants and the characteristic polynomial\n\n$Q(\\lambda) = \\det(\\lambda^2 I + \\lambda\\tilde B + "
+            "\\tilde C) = \\sum_k \\Delta_k \\lambda^k$ (the paper's (5))."),
+        _code("for k, (expr, val) in enumerate(zip(d.char.delta, num.char.delta)):\n"
+              "    print(f\"Delta_{k} = {expr} = {float(val):.16g}\")\n"
+              "Q = sp.Symbol('lambda')\nsp.Eq(d.char.Q(), 0)"),
+        _md("## Decoupled equations\n\nEach coordinate obeys $Q(D)\\,x_i = \\sum_j \\operatorname{adj}Z(D)_{ij}\\,g_j$ "
+            "(the paper's (3)-(4)); for each variant, with the numbers and the load frequencies as symbols "
+            "((7), (9))."),
+        _code("from derive.solution import steady_state\n"
+              "D = sp.Symbol('D')\n"
+              "for i, c in enumerate(model.coordinates):\n"
+              "    print(c, ':', [sp.factor(d.char.adj_entry(i, j, D)) for j in range(model.n)])\n"
+              "for v in model.variants:\n"
+              "    if a.steady[v.name] is None:\n        continue\n"
+              "    ss = steady_state(model, num.network, num.char, v, symbolic_frequency=True)\n"
+              "    for t in ss.rhs:\n"
+              "        print(v.name, t.coordinate, t.symbol, 'sin:', sp.N(sp.expand(t.sin), 10), 'cos:', sp.N(sp.expand(t.cos), 10))"),
+        _md("## Roots and stability\n\nEvery test with what it proves: necessary, sufficient, or both."),
+        _code("print(a.spectrum.classification)\nfor r in a.spectrum.roots:\n    print(f\"{r.real:+.10g} {r.imag:+.10g}i\")\n"
+              "for c in a.stability.criteria:\n"
+              "    print(f\"[{'holds' if c.holds else 'FAILS'}] {c.name} ({c.logic}):\", "
+              "[None if x is None else float(x) for x in c.values])"),
+        _md("## Solutions\n\nSteady states (the paper's (8), (10)), time histories and phase trajectories (Fig. 4)."),
+        _code("for v in model.variants:\n"
+              "    ss = a.steady[v.name]\n"
+              "    if ss is None:\n        print(a.resonance[v.name])\n        continue\n"
+              "    for t in ss.terms:\n"
+              "        print(v.name, t.coordinate, float(t.omega), f\"sin {float(t.sin):.10e}\", f\"cos {float(t.cos):.10e}\")\n"
+              "    gs = a.general_solution(v.name)\n"
+              "    figures.plot_time(gs, a, plt); plt.show()\n"
+              "    figures.plot_phase_plane(gs, a, plt); plt.show()"),
+        _md("## Amplitude-frequency characteristics and transmissibility (Fig. 3)"),
+        _code("fr = a.frequency_response()\nfigures.plot_afc(fr, a, plt); plt.show()\n"
+              "figures.plot_transmissibility(fr, a, plt); plt.show()"),
+        _md("## Single-mass reduction (impedance method) and criterion (11)"),
+        _code("r = a.reduction\nprint(r.as_dict())\ncur = a.reduction_curve()\n"
+              "figures.plot_reduction(cur, a, plt); plt.show()\nfigures.plot_criterion(cur, a, plt); plt.show()"),
+    ]
+    if is_paper:
+        cells += [_md("## The paper's printed numbers\n\nEach reproduced, or its error found by a search "
+                      "(`derive check-paper`)."),
+                  _code("from derive.paper import report_data, table\n"
+                        "if params == 'paper' and not overrides:\n    print(table(report_data(a)))")]
+    cells += [_md("## The results document\n\nThe same JSON as `derive analyze --json`."),
+              _code("print(derive.to_json(a))", tags=["results"])]
+    for k, c in enumerate(cells):
+        c["id"] = f"derive-{k:02d}"  # nbformat's default ids are random: fixed ones keep the file deterministic
+    nb.cells = cells
+    return nb
+
+
+def execute(nb: nbformat.NotebookNode, cwd: Path | None = None, timeout: int = 600) -> nbformat.NotebookNode:
+    """Run every cell with nbclient; an error names the cell."""
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError
+
+    client = NotebookClient(nb, timeout=timeout, kernel_name="python3", record_timing=False,
+                            resources={"metadata": {"path": str(cwd or Path.cwd())}})
+    try:
+        client.execute()
+    except CellExecutionError as exc:
+        idx = next((k for k, c in enumerate(nb.cells) if c.cell_type == "code" and any(
+            o.get("output_type") == "error" for o in c.get("outputs", []))), None)
+        first = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+        raise RenderError(f"notebook cell [{idx}] failed: {first}") from None
+    except Exception as exc:  # kernel could not start, timeout
+        raise RenderError(f"notebook execution failed: {type(exc).__name__}: {exc}") from None
+    return nb
+
+
+def write_notebook(model: Model, out: Path, *, run: bool = False) -> Path:
+    """Build (and with ``run`` execute) the notebook and write it atomically."""
+    nb = build(model)
+    if run:
+        execute(nb, cwd=out.parent if out.parent.exists() else None)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp")
+    nbformat.write(nb, str(tmp))
+    tmp.replace(out)
+    return out

@@ -1,0 +1,67 @@
+"""Generated notebooks: structure, live execution, papermill-style parameters, the committed one."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import nbformat
+import pytest
+
+import derive
+from derive.model import with_values
+from derive.notebook import build, execute
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _results(nb) -> dict:
+    cell = next(c for c in nb.cells if "results" in c.metadata.get("tags", []))
+    text = "".join(o.get("text", "") for o in cell.outputs if o.get("output_type") == "stream")
+    return json.loads(text)
+
+
+def test_structure(paper):
+    nb = build(paper)
+    nbformat.validate(nb)
+    params = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
+    assert len(params) == 1 and "overrides" in params[0].source
+    code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
+    assert "derive.analyze" in code and "17882500" not in code  # the API derives; no numbers are pasted in
+    assert nbformat.writes(build(paper)) == nbformat.writes(nb)  # deterministic
+
+
+@pytest.mark.slow
+def test_paper_notebook_executes_and_matches_results(paper, paper_analysis):
+    nb = execute(build(paper))
+    assert _results(nb) == json.loads(derive.to_json(paper_analysis))
+    assert any(o.get("output_type") == "display_data" and "image/png" in o.get("data", {})
+               for c in nb.cells if c.cell_type == "code" for o in c.outputs)
+
+
+@pytest.mark.slow
+def test_three_mass_notebook_with_a_papermill_override(three_mass):
+    nb = build(three_mass)
+    k = next(i for i, c in enumerate(nb.cells) if "parameters" in c.metadata.get("tags", []))
+    injected = nbformat.v4.new_code_cell('overrides = {"k0": 150000.0}')
+    injected.metadata["tags"] = ["injected-parameters"]
+    nb.cells.insert(k + 1, injected)
+    nb = execute(nb)
+    want = derive.analyze(with_values(three_mass, {"k0": 150000.0}))
+    assert _results(nb) == json.loads(derive.to_json(want))
+    assert _results(nb)["characteristic"]["Delta"] != json.loads(derive.to_json(derive.analyze(three_mass)))[
+        "characteristic"]["Delta"]
+
+
+def test_failing_cell_is_named(paper):
+    nb = build(paper)
+    nb.cells.insert(2, nbformat.v4.new_code_cell("raise ValueError('boom')"))
+    with pytest.raises(derive.RenderError, match=r"cell \[2\].*boom"):
+        execute(nb)
+
+
+def test_committed_paper_notebook_is_current(paper, paper_analysis):
+    path = ROOT / "reports" / "paper" / "paper.ipynb"
+    nb = nbformat.read(str(path), as_version=4)
+    fresh = build(paper)
+    assert [c.source for c in nb.cells] == [c.source for c in fresh.cells], "regenerate: derive notebook --execute"
+    assert _results(nb) == json.loads(derive.to_json(paper_analysis))
