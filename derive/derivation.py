@@ -163,21 +163,29 @@ def characteristic(net: Network) -> Characteristic:
     K = (net.M * LAMBDA**2 + net.B * LAMBDA + net.C).as_mutable()
     dK = DomainMatrix.from_Matrix(K)
     dom = dK.domain
-    det = dom.to_sympy(dK.det())
-    adjK = dK.adjugate().to_Matrix() if n > 1 else sp.Matrix([[1]])
     prod_m = sp.Mul(*[net.M[i, i] for i in range(n)])
+    numeric = getattr(dom, "symbols", None) == (LAMBDA,)
+    detK = dK.det()
+    adjK = dK.adjugate() if n > 1 else None
 
-    def coeffs(expr: sp.Expr, scale: sp.Expr) -> tuple[sp.Expr, ...]:
-        poly = sp.Poly(expr, LAMBDA)
-        cs = [sp.expand(c / scale) for c in reversed(poly.all_coeffs())]
-        return tuple(cs)
+    def coeffs(el, scale: sp.Expr) -> tuple[sp.Expr, ...]:
+        if numeric:  # exact rationals straight from the ring element: no SymPy expression work
+            terms = {m[0]: c for m, c in el.terms()}
+            deg = max(terms, default=0)
+            return tuple(sp.Rational(int(terms[k].numerator), int(terms[k].denominator)) / scale
+                         if k in terms else sp.S.Zero for k in range(deg + 1))
+        poly = sp.Poly(dom.to_sympy(el), LAMBDA)
+        return tuple(sp.expand(c / scale) for c in reversed(poly.all_coeffs()))
 
-    delta = coeffs(det, prod_m)
-    adj = tuple(
-        tuple(_pad(coeffs(adjK[i, j] * net.M[j, j], prod_m) if adjK[i, j] != 0 else (sp.S.Zero,), 2 * n - 1)
-              for j in range(n))
-        for i in range(n)
-    )
+    delta = coeffs(detK, prod_m)
+
+    def adj_entry(i: int, j: int) -> tuple[sp.Expr, ...]:
+        if adjK is None:
+            return (sp.S.One / prod_m * net.M[0, 0],)
+        el = adjK.rep.to_ddm()[i][j] * dom.convert(net.M[j, j])
+        return coeffs(el, prod_m) if el else (sp.S.Zero,)
+
+    adj = tuple(tuple(_pad(adj_entry(i, j), 2 * n - 1) for j in range(n)) for i in range(n))
     return Characteristic(delta, adj)
 
 

@@ -221,7 +221,8 @@ def plot_reduction(cur: ReductionCurve, a: Analysis, plt):
     _title(axes[0], f"single-mass equivalent on {a.model.impedance.output}", True)
     axes[0].legend(loc="best")
     _hz_axis(axes[0])
-    axes[1].loglog(cur.omega, np.abs(cur.b), color="C2", label=r"$b(\omega)$ (N s/m)")
+    damped = bool(np.any(np.abs(cur.b) > 0))  # an undamped network has b = 0: no log axis for it
+    (axes[1].loglog if damped else axes[1].semilogx)(cur.omega, np.abs(cur.b), color="C2", label=r"$b(\omega)$ (N s/m)")
     axes[1].legend(loc="best")
     axes[2].semilogx(cur.omega, cur.loss_angle_deg, color="C3")
     axes[2].set_ylabel("loss angle (deg)")
@@ -235,8 +236,9 @@ def plot_reduction(cur: ReductionCurve, a: Analysis, plt):
 
 def plot_criterion(cur: ReductionCurve, a: Analysis, plt):
     fig, ax = plt.subplots(figsize=(6.2, 3.0))
-    ax.loglog(cur.omega, np.abs(cur.b), label=r"$b(\omega)$")
-    ax.loglog(cur.omega, cur.bound, label=r"$2\sqrt{c(\omega)\,m}$")
+    damped = bool(np.any(np.abs(cur.b) > 0))
+    (ax.loglog if damped else ax.semilogx)(cur.omega, np.abs(cur.b), label=r"$b(\omega)$")
+    ax.plot(cur.omega, cur.bound, label=r"$2\sqrt{c(\omega)\,m}$")
     ok = cur.holds
     ax.fill_between(cur.omega, 1e-300, 1, where=ok, transform=ax.get_xaxis_transform(), color="C2", alpha=0.12,
                     label="criterion (11) holds")

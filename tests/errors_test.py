@@ -1,0 +1,199 @@
+"""Bad input: one clear line naming the file, the key and the rule; a non-zero exit; never a traceback."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import derive
+from derive.cli import main
+from derive.model import preset_path
+
+PAPER = preset_path("paper").read_text(encoding="utf-8")
+
+GOOD = """title = "t"
+[masses]
+m1 = 1.0
+m2 = 2.0
+[[elements]]
+name = "k"
+kind = "spring"
+between = ["base", "m1"]
+value = 100.0
+[[elements]]
+name = "d"
+kind = "damper"
+between = ["m1", "m2"]
+value = 3.0
+[[elements]]
+name = "k2"
+kind = "spring"
+between = ["m1", "m2"]
+value = 50.0
+[[variants]]
+name = "v"
+loads = [ { kind = "force", on = "m2", amplitude = 1.0, omega = 3.0 } ]
+[impedance]
+output = "m2"
+omega = 3.0
+"""
+
+CASES = [  # (description, text transform, exit code, fragments the message must contain)
+    ("toml syntax", lambda t: t.replace('title = "t"', 'title = "t'), 2, ["TOML syntax error", "line 1"]),
+    ("no masses", lambda t: t.replace("[masses]\nm1 = 1.0\nm2 = 2.0\n", ""), 2, ["masses", "missing"]),
+    ("empty masses", lambda t: t.replace("m1 = 1.0\nm2 = 2.0\n", "").replace('"m1"', '"base"'), 2, ["masses", "empty"]),
+    ("zero mass", lambda t: t.replace("m1 = 1.0", "m1 = 0.0"), 2, ["masses.m1", "> 0"]),
+    ("negative mass", lambda t: t.replace("m1 = 1.0", "m1 = -1.0"), 2, ["masses.m1", "> 0"]),
+    ("nan", lambda t: t.replace("value = 100.0", "value = nan"), 2, ["elements[0].value", "finite"]),
+    ("inf", lambda t: t.replace("value = 100.0", "value = inf"), 2, ["elements[0].value", "finite"]),
+    ("string number", lambda t: t.replace("value = 100.0", 'value = "100"'), 2, ["elements[0].value", "not a string"]),
+    ("boolean", lambda t: t.replace("m1 = 1.0", "m1 = true"), 2, ["masses.m1", "boolean"]),
+    ("unknown key", lambda t: t.replace("value = 100.0", "vaule = 100.0"), 2, ["elements[0].vaule", "did you mean 'value'"]),
+    ("unknown top key", lambda t: t + "\n[impedence]\n", 2, ["impedence", "did you mean 'impedance'"]),
+    ("element kind", lambda t: t.replace('kind = "spring"', 'kind = "sprung"', 1), 2, ["elements[0].kind", "unknown element kind"]),
+    ("unknown node", lambda t: t.replace('["base", "m1"]', '["base", "m3"]'), 2, ["elements[0].between[1]", "unknown node"]),
+    ("self loop", lambda t: t.replace('["base", "m1"]', '["m1", "m1"]'), 2, ["elements[0].between", "itself"]),
+    ("duplicate name", lambda t: t.replace('name = "d"', 'name = "k"'), 2, ["elements[1].name", "duplicate"]),
+    ("element named like a mass", lambda t: t.replace('name = "d"', 'name = "m1"'), 2, ["elements[1].name", "duplicate"]),
+    ("mass called base", lambda t: t.replace("m2 = 2.0", "base = 2.0"), 2, ["masses.base", "reserved"]),
+    ("negative spring", lambda t: t.replace("value = 100.0", "value = -100.0"), 2, ["elements[0].value", ">= 0"]),
+    ("unconnected mass", lambda t: t.replace("m2 = 2.0", "m2 = 2.0\nm3 = 1.0"), 2, ["masses.m3", "connected to nothing"]),
+    ("no path to base", lambda t: t.replace('["base", "m1"]', '["m2", "m1"]'), 3, ["no path", "rigid-body"]),
+    ("load on unknown mass", lambda t: t.replace('on = "m2"', 'on = "m9"'), 2, ["variants[0].loads[0].on", "unknown mass"]),
+    ("omega zero", lambda t: t.replace("omega = 3.0 }", "omega = 0.0 }"), 2, ["variants[0].loads[0].omega", "> 0"]),
+    ("load kind", lambda t: t.replace('kind = "force"', 'kind = "torque"'), 2, ["variants[0].loads[0].kind", "unknown load kind"]),
+    ("shape", lambda t: t.replace("omega = 3.0 }", 'omega = 3.0, shape = "tan" }'), 2, ["loads[0].shape", "unknown shape"]),
+    ("impedance output", lambda t: t.replace('output = "m2"', 'output = "m5"'), 2, ["impedance.output", "unknown mass"]),
+    ("huge", lambda t: t.replace("value = 100.0", "value = 1e300"), 2, ["elements[0].value", "outside"]),
+    ("tiny", lambda t: t.replace("value = 100.0", "value = 1e-300"), 2, ["elements[0].value", "outside"]),
+    ("array for a number", lambda t: t.replace("m1 = 1.0", "m1 = [1.0]"), 2, ["masses.m1", "not an array"]),
+]
+
+
+def _run(args, capsys):
+    code = main(args)
+    cap = capsys.readouterr()
+    return code, cap.out, cap.err
+
+
+@pytest.mark.parametrize("desc,edit,code,fragments", CASES, ids=[c[0] for c in CASES])
+def test_bad_parameter_files(tmp_path, capsys, desc, edit, code, fragments):
+    f = tmp_path / "bad.toml"
+    f.write_text(edit(GOOD), encoding="utf-8")
+    got, out, err = _run(["analyze", str(f)], capsys)
+    assert got == code, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err
+    assert str(f) in lines[0]
+    for frag in fragments:
+        assert frag in lines[0], (frag, lines[0])
+    assert out == ""
+
+
+def test_good_file_is_good(tmp_path, capsys):
+    f = tmp_path / "good.toml"
+    f.write_text(GOOD, encoding="utf-8")
+    assert _run(["analyze", str(f)], capsys)[0] == 0
+
+
+@pytest.mark.parametrize("kind", ["missing", "directory", "binary", "latin1", "large"])
+def test_unreadable_files(tmp_path, capsys, kind):
+    f = tmp_path / "p.toml"
+    if kind == "directory":
+        f.mkdir()
+    elif kind == "binary":
+        f.write_bytes(b"\x00\x01\x02title")
+    elif kind == "latin1":
+        f.write_bytes('title = "Schwingungsdämpfer"\n'.encode("latin-1"))
+    elif kind == "large":
+        f.write_text("# " + "x" * 1_100_000 + "\n")
+    code, out, err = _run(["analyze", str(f)], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and str(f) in err
+    assert {"missing": "not found", "directory": "directory", "binary": "binary", "latin1": "UTF-8",
+            "large": "1 MB"}[kind] in err
+
+
+def test_all_damping_zero_is_analysed_as_marginal(tmp_path, capsys):
+    f = tmp_path / "undamped.toml"
+    f.write_text(GOOD.replace('kind = "damper"', 'kind = "spring"'), encoding="utf-8")
+    code, out, err = _run(["analyze", str(f), "--json"], capsys)
+    assert code == 0, err
+    import json
+
+    doc = json.loads(out)
+    assert doc["stability"]["marginal"] is True and doc["stability"]["hurwitz"] is False
+    assert all(r[0] == 0.0 for r in doc["characteristic"]["roots"])
+
+
+INJECT = "__import__('os').system('touch PWNED')"
+
+
+@pytest.mark.parametrize("field", ["title", "mass name", "element name", "kind", "between", "variant", "load kind",
+                                   "on", "shape", "symbol", "output", "number"])
+def test_nothing_in_a_file_is_evaluated(tmp_path, capsys, monkeypatch, field):
+    monkeypatch.chdir(tmp_path)
+    text = {
+        "title": GOOD.replace('title = "t"', f'title = "{INJECT}"'),
+        "mass name": GOOD.replace("m2 = 2.0", f'"{INJECT}" = 2.0'),
+        "element name": GOOD.replace('name = "d"', f'name = "{INJECT}"'),
+        "kind": GOOD.replace('kind = "damper"', f'kind = "{INJECT}"'),
+        "between": GOOD.replace('["m1", "m2"]', f'["m1", "{INJECT}"]', 1),
+        "variant": GOOD.replace('name = "v"', f'name = "{INJECT[:40]}"'),
+        "load kind": GOOD.replace('kind = "force"', f'kind = "{INJECT}"'),
+        "on": GOOD.replace('on = "m2"', f'on = "{INJECT}"'),
+        "shape": GOOD.replace("omega = 3.0 }", f'omega = 3.0, shape = "{INJECT}" }}'),
+        "symbol": GOOD.replace("omega = 3.0 }", f'omega = 3.0, symbol = "{INJECT[:20]}" }}'),
+        "output": GOOD.replace('output = "m2"', f'output = "{INJECT}"'),
+        "number": GOOD.replace("value = 100.0", f'value = "{INJECT}"'),
+    }[field]
+    f = tmp_path / "evil.toml"
+    f.write_text(text, encoding="utf-8")
+    code, out, err = _run(["analyze", str(f)], capsys)
+    if code == 0:
+        code, out, err = _run(["report", str(f), "--format", "md", "--out", str(tmp_path / "r")], capsys)
+    assert code in (0, 2), err
+    assert "Traceback" not in err
+    assert not (tmp_path / "PWNED").exists() and not Path("PWNED").exists()
+
+
+def test_source_never_calls_eval_or_sympify_on_user_text():
+    src = "\n".join(p.read_text() for p in (Path(derive.__file__).parent).glob("*.py"))
+    for bad in ("eval(", "exec(", "sympify(s", "parse_expr", "sp.sympify(text"):
+        assert bad not in src.replace("literal_eval(", ""), bad
+
+
+@pytest.mark.parametrize("cmd", [[], ["analyze"], ["report"], ["notebook"], ["check-paper"]])
+def test_every_command_has_help(capsys, cmd):
+    with pytest.raises(SystemExit) as exc:
+        main(cmd + ["--help"])
+    assert exc.value.code == 0
+    assert "exit codes" in capsys.readouterr().out
+
+
+def test_report_bytes_are_deterministic(tmp_path, three_analysis):
+    from derive.report import write_report
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    write_report(three_analysis, a, ("md", "tex"))
+    write_report(three_analysis, b, ("md", "tex"))
+    files = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
+    assert files and all((a / f).read_bytes() == (b / f).read_bytes() for f in files)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_mutations_of_the_paper_preset_never_crash(data):
+    text = PAPER
+    for _ in range(data.draw(st.integers(1, 4))):
+        i = data.draw(st.integers(0, len(text) - 1))
+        op = data.draw(st.sampled_from(["delete", "insert", "replace"]))
+        ch = data.draw(st.sampled_from(list("0123456789.-e\"[]{}=,\n #abcxyz_")))
+        text = text[:i] + (ch if op != "delete" else "") + text[i + (op != "insert"):]
+    try:
+        a = derive.analyze(derive.loads(text, source="mutated.toml"))
+        derive.to_json(a)
+    except derive.DeriveError as exc:
+        assert str(exc) and "\n" not in str(exc)
