@@ -46,7 +46,8 @@ def _report(args: argparse.Namespace) -> int:
     model = _model(args.params)
     formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
     out = Path(args.out) if args.out else Path("reports") / model.name
-    log = (lambda msg: print(f"  {msg}", file=sys.stderr)) if args.verbose else None
+    # stages are shown with -v, and on a terminal so that a long run shows progress
+    log = (lambda msg: print(f"  {msg}", file=sys.stderr)) if args.verbose or sys.stderr.isatty() else None
     if args.verbose:
         print(f"derive: analysing {model.source}", file=sys.stderr)
     a = analyze(model)
@@ -91,14 +92,16 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     params_help = "TOML parameter file (default: the paper's parameter set)"
 
-    a = sub.add_parser("analyze", help="derive everything and print a summary or JSON", epilog=EXIT_CODES,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    def command(name: str, text: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=text, description=text, epilog=EXIT_CODES,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+
+    a = command("analyze", "derive everything and print a summary or JSON")
     a.add_argument("params", nargs="?", help=params_help)
     a.add_argument("--json", action="store_true", help="print the results document (schema derive.results/1)")
     a.set_defaults(func=_analyze)
 
-    r = sub.add_parser("report", help="write the report (Markdown, LaTeX, PDF), results.json and figures",
-                       epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    r = command("report", "write the report (Markdown, LaTeX, PDF), results.json and figures")
     r.add_argument("params", nargs="?", help=params_help)
     r.add_argument("--out", help="output folder (default: reports/<name>)")
     r.add_argument("--format", default="md,tex,pdf", help="comma-separated: md, tex, pdf (default: md,tex,pdf)")
@@ -107,14 +110,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-v", "--verbose", action="store_true", help="print how long each stage took")
     r.set_defaults(func=_report)
 
-    c = sub.add_parser("check-paper", help="reproduce every number the paper prints, or find its error",
-                       epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    c = command("check-paper", "reproduce every number the paper prints, or find its error")
     c.add_argument("--json", action="store_true", help="print the findings as JSON (schema derive.check-paper/1)")
     c.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     c.set_defaults(func=_check_paper)
 
-    nb = sub.add_parser("notebook", help="write a Jupyter notebook that re-derives everything live",
-                        epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    nb = command("notebook", "write a Jupyter notebook that re-derives everything live")
     nb.add_argument("params", nargs="?", help=params_help)
     nb.add_argument("--out", help="notebook file (default: reports/<name>/<name>.ipynb)")
     nb.add_argument("--execute", action="store_true", help="run it (nbclient, ipykernel) and save the outputs")

@@ -152,14 +152,15 @@ def _marks(ax, a: Analysis):
         ax.axvline(w, color="0.6", lw=0.6, ls=":")
 
 
-def plot_afc(fr: FrequencyResponse, a: Analysis, plt):
+def _per_channel(fr: FrequencyResponse, a: Analysis, plt, values, ylabel, title, label, log_y: bool, height: float):
+    """One panel per load channel, one line per coordinate."""
     nch = len(fr.channels)
-    fig, axes = plt.subplots(nch, 1, figsize=(6.2, 2.2 * nch), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(nch, 1, figsize=(6.2, height * nch), sharex=True, squeeze=False)
     for k, (ax, ch) in enumerate(zip(axes[:, 0], fr.channels)):
         for i, c in enumerate(a.model.coordinates):
-            ax.loglog(fr.omega, fr.amplitude[k, i], label=f"$|{c[0]}_{{{c[1:]}}}|$")
-        ax.set_ylabel(f"amplitude ({ch.unit})")
-        _title(ax, f"response to a {ch.label}", k == 0)
+            (ax.loglog if log_y else ax.semilogx)(fr.omega, values[k, i], label=label(c))
+        ax.set_ylabel(ylabel(ch))
+        _title(ax, title(ch), k == 0)
         _lean(ax)
         _marks(ax, a)
         ax.legend(loc="best")
@@ -170,22 +171,14 @@ def plot_afc(fr: FrequencyResponse, a: Analysis, plt):
     return fig
 
 
+def plot_afc(fr: FrequencyResponse, a: Analysis, plt):
+    return _per_channel(fr, a, plt, fr.amplitude, lambda ch: f"amplitude ({ch.unit})",
+                        lambda ch: f"response to a {ch.label}", lambda c: f"$|{c[0]}_{{{c[1:]}}}|$", True, 2.2)
+
+
 def plot_phase_response(fr: FrequencyResponse, a: Analysis, plt):
-    nch = len(fr.channels)
-    fig, axes = plt.subplots(nch, 1, figsize=(6.2, 2.0 * nch), sharex=True, squeeze=False)
-    ph = fr.phase_deg
-    for k, (ax, ch) in enumerate(zip(axes[:, 0], fr.channels)):
-        for i, c in enumerate(a.model.coordinates):
-            ax.semilogx(fr.omega, ph[k, i], label=f"${c[0]}_{{{c[1:]}}}$")
-        ax.set_ylabel("phase (deg)")
-        _title(ax, f"phase, {ch.label} (unwrapped)", k == 0)
-        _lean(ax)
-        ax.legend(loc="best")
-        if k == 0:
-            _hz_axis(ax)
-    axes[-1, 0].set_xlabel(r"angular frequency $\omega$ (rad/s)")
-    fig.tight_layout()
-    return fig
+    return _per_channel(fr, a, plt, fr.phase_deg, lambda ch: "phase (deg)",
+                        lambda ch: f"phase, {ch.label} (unwrapped)", lambda c: f"${c[0]}_{{{c[1:]}}}$", False, 2.0)
 
 
 def plot_transmissibility(fr: FrequencyResponse, a: Analysis, plt):
@@ -301,22 +294,62 @@ _PLOTS = {"schematic": lambda d, a, plt: plot_schematic(d, plt), "afc": plot_afc
           "reduction": plot_reduction, "criterion": plot_criterion}
 
 
-def render_all(a: Analysis, folder: Path, formats: tuple[str, ...], data: dict | None = None) -> dict[str, str]:
-    """Draw every figure into ``folder`` in each of ``formats`` (``svg``, ``pdf``, ``png``); returns name -> stem."""
+_JOB: tuple | None = None  # (analysis, data, folder, formats) for forked workers
+
+
+def _render_one(name: str) -> str:
+    a, data, folder, formats = _JOB
     plt = _mpl()
+    d = data[name]
+    if name.startswith("time_"):
+        fig = plot_time(d, a, plt)
+    elif name.startswith("phase_v"):
+        fig = plot_phase_plane(d, a, plt)
+    else:
+        fig = _PLOTS[name](d, a, plt)
+    for fmt in formats:
+        meta = {"Date": None} if fmt == "svg" else {"CreationDate": None, "ModDate": None} if fmt == "pdf" else {}
+        fig.savefig(folder / f"{name}.{fmt}", format=fmt, metadata=meta)
+    plt.close(fig)
+    return name
+
+
+def render_all(a: Analysis, folder: Path, formats: tuple[str, ...], data: dict | None = None,
+               workers: int | None = None, background: bool = False):
+    """Draw every figure into ``folder`` in each of ``formats`` (``svg``, ``pdf``, ``png``); returns name -> stem.
+
+    Figures are independent, so where ``fork`` exists they are drawn by up to ``workers`` processes
+    (default: the number of cores, at most 4); the files are the same bytes either way. With
+    ``background=True`` it returns at once a function that waits for the figures (and re-raises).
+    """
+    global _JOB
+    import multiprocessing as mp
+    import os
+
     folder.mkdir(parents=True, exist_ok=True)
     data = figure_data(a) if data is None else data
-    out = {}
-    for name, d in data.items():
-        if name.startswith("time_"):
-            fig = plot_time(d, a, plt)
-        elif name.startswith("phase_v"):
-            fig = plot_phase_plane(d, a, plt)
-        else:
-            fig = _PLOTS[name](d, a, plt)
-        for fmt in formats:
-            meta = {"Date": None} if fmt == "svg" else {"CreationDate": None, "ModDate": None} if fmt == "pdf" else {}
-            fig.savefig(folder / f"{name}.{fmt}", format=fmt, metadata=meta)
-        plt.close(fig)
-        out[name] = name
-    return out
+    _mpl()
+    _JOB = (a, data, folder, formats)
+    names = list(data)
+    n = workers if workers is not None else min(4, os.cpu_count() or 1)
+    if n > 1 and len(names) > 2 and "fork" in mp.get_all_start_methods():
+        pool = mp.get_context("fork").Pool(n)
+        _JOB = None  # the children have their copy
+        # the slowest figures first, so the workers finish together
+        order = sorted(names, key=lambda k: k in ("schematic",) or k.startswith("time_"))
+        pending = pool.map_async(_render_one, order, chunksize=1)
+        pool.close()
+
+        def wait() -> dict[str, str]:
+            try:
+                return {k: k for k in pending.get()}
+            finally:
+                pool.terminate()
+                pool.join()
+
+        return wait if background else wait()
+    try:
+        done = {k: k for k in (_render_one(k) for k in names)}
+    finally:
+        _JOB = None
+    return (lambda: done) if background else done

@@ -307,13 +307,14 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".derive-", dir=out.parent))
     try:
-        t0 = time.perf_counter()
-        ctx = context(a, title=title)
-        say(f"context: {time.perf_counter() - t0:.2f} s")
         figfmts = tuple(dict.fromkeys((["svg"] if "md" in formats else []) + (["pdf"] if {"tex", "pdf"} & set(formats) else [])))
         t0 = time.perf_counter()
-        figures.render_all(a, tmp / "figures", figfmts)
-        say(f"figures ({', '.join(figfmts)}): {time.perf_counter() - t0:.2f} s")
+        say("drawing figures and building the report context ...")
+        wait = figures.render_all(a, tmp / "figures", figfmts, background=True)  # drawn while the context is built
+        ctx = context(a, title=title)
+        say(f"context: {time.perf_counter() - t0:.2f} s")
+        wait()
+        say(f"figures ({', '.join(figfmts)}): done after {time.perf_counter() - t0:.2f} s")
         t0 = time.perf_counter()
         if "md" in formats:
             (tmp / "report.md").write_text(render(a, "md", ctx=ctx), encoding="utf-8")

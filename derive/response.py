@@ -45,7 +45,7 @@ class FrequencyResponse:
     channels: tuple[Channel, ...]
     H: np.ndarray
     transmitted: np.ndarray
-    base_motion: np.ndarray | None
+    base_motion: np.ndarray  # X_i / X_0 under base motion (displacement transmissibility, complex)
 
     @property
     def amplitude(self) -> np.ndarray:
@@ -127,6 +127,9 @@ def frequency_response(char: Characteristic, net: Network, names: tuple[str, ...
     numpad[..., : num.shape[-1]] = num
     R = _parts_matrix(np.vstack([numpad.reshape(rows, deg), np.pad(den, (0, deg - den.size))[None]]))
     out = np.empty((rows, w_all.size), dtype=complex)
+    n = net.n
+    base_rows = slice(n * (n + 1), rows)  # the base channel: rescaled to unit acceleration, x0 = -a/w^2
+    motion = np.empty((n, w_all.size), dtype=complex)
     V = np.empty((deg, min(_CHUNK, w_all.size)))
     for lo in range(0, w_all.size, _CHUNK):
         w = w_all[lo: lo + _CHUNK]
@@ -136,13 +139,12 @@ def frequency_response(char: Characteristic, net: Network, names: tuple[str, ...
         for k in range(1, deg):
             np.multiply(Vb[k - 1], w, out=Vb[k])
         P = R @ Vb  # (2 * (rows + 1), m): real parts, then imaginary parts
-        q = P[rows] + 1j * P[2 * rows + 1]
+        inv_q = 1.0 / (P[rows] + 1j * P[2 * rows + 1])
         blk = out[:, lo: lo + m]
         blk.real = P[:rows]
         blk.imag = P[rows + 1: 2 * rows + 1]
-        blk *= 1.0 / q
+        blk *= inv_q
+        motion[:, lo: lo + m] = blk[base_rows.start: base_rows.start + n]
+        blk[base_rows] *= -1.0 / (w * w)
     out = out.reshape(shape + (w_all.size,))
-    n = net.n
-    base_motion = out[n, :n].copy()
-    out[n] *= -1.0 / (w_all * w_all)  # per unit base acceleration: x0 = -a/w^2
-    return FrequencyResponse(w_all, tuple(names), tuple(chans), out[:, :n], out[:, n], base_motion)
+    return FrequencyResponse(w_all, tuple(names), tuple(chans), out[:, :n], out[:, n], motion)
