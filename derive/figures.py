@@ -116,6 +116,15 @@ def plot_schematic(data: Schematic, plt):
     return fig
 
 
+def _fit(fig, top: float = 0.75, hspace: float = 0.55, left: float = 0.8, bottom: float = 0.5):
+    """Fixed margins in inches (tight_layout would cost one more full draw of every figure)."""
+    w, h = fig.get_size_inches()
+    n = max(1, len(fig.axes) and len({ax.get_subplotspec().rowspan.start for ax in fig.axes
+                                       if ax.get_subplotspec() is not None}))
+    fig.subplots_adjust(left=left / w, right=1 - 0.2 / w, bottom=bottom / h, top=1 - top / h,
+                        hspace=hspace * n / max(h - top - bottom, 0.5), wspace=0.45)
+
+
 def _w_to_hz(w):
     return w / (2 * math.pi)
 
@@ -138,13 +147,12 @@ def _null():
 
 def _title(ax, text: str, top: bool = False):
     """A title at a fixed height (automatic placement costs a layout pass per axes)."""
-    ax.set_title(text, y=1.32 if top else 1.0, pad=3)
+    ax.set_title(text, y=1.0, pad=30 if top else 3)  # pad in points: above the Hz axis of a top panel
 
 
 def _lean(ax):
-    """No labels on minor log ticks: each is a mathtext parse and a layout box."""
+    """No labels on minor ticks of the (many-decade) frequency axis: each is a mathtext parse and a layout box."""
     ax.xaxis.set_minor_formatter(_null())
-    ax.yaxis.set_minor_formatter(_null())
 
 
 def _marks(ax, a: Analysis):
@@ -167,7 +175,7 @@ def _per_channel(fr: FrequencyResponse, a: Analysis, plt, values, ylabel, title,
         if k == 0:
             _hz_axis(ax)
     axes[-1, 0].set_xlabel(r"angular frequency $\omega$ (rad/s)")
-    fig.tight_layout()
+    _fit(fig)
     return fig
 
 
@@ -202,7 +210,7 @@ def plot_transmissibility(fr: FrequencyResponse, a: Analysis, plt):
     for ax in (ax1, ax2):
         _marks(ax, a)
         _lean(ax)
-    fig.tight_layout()
+    _fit(fig)
     return fig
 
 
@@ -223,7 +231,7 @@ def plot_reduction(cur: ReductionCurve, a: Analysis, plt):
     for ax in axes:
         ax.axvline(w0, color="0.5", lw=0.8, ls="--")
         _lean(ax)
-    fig.tight_layout()
+    _fit(fig)
     return fig
 
 
@@ -242,7 +250,7 @@ def plot_criterion(cur: ReductionCurve, a: Analysis, plt):
     _lean(ax)
     ax.legend(loc="best")
     _hz_axis(ax)
-    fig.tight_layout()
+    _fit(fig, top=0.8)
     return fig
 
 
@@ -255,7 +263,7 @@ def plot_time(gs: GeneralSolution, a: Analysis, plt):
         ax.set_ylabel(f"${c[0]}_{{{c[1:]}}}$ (m)")
         ax.legend(loc="upper right")
     axes[-1, 0].set_xlabel("time t (s)")
-    fig.tight_layout()
+    _fit(fig, top=0.2, hspace=0.25)
     return fig
 
 
@@ -271,7 +279,7 @@ def plot_phase_plane(gs: GeneralSolution, a: Analysis, plt):
         ax.set_ylabel(f"$v_{{{c[1:]}}}$ (m/s)")
         ax.ticklabel_format(style="sci", scilimits=(-2, 3))
     axes[0, 0].legend(loc="best")
-    fig.tight_layout()
+    _fit(fig, top=0.2, left=0.9)
     return fig
 
 

@@ -26,14 +26,19 @@ def test_every_template_resolves():
         assert (d / name).is_file()
 
 
-def test_installed_templates_resolve_through_the_package():
-    from importlib import resources
-
-    try:
-        files = resources.files("derive.templates")
-    except ModuleNotFoundError:  # running from a checkout without an install
-        pytest.skip("derive.templates not importable here")
-    assert files.joinpath("report.md.j2").is_file() and files.joinpath("report.tex.j2").is_file()
+def test_installed_templates_resolve_through_the_package(tmp_path):
+    """Outside the checkout (cwd elsewhere), the installed package must carry and find its templates and preset."""
+    code = ("import derive, derive.report as r; p = r.templates_dir(); print(derive.__file__); print(p); "
+            "print(derive.model.preset_path('paper'))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path,
+                         env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
+    if res.returncode != 0 and "No module named 'derive'" in res.stderr:
+        pytest.skip("derive is not installed in this environment")
+    assert res.returncode == 0, res.stderr
+    pkg, tdir, preset = (Path(x) for x in res.stdout.split())
+    assert (tdir / "report.md.j2").is_file() and (tdir / "report.tex.j2").is_file() and preset.is_file()
+    if ROOT not in pkg.parents:  # a real (non-editable) install: the templates came with the package
+        assert ROOT not in tdir.parents
 
 
 def _section(text: str, start: str, end: str) -> str:
