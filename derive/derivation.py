@@ -160,9 +160,18 @@ def coefficients(net: Network) -> dict[str, sp.Expr]:
 def characteristic(net: Network) -> Characteristic:
     """Q and adj Z of a network by fraction-free determinants of K(lambda) over a polynomial ring."""
     n = net.n
-    K = (net.M * LAMBDA**2 + net.B * LAMBDA + net.C).as_mutable()
-    dK = DomainMatrix.from_Matrix(K)
-    dom = dK.domain
+    if not (net.M.free_symbols or net.B.free_symbols or net.C.free_symbols):
+        # exact numbers: build K over QQ[lambda] directly (domain inference from SymPy expressions is the
+        # slow part here; check-paper's search builds hundreds of these)
+        dom = _QQ_LAMBDA
+        ring = dom.ring
+        rows = [[ring({(k,): sp.QQ.convert(v) for k, v in ((2, net.M[i, j]), (1, net.B[i, j]), (0, net.C[i, j]))
+                       if v != 0}) for j in range(n)] for i in range(n)]
+        dK = DomainMatrix(rows, (n, n), dom)
+    else:
+        K = (net.M * LAMBDA**2 + net.B * LAMBDA + net.C).as_mutable()
+        dK = DomainMatrix.from_Matrix(K)
+        dom = dK.domain
     prod_m = sp.Mul(*[net.M[i, i] for i in range(n)])
     numeric = getattr(dom, "symbols", None) == (LAMBDA,)
     detK = dK.det()
@@ -187,6 +196,9 @@ def characteristic(net: Network) -> Characteristic:
 
     adj = tuple(tuple(_pad(adj_entry(i, j), 2 * n - 1) for j in range(n)) for i in range(n))
     return Characteristic(delta, adj)
+
+
+_QQ_LAMBDA = sp.QQ[LAMBDA]
 
 
 def _pad(cs: tuple[sp.Expr, ...], length: int) -> tuple[sp.Expr, ...]:
