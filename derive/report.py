@@ -279,13 +279,12 @@ def _latexmk(folder: Path) -> None:
                           "texlive-latex-recommended, texlive-latex-extra)")
     env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1"}
     cmd = [exe, "-pdf", "-interaction=nonstopmode", "-halt-on-error", "-no-shell-escape", "report.tex"]
-    for _ in range(1):
-        res = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, env=env, timeout=600)
-        if res.returncode != 0:
-            log = (folder / "report.log")
-            lines = log.read_text(errors="replace").splitlines() if log.exists() else res.stdout.splitlines()
-            err = next((ln for ln in lines if ln.startswith("!")), lines[-1] if lines else "no log")
-            raise RenderError(f"LaTeX failed on report.tex: {err.strip()}")
+    res = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, env=env, timeout=600)
+    if res.returncode != 0:
+        log = folder / "report.log"
+        lines = log.read_text(errors="replace").splitlines() if log.exists() else res.stdout.splitlines()
+        err = next((ln for ln in lines if ln.startswith("!")), lines[-1] if lines else "no log")
+        raise RenderError(f"LaTeX failed on report.tex: {err.strip()}")
     for ext in ("aux", "log", "fls", "fdb_latexmk", "out"):
         (folder / f"report.{ext}").unlink(missing_ok=True)
 

@@ -85,12 +85,13 @@ def test_recovers_rounded_intermediate_coefficients():
 
 def test_a_printed_misprint_is_named():
     paper = preset()
-    v = evaluate(paper, "delta:2")  # 17882500
-    checks = check_paper(paper, [Item("synthetic", "delta:2", "17832500.0")])
-    assert checks[0].verdict == "rounding" or "misprint" in (checks[0].explanation or "")
+    assert evaluate(paper, "delta:2") == 17882500
+    checks = check_paper(paper, [Item("synthetic", "delta:2", "71882500.0")])  # two digits swapped
+    assert checks[0].verdict == "mismatch" and "adjacent digits swapped" in checks[0].explanation
     checks = check_paper(paper, [Item("synthetic", "coef:b12", "63500.0")])
     assert checks[0].verdict == "mismatch" and "misprint" in checks[0].explanation
-    assert v == 17882500
+    checks = check_paper(paper, [Item("synthetic", "delta:2", "17832500.0")])  # 2.5 digits: rounding, no search
+    assert checks[0].verdict == "rounding" and checks[0].explanation is None
 
 
 def test_unexplainable_values_say_so():
