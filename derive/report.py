@@ -86,17 +86,21 @@ def _deriv(c: str, k: int) -> str:
             4: rf"\ddddot{{{x}}}{sub}"}.get(k, rf"{x}{sub}^{{({k})}}")
 
 
-def _trig_terms(L: Latexer, terms, value: Callable[[Any], sp.Expr], freq: Callable[[Any], str]) -> list[str]:
+def _trig_terms(L: Latexer, terms, value: Callable[[Any], sp.Expr], freq: Callable[[Any], str],
+                split: bool = False) -> list[str]:
+    """LaTeX terms ``c sin(w t)``, ``c cos(w t)``; with ``split`` a sum c is spread over one term per monomial."""
     out = []
     for t in terms:
         for coef, fn in ((t.sin, r"\sin"), (t.cos, r"\cos")):
             c = value(coef)
             if c == 0:
                 continue
-            s = L(c, min=-3, max=5)
-            if isinstance(c, sp.Add):
-                s = rf"\left({s}\right)"
-            out.append(rf"{s} {fn}({freq(t)} t)")
+            parts = sp.Add.make_args(sp.expand(c)) if split else (c,)
+            for p in parts:
+                s = L(p, min=-3, max=5)
+                if isinstance(p, sp.Add):
+                    s = rf"\left({s}\right)"
+                out.append(rf"{s} {fn}({freq(t)} t)")
     return out
 
 
@@ -166,14 +170,20 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
         rhs = []
         for j in range(n):
             op = d.char.adj_entry(i, j, D)
-            if op != 0:
+            if op == 0:
+                continue
+            if n <= 2:  # short: one bracket per g_j, as the paper writes it
                 rhs.append(rf"\left({L(sp.collect(sp.expand(op), D))}\right) g_{{{j + 1}}}")
-        dec.append(_lines(rf"Q(D)\, {_deriv(coords[i], 0)}", rhs, per_line=1))
+            else:  # long: one monomial per term so that the lines can break
+                g = sp.Symbol(f"g{j + 1}")
+                rhs += [L(t) for t in sp.Add.make_args(sp.expand(op * g))]
+        dec.append(_lines(rf"Q(D)\, {_deriv(coords[i], 0)}", rhs, per_line=1 if n <= 2 else 4))
     ctx["decoupled"] = dec
     ctx["g_definition"] = [rf"g_{{{i + 1}}} = f_{{{i + 1}}} + b_{{{i + 1}0}} \dot{{x}}_{{0}} + c_{{{i + 1}0}} x_{{0}}"
                            for i in range(n)]
-    Qlhs = lambda c: " + ".join(  # noqa: E731
-        [_deriv(c, 2 * n)] + [rf"{num_tex(num.char.delta[k], SIG)} {_deriv(c, k)}" for k in range(2 * n - 1, -1, -1)])
+    def Qlhs(c: str) -> str:  # Q(D) with the numbers is printed once, above: keep each equation narrow
+        return rf"Q(D)\, {_deriv(c, 0)}"
+
     variants = []
     for vi, v in enumerate(m.variants, 1):
         entry: dict[str, Any] = {"name": v.name, "index": vi, "loads": [ld.describe() for ld in v.loads],
@@ -193,8 +203,8 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
             sym = steady_state(m, num.network, num.char, v, symbolic_frequency=True)
             for c in coords:
                 rterms = _trig_terms(L, [t for t in sym.rhs if t.coordinate == c], lambda e: _n(sp.expand(e)),
-                                     lambda t: L.name(t.symbol))
-                entry["decoupled"].append(_lines(Qlhs(c), rterms, per_line=2))
+                                     lambda t: L.name(t.symbol), split=n > 2)
+                entry["decoupled"].append(_lines(Qlhs(c), rterms, per_line=2 if n <= 2 else 3))
                 xterms = _trig_terms(L, ss.for_coordinate(c), lambda e: _n(e, 10),
                                      lambda t: num_tex(t.omega, SIG))
                 entry["solution"].append(_lines(rf"{_deriv(c, 0)}(t)", xterms, per_line=2))
