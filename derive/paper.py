@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from fractions import Fraction
 from dataclasses import dataclass, replace
 from decimal import Decimal
 from functools import lru_cache
@@ -360,9 +361,130 @@ def check_paper(model: Model | None = None, items: list[Item] | None = None, *, 
 
 # --------------------------------------------------------------------------- claims and the closed form
 
+def _screen_point(symbols) -> dict:
+    """A fixed point of rationals with no special relations, for exact screening of rational identities."""
+    vals = [sp.Rational(3, 7), sp.Rational(5, 2), sp.Rational(7, 5), sp.Rational(13, 4), sp.Rational(2, 9),
+            sp.Rational(17, 6), sp.Rational(11, 3), sp.Rational(19, 8)]
+    return {x: vals[k % len(vals)] + k for k, x in enumerate(symbols)}
+
+
+class _G:
+    """A Gaussian rational (exact complex with Fraction parts): fast exact screening arithmetic."""
+
+    __slots__ = ("re", "im")
+
+    def __init__(self, re, im=0):
+        self.re, self.im = Fraction(re), Fraction(im)
+
+    def __add__(self, o):
+        return _G(self.re + o.re, self.im + o.im)
+
+    def __sub__(self, o):
+        return _G(self.re - o.re, self.im - o.im)
+
+    def __mul__(self, o):
+        return _G(self.re * o.re - self.im * o.im, self.re * o.im + self.im * o.re)
+
+    def inv(self):
+        d = self.re * self.re + self.im * self.im
+        return _G(self.re / d, -self.im / d)
+
+
+def _reduced(model: Model, pairs: dict, point: dict) -> tuple[Fraction, Fraction]:
+    """(c, b) of the reduction onto the output mass at ``point`` for elements grouped on node pairs.
+
+    ``pairs`` maps a node pair to ("par" | "ser", elements); a series spring and damper is a Maxwell element.
+    Exact arithmetic; Gaussian elimination of every coordinate but the output one (dynamic condensation).
+    """
+    w = point["omega"]
+    idx = {m: i for i, m in enumerate(model.mass_names)}
+    n = model.n
+    K = [[_G(0) for _ in range(n)] for _ in range(n)]
+    for i, (mname, _) in enumerate(model.masses):
+        K[i][i] = K[i][i] - _G(w * w * point[mname])
+    for key, (mode, els) in pairs.items():
+        zs = [_G(0, w * point[e.name]) if e.kind == "damper" else _G(point[e.name]) for e in els]
+        if mode == "par":
+            z = zs[0]
+            for x in zs[1:]:
+                z = z + x
+        else:
+            acc = zs[0].inv()
+            for x in zs[1:]:
+                acc = acc + x.inv()
+            z = acc.inv()
+        a, b = tuple(key)
+        ia, ib = idx.get(a), idx.get(b)
+        for i in (ia, ib):
+            if i is not None:
+                K[i][i] = K[i][i] + z
+        if ia is not None and ib is not None:
+            K[ia][ib] = K[ia][ib] - z
+            K[ib][ia] = K[ib][ia] - z
+    o = model.mass_names.index(model.impedance.output)
+    keep = list(range(n))
+    for p in [i for i in range(n) if i != o]:  # eliminate p: K_ij -= K_ip K_pj / K_pp
+        keep.remove(p)
+        piv = K[p][p].inv()
+        for i in keep:
+            f = K[i][p] * piv
+            for j in keep:
+                K[i][j] = K[i][j] - f * K[p][j]
+    ks = K[o][o] + _G(w * w * point[model.impedance.output])
+    return ks.re, ks.im / w
+
+
+def _arrangement_search(model: Model, pc: sp.Expr, pb: sp.Expr, args) -> str | None:
+    """Every attachment of every element to a pair of nodes, parallel or series where elements share a pair.
+
+    Compared exactly at two unrelated rational points (an identity of rational functions must hold at both;
+    a coincidence at both is vanishingly unlikely); returns the first arrangement reproducing both printed forms.
+    """
+    import itertools
+
+    d = dv.derive(model)
+    syms = [*d.symbols.values(), dv.OMEGA]
+    points = [_screen_point(syms), _screen_point(syms[::-1])]
+    want, fpoints = [], []
+    for ps in points:
+        fpoints.append({str(k): Fraction(int(v.p), int(v.q)) for k, v in ps.items()})
+        want.append(tuple(Fraction(int(x.p), int(x.q)) for x in (sp.nsimplify(pc.xreplace(ps)),
+                                                                 sp.nsimplify(pb.xreplace(ps)))))
+    nodes = ("base", *model.mass_names)
+    node_pairs = [frozenset(p) for p in itertools.combinations(nodes, 2)]
+    stated = {e.name: frozenset(e.nodes) for e in model.elements}
+    for att in itertools.product(node_pairs, repeat=len(model.elements)):
+        groups: dict[frozenset, list] = {}
+        for e, pair in zip(model.elements, att):
+            groups.setdefault(pair, []).append(e)
+        touched = set().union(*groups)
+        if not set(model.mass_names) <= touched:
+            continue
+        multi = [k for k, v in groups.items() if len(v) > 1]
+        for modes in itertools.product(("par", "ser"), repeat=len(multi)):
+            pairs = {k: ("par", v) for k, v in groups.items()}
+            pairs.update({k: (m, groups[k]) for k, m in zip(multi, modes)})
+            if all(m == "par" for m, _ in pairs.values()) and all(stated[e.name] == k for k, (_, es) in pairs.items()
+                                                                for e in es):
+                continue  # the stated arrangement itself
+            try:
+                if _reduced(model, pairs, fpoints[0]) != want[0] or _reduced(model, pairs, fpoints[1]) != want[1]:
+                    continue
+            except ZeroDivisionError:  # a degenerate arrangement (e.g. a mass left floating) is no match
+                continue
+            desc = "; ".join(f"{' || ' if m == 'par' else ' -- '}".join(e.name for e in es)
+                             + f" between {' and '.join(sorted(k))}" for k, (m, es) in pairs.items())
+            return f"the arrangement {desc} (|| parallel, -- series)"
+    return None
+
+
 def closed_form_check(model: Model | None = None) -> dict[str, Any]:
-    """The paper's printed c and b under (11) against the condensation, and a search over re-attachments."""
-    model = model or preset("paper")
+    """The paper's printed c and b under (11) against the condensation, and a search over arrangements."""
+    return _closed_form_check(model or preset("paper"))
+
+
+@lru_cache(maxsize=4)
+def _closed_form_check(model: Model) -> dict[str, Any]:
     d = dv.derive(model)
     s = d.symbols
     args = [s[k] for k in ("m1", "b", "b1", "c0", "c1")] + [dv.OMEGA]
@@ -373,26 +495,7 @@ def closed_form_check(model: Model | None = None) -> dict[str, Any]:
     same_b = sp.cancel(sp.together(pb - b)) == 0
     found = None
     if not (same_c and same_b):
-        nodes = ("base", *model.mass_names)
-        for k, e in enumerate(model.elements):
-            for a in nodes:
-                for bnode in nodes:
-                    if a >= bnode or {a, bnode} == set(e.nodes):
-                        continue
-                    es = list(model.elements)
-                    es[k] = replace(e, nodes=(a, bnode))
-                    alt = replace(model, elements=tuple(es))
-                    try:
-                        ac, ab = reduction_symbolic(alt)
-                    except Exception:  # noqa: BLE001 - a degenerate arrangement is simply not a match
-                        continue
-                    if sp.cancel(sp.together(pc - ac)) == 0 and sp.cancel(sp.together(pb - ab)) == 0:
-                        found = f"element {e.name} between {a} and {bnode} instead of {e.nodes[0]} and {e.nodes[1]}"
-                        break
-                if found:
-                    break
-            if found:
-                break
+        found = _arrangement_search(model, pc, pb, args)
     r = reduction(model)
     pcv, pbv = float(pc.xreplace(vals)), float(pb.xreplace(vals))
     bound_printed = 2 * math.sqrt(pcv * float(r.m)) if pcv > 0 else None
@@ -475,7 +578,8 @@ def table(data: dict[str, Any], fmt: str = "text") -> str:
     out.append("Closed forms for c and b under (11): "
                + ("identical to the condensation" if cf["same_c"] and cf["same_b"] else
                   "they differ from the exact condensation" + (f"; reproduced by {cf['arrangement']}" if cf["arrangement"]
-                                                               else "; no re-attachment of one element reproduces them (unexplained)"))
+                                                               else "; no arrangement of the elements on the node pairs, "
+                                                               "parallel or series, reproduces them (unexplained)"))
                + f". At omega = 62.8: printed c = {cf['printed']['c']:.6g}, b = {cf['printed']['b']:.4g}; "
                f"derived c = {cf['derived']['c']:.6g}, b = {cf['derived']['b']:.6g}.")
     out.append("")

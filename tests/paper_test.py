@@ -115,6 +115,36 @@ def test_the_paper_table():
 def test_printed_closed_forms_differ_from_the_condensation():
     cf = closed_form_check()
     assert not cf["same_b"] and cf["derived"]["holds"] and not cf["printed"]["holds"]
+    assert cf["arrangement"] is None  # no arrangement of the four elements reproduces them
+
+
+@pytest.mark.parametrize("element,nodes", [("b", ("base", "m2")), ("c1", ("base", "m1")), ("c0", ("m1", "m2"))])
+def test_arrangement_search_recovers_a_rewired_element(element, nodes):
+    from derive import derivation as dv
+    from derive.impedance import reduction_symbolic
+    from derive.paper import _arrangement_search
+
+    paper = preset()
+    es = [replace(e, nodes=nodes) if e.name == element else e for e in paper.elements]
+    c, b = reduction_symbolic(replace(paper, elements=tuple(es)))
+    found = _arrangement_search(paper, c, b, None)
+    assert found and f"{element}" in found and " and ".join(sorted(nodes)) in found, found
+
+
+def test_arrangement_search_recovers_a_series_pair():
+    """Printed forms made from c1 and b1 in series (a Maxwell element) between m1 and m2."""
+    from derive import derivation as dv
+    from derive.paper import _arrangement_search
+
+    paper = preset()
+    s = dv.derive(paper).symbols
+    m1, m2, b, b1, c0, c1, w = (*(s[k] for k in ("m1", "m2", "b", "b1", "c0", "c1")), dv.OMEGA)
+    z = c1 * sp.I * w * b1 / (c1 + sp.I * w * b1)
+    k11 = -w**2 * m1 + sp.I * w * b + z
+    ks = sp.expand_complex(sp.together(c0 + z - z**2 / k11))
+    re, im = ks.as_real_imag()
+    found = _arrangement_search(paper, re, im / w, None)
+    assert found and "b1 -- c1" in found.replace("c1 -- b1", "b1 -- c1"), found
 
 
 def test_check_paper_cli_json():
