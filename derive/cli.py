@@ -44,7 +44,15 @@ def _report(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     model = _model(args.params)
-    formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    import shutil
+
+    if args.format is None:  # the default: the PDF too when TeX is there (asked explicitly, a missing TeX is an error)
+        formats = ("md", "tex", "pdf") if shutil.which("latexmk") else ("md", "tex")
+        if "pdf" not in formats:
+            print("derive: latexmk not found: writing Markdown and LaTeX only (install TeX Live for the PDF)",
+                  file=sys.stderr)
+    else:
+        formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
     out = Path(args.out) if args.out else Path("reports") / model.name
     # stages are shown with -v, and on a terminal so that a long run shows progress
     log = (lambda msg: print(f"  {msg}", file=sys.stderr)) if args.verbose or sys.stderr.isatty() else None
@@ -104,7 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
     r = command("report", "write the report (Markdown, LaTeX, PDF), results.json and figures")
     r.add_argument("params", nargs="?", help=params_help)
     r.add_argument("--out", help="output folder (default: reports/<name>)")
-    r.add_argument("--format", default="md,tex,pdf", help="comma-separated: md, tex, pdf (default: md,tex,pdf)")
+    r.add_argument("--format", default=None,
+                   help="comma-separated: md, tex, pdf (default: md,tex and pdf when latexmk is installed)")
     r.add_argument("--title", help="report title (default: the parameter file's title)")
     r.add_argument("--force", action="store_true", help="replace an output folder that holds other files")
     r.add_argument("-v", "--verbose", action="store_true", help="print how long each stage took")

@@ -163,3 +163,18 @@ def test_committed_paper_report_is_current(tmp_path):
     for key in ("17882500", "312571.4286", "764.885", "50896.8", "82.1062", "9.3158", "5463.49",
                 "\u2212312514.2083", "\u22120.07572934559", "24267.38", "4000.028"):
         assert key in flat, key
+
+
+def test_default_format_without_tex_writes_md_and_tex(tmp_path, monkeypatch, capsys):
+    import shutil as _sh
+
+    from derive.cli import main
+
+    real = _sh.which
+    monkeypatch.setattr(_sh, "which", lambda name, *a, **k: None if name == "latexmk" else real(name, *a, **k))
+    assert main(["report", str(DATA / "three_mass.toml"), "--out", str(tmp_path / "r")]) == 0
+    err = capsys.readouterr().err
+    assert "latexmk not found" in err
+    assert (tmp_path / "r" / "report.md").exists() and not (tmp_path / "r" / "report.pdf").exists()
+    with pytest.raises(derive.RenderError, match="latexmk is not installed"):
+        write_report(derive.analyze(derive.load(DATA / "three_mass.toml")), tmp_path / "p", ("pdf",))
