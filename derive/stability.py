@@ -155,7 +155,7 @@ def assess(a: Sequence[sp.Expr]) -> Stability:
         add("quartic_exact", "Quartic condition 1/W_1 + 1/W_2 < 1", STAB, NS, "1/W_1 + 1/W_2", (val,),
             "< 1 (with all a_k > 0)", positive and val is not None and val < 1, "Hurwitz H_3 > 0 for n = 4")
     if n >= 3:
-        chain = positive and _all(s, lambda v: True) and all(s[i] < s[i + 1] for i in range(len(s) - 1))
+        chain = positive and None not in s and all(s[i] < s[i + 1] for i in range(len(s) - 1))
         add("paper_s_chain", "Paper: s_1 < s_2 < ... (the paper's 'necessary' conditions)", STAB, NEC,
             "s_1 .. s_{n-1}", s, "increasing", chain, "equivalent to W_i > 1 and to alpha_i < 1")
         add("paper_W_necessary", "Paper: W_i > 1 (the paper calls it sufficient: it is only necessary)", STAB, NEC,
