@@ -16,9 +16,7 @@ from .model import Model
 from .response import FrequencyResponse
 from .solution import GeneralSolution
 
-__all__ = ["Schematic", "schematic_data", "figure_data", "render_all", "FIGURES"]
-
-FIGURES = ("schematic", "afc", "phase_response", "transmissibility", "reduction", "criterion")
+__all__ = ["Schematic", "schematic_data", "figure_data", "render_all"]
 
 
 def _mpl():

@@ -16,7 +16,7 @@ from typing import Iterable, Mapping
 
 import sympy as sp
 
-__all__ = ["latex_name", "tex_escape", "md_escape", "Latexer", "num_tex", "num_md", "sig"]
+__all__ = ["latex_name", "tex_escape", "md_escape", "Latexer", "num_tex", "sig"]
 
 _GREEK = {
     "alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota", "kappa", "lambda", "mu", "nu",
@@ -145,8 +145,3 @@ def num_tex(x, digits: int = 6) -> str:
         return r"\text{--}"
     m, e = sig(float(x), digits)
     return m if e == 0 else rf"{m} \cdot 10^{{{e}}}"
-
-
-def num_md(x, digits: int = 6) -> str:
-    """The same maths (GitHub renders both with MathJax)."""
-    return num_tex(x, digits)

@@ -78,18 +78,22 @@ def dynamic_stiffness(net: Network, w: sp.Expr) -> sp.Matrix:
     return (net.C - w**2 * net.M + sp.I * w * net.B).as_mutable()
 
 
-def condense(K: sp.Matrix, o: int) -> sp.Expr:
-    """Schur complement of ``K`` onto coordinate ``o`` (fraction-free: adjugate over det)."""
+def _schur_parts(K: sp.Matrix, o: int) -> tuple[sp.Expr, sp.Expr]:
+    """(K_or adj(K_rr) K_ro, det K_rr): the Schur complement onto ``o`` is K_oo - first/second (fraction-free)."""
     n = K.shape[0]
     if n == 1:
-        return K[0, 0]
+        return sp.S.Zero, sp.S.One
     rest = [i for i in range(n) if i != o]
-    Krr = K.extract(rest, rest)
-    Kor, Kro = K.extract([o], rest), K.extract(rest, [o])
-    dK = DomainMatrix.from_Matrix(Krr)
+    dK = DomainMatrix.from_Matrix(K.extract(rest, rest))
     det = dK.domain.to_sympy(dK.det())
     adj = dK.adjugate().to_Matrix() if len(rest) > 1 else sp.Matrix([[1]])
-    return K[o, o] - (Kor * adj * Kro)[0, 0] / det
+    return (K.extract([o], rest) * adj * K.extract(rest, [o]))[0, 0], det
+
+
+def condense(K: sp.Matrix, o: int) -> sp.Expr:
+    """Schur complement of ``K`` onto coordinate ``o``."""
+    coupling, det = _schur_parts(K, o)
+    return K[o, o] - coupling / det
 
 
 def reduction(model: Model, net: Network | None = None) -> Reduction:
@@ -112,16 +116,8 @@ def _symbolic(topology: tuple, output: str) -> tuple[sp.Expr, sp.Expr]:
     names = topology[0]
     o = names.index(output)
     K = dynamic_stiffness(d.network, OMEGA)
-    n = K.shape[0]
-    m = d.mass_symbols[o]
-    if n == 1:
-        num, den = K[0, 0] + OMEGA**2 * m, sp.S.One
-    else:
-        rest = [i for i in range(n) if i != o]
-        dK = DomainMatrix.from_Matrix(K.extract(rest, rest))
-        den = dK.domain.to_sympy(dK.det())
-        adj = dK.adjugate().to_Matrix() if len(rest) > 1 else sp.Matrix([[1]])
-        num = (K[o, o] + OMEGA**2 * m) * den - (K.extract([o], rest) * adj * K.extract(rest, [o]))[0, 0]
+    coupling, den = _schur_parts(K, o)
+    num = (K[o, o] + OMEGA**2 * d.mass_symbols[o]) * den - coupling
     num_c = sp.expand(num * sp.conjugate(den).subs(sp.conjugate(OMEGA), OMEGA))
     mag = sp.expand(den * sp.conjugate(den))
     re, im = num_c.subs(sp.I, 0), num_c.coeff(sp.I)

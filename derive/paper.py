@@ -434,7 +434,7 @@ def _reduced(model: Model, pairs: dict, point: dict) -> tuple[Fraction, Fraction
     return ks.re, ks.im / w
 
 
-def _arrangement_search(model: Model, pc: sp.Expr, pb: sp.Expr, args) -> str | None:
+def _arrangement_search(model: Model, pc: sp.Expr, pb: sp.Expr) -> str | None:
     """Every attachment of every element to a pair of nodes, parallel or series where elements share a pair.
 
     Compared exactly at two unrelated rational points (an identity of rational functions must hold at both;
@@ -495,7 +495,7 @@ def _closed_form_check(model: Model) -> dict[str, Any]:
     same_b = sp.cancel(sp.together(pb - b)) == 0
     found = None
     if not (same_c and same_b):
-        found = _arrangement_search(model, pc, pb, args)
+        found = _arrangement_search(model, pc, pb)
     r = reduction(model)
     pcv, pbv = float(pc.xreplace(vals)), float(pb.xreplace(vals))
     bound_printed = 2 * math.sqrt(pcv * float(r.m)) if pcv > 0 else None

@@ -127,7 +127,7 @@ def test_arrangement_search_recovers_a_rewired_element(element, nodes):
     paper = preset()
     es = [replace(e, nodes=nodes) if e.name == element else e for e in paper.elements]
     c, b = reduction_symbolic(replace(paper, elements=tuple(es)))
-    found = _arrangement_search(paper, c, b, None)
+    found = _arrangement_search(paper, c, b)
     assert found and f"{element}" in found and " and ".join(sorted(nodes)) in found, found
 
 
@@ -143,7 +143,7 @@ def test_arrangement_search_recovers_a_series_pair():
     k11 = -w**2 * m1 + sp.I * w * b + z
     ks = sp.expand_complex(sp.together(c0 + z - z**2 / k11))
     re, im = ks.as_real_imag()
-    found = _arrangement_search(paper, re, im / w, None)
+    found = _arrangement_search(paper, re, im / w)
     assert found and "b1 -- c1" in found.replace("c1 -- b1", "b1 -- c1"), found
 
 
