@@ -17,7 +17,7 @@ import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
-from .derivation import OMEGA, Network, assemble, symbols_of
+from .derivation import OMEGA, Network, assemble
 from .model import Model
 
 __all__ = [
