@@ -90,13 +90,24 @@ def load_items() -> list[Item]:
 # --------------------------------------------------------------------------- evaluation
 
 class _Eval:
-    """Lazily derived quantities of one model (or of printed per-mass coefficients)."""
+    """Lazily derived quantities of one model (or of printed per-mass coefficients).
 
-    def __init__(self, model: Model, net: dv.Network | None = None):
+    ``edit = (k, x)`` records that the model is the checked one with its k-th stated input set to x (see
+    :func:`_inputs`); nothing is derived until a quantity is asked for.
+    """
+
+    def __init__(self, model: Model, net: dv.Network | None = None, char: dv.Characteristic | None = None,
+                 edit: tuple[int, sp.Rational] | None = None):
         self.model = model
-        self.net = net if net is not None else dv.assemble(model, model.values())
-        self._char = None
+        self.edit = edit
+        self._net, self._char = net, char
         self._ss: dict = {}
+
+    @property
+    def net(self) -> dv.Network:
+        if self._net is None:
+            self._net = dv.assemble(self.model, self.model.values())
+        return self._net
 
     @property
     def char(self):
@@ -112,37 +123,42 @@ class _Eval:
         return self._ss[key]
 
     def __call__(self, q: str) -> float:
+        return float(self.exact(q))
+
+    def exact(self, q: str) -> sp.Expr:
+        """The quantity exactly: a rational for a numeric model, a closed form for a symbolic one."""
         kind, *a = q.split(":")
         if kind == "coef":
-            return float(dv.coefficients(self.net)[a[0]])
+            return dv.coefficients(self.net)[a[0]]
         if kind == "eq6":
             i, j, order = int(a[0]) - 1, int(a[1]) - 1, int(a[2])
             mat = self.net.B if order == 1 else self.net.C
-            return float(-mat[i, j] / self.net.M[i, i])
+            return -mat[i, j] / self.net.M[i, i]
         if kind == "force":
             # b_i0 x0' + c_i0 x0 with x0'' = A sin(wt): -(A b_i0) cos(wt)/w and -(A c_i0) sin(wt)/w^2
             v = next(v for v in self.model.variants if v.name == a[0])
-            amp = sum(ld.amplitude for ld in v.loads if ld.kind == "base_acceleration")
+            amp = sum((ld.amplitude for ld in v.loads if ld.kind == "base_acceleration"), sp.S.Zero)
             i = int(a[1]) - 1
-            return float(-amp * (self.net.b0 if a[2] == "dx0" else self.net.c0)[i] / self.net.M[i, i])
+            return -amp * (self.net.b0 if a[2] == "dx0" else self.net.c0)[i] / self.net.M[i, i]
         if kind == "delta":
-            return float(self.char.delta[int(a[0])])
+            return self.char.delta[int(a[0])]
         if kind == "index":
             from .stability import indices
 
             s, W, Om, _ = indices(self.char.delta)
-            return float({"s": s, "W": W, "Omega": Om}[a[0]][int(a[1])])
+            return {"s": s, "W": W, "Omega": Om}[a[0]][int(a[1])]
         if kind == "rhs":
             variant, coord, sym, trig, power = a
             ss = self.steady(variant, True)
             t = next(t for t in ss.rhs if t.coordinate == coord and t.symbol == sym)
             expr = sp.expand(t.sin if trig == "sin" else t.cos)
-            return float(sp.Poly(expr, sp.Symbol(sym, positive=True)).coeff_monomial(sp.Symbol(sym, positive=True) ** int(power)))
+            w = sp.Symbol(sym, positive=True)
+            return sp.Poly(expr, w).coeff_monomial(w ** int(power))
         if kind == "x":
             variant, coord, sym, trig = a
             ss = self.steady(variant, False)
             t = next(t for t in ss.terms if t.coordinate == coord and t.symbol == sym)
-            return float(t.sin if trig == "sin" else t.cos)
+            return t.sin if trig == "sin" else t.cos
         raise KeyError(q)
 
 
@@ -227,20 +243,20 @@ def _dec(x: sp.Rational) -> str:
     return s.rstrip("0").rstrip(".") if "." in s else s
 
 
-def _inputs(model: Model) -> Iterator[tuple[str, sp.Rational, Callable[[sp.Rational], Model]]]:
-    """(description, value, rebuild) for every stated input of the model."""
+def _inputs(model: Model) -> Iterator[tuple[str, sp.Rational, Callable[[Model, sp.Expr], Model]]]:
+    """(description, value, set) for every stated input of the model; ``set(m, x)`` puts x in its place in m."""
     for k, (n, v) in enumerate(model.masses):
-        def mk(x, k=k, n=n):
-            ms = list(model.masses)
+        def put(m, x, k=k, n=n):
+            ms = list(m.masses)
             ms[k] = (n, x)
-            return replace(model, masses=tuple(ms))
-        yield f"mass {n}", v, mk
+            return replace(m, masses=tuple(ms))
+        yield f"mass {n}", v, put
     for k, e in enumerate(model.elements):
-        def mk(x, k=k):
-            es = list(model.elements)
+        def put(m, x, k=k):
+            es = list(m.elements)
             es[k] = replace(es[k], value=x)
-            return replace(model, elements=tuple(es))
-        yield f"element {e.name}", e.value, mk
+            return replace(m, elements=tuple(es))
+        yield f"element {e.name}", e.value, put
     # a load is stated once in the text and applies to every variant that has it
     seen: dict[tuple, list] = {}
     for vi, v in enumerate(model.variants):
@@ -250,9 +266,9 @@ def _inputs(model: Model) -> Iterator[tuple[str, sp.Rational, Callable[[sp.Ratio
         vi, li = where[0]
         ld = model.variants[vi].loads[li]
         for attr in ("amplitude", "omega"):
-            def mk(x, where=where, attr=attr):
-                return _edit_loads(model, where, lambda l: replace(l, **{attr: x}))
-            yield f"{attr} of the load {ld.describe()}", getattr(ld, attr), mk
+            def put(m, x, where=where, attr=attr):
+                return _edit_loads(m, where, lambda l: replace(l, **{attr: x}))
+            yield f"{attr} of the load {ld.describe()}", getattr(ld, attr), put
 
 
 def _edit_loads(model: Model, where, fn: Callable[[Load], Load]) -> Model:
@@ -290,7 +306,7 @@ def _hypotheses(model: Model, items: list[Item]) -> Iterator[tuple[int, str, _Ev
                 v = model.variants[vi]
                 yield 3, f"in variant {v.name} only, the load {ld.describe()} taken as {other}", _Eval(
                     _edit_loads(model, [(vi, li)], lambda l, o=other: replace(l, shape=o)))
-    for desc, value, rebuild in _inputs(model):
+    for k, (desc, value, put) in enumerate(_inputs(model)):
         text = _dec(value)
         for new, how in typos(text):
             try:
@@ -299,7 +315,62 @@ def _hypotheses(model: Model, items: list[Item]) -> Iterator[tuple[int, str, _Ev
                 continue
             if x == value or x == 0:
                 continue
-            yield 4, f"{desc} = {new} instead of {text} ({how})", _Eval(rebuild(x))
+            yield 4, f"{desc} = {new} instead of {text} ({how})", _Eval(put(model, x), edit=(k, x))
+
+
+class _Screen:
+    """Float values of some quantities for many one-input edits of a model, from one vectorised evaluation.
+
+    Each quantity is derived once in closed form (every stated input a symbol, on the topology's cached
+    derivation) and lambdified. Only a pre-filter for the digit-typo search: an edit whose float value is
+    nowhere near the printed number is not worth an exact evaluation; every edit it lets through is decided
+    exactly, so the verdicts do not depend on it (its margin is 2 printed units plus 1e-9 relative, against
+    double-precision errors of ~1e-13 in these rational functions).
+    """
+
+    def __init__(self, model: Model, quantities: list[str], edits: list[tuple[int, sp.Rational]]):
+        import numpy as np
+
+        d = dv.derive(model)
+        inputs = list(_inputs(model))
+        names = [*model.mass_names, *(e.name for e in model.elements)]
+        syms = [d.symbols[names[k]] if k < len(names) else sp.Dummy(positive=True) for k in range(len(inputs))]
+        sym_model = model
+        for (_, _, put), x in zip(inputs, syms):
+            sym_model = put(sym_model, x)
+        ev = _Eval(sym_model, d.network, d.char)
+        exprs = {}
+        for q in quantities:
+            try:
+                exprs[q] = ev.exact(q)
+            except (KeyError, TypeError, ValueError, ZeroDivisionError, StopIteration, sp.PolynomialError):
+                continue  # not screened: decided exactly for every edit
+        cols = np.tile(np.array([float(v) for _, v, _ in inputs])[:, None], (1, len(edits)))
+        for h, (k, x) in enumerate(edits):
+            cols[k, h] = float(x)
+        self.values: dict[str, np.ndarray] = {}
+        if exprs:
+            # rational functions need no module; "math" spares "from numpy import *", a tenth of a second
+            f = sp.lambdify(syms, list(exprs.values()), modules="math", cse=True)
+            try:
+                with np.errstate(all="ignore"):
+                    out = f(*cols)
+            except TypeError:  # a function of math met an array: no screening
+                out = []
+            for q, v in zip(exprs, out):
+                self.values[q] = np.broadcast_to(np.asarray(v, dtype=float), (len(edits),))
+        # an edited load frequency equal to another load's merges two frequency groups: decide those exactly
+        omega_inputs = {k for k, (desc, _, _) in enumerate(inputs) if desc.startswith("omega of")}
+        omegas = {ld.omega for v in model.variants for ld in v.loads}
+        self.exempt = {h for h, (k, x) in enumerate(edits) if k in omega_inputs and x in omegas}
+
+    def maybe(self, item: Item, h: int) -> bool:
+        """Could edit ``h`` reproduce the printed ``item``?"""
+        v = self.values.get(item.quantity)
+        if v is None or h in self.exempt or not math.isfinite(v[h]):
+            return True
+        p = item.value
+        return abs(v[h] - p) <= 2 * max(item.ulp, 1e-6 * abs(p)) + 1e-9 * abs(v[h])
 
 
 def check_paper(model: Model | None = None, items: list[Item] | None = None, *, search: bool = True) -> list[Check]:
@@ -328,7 +399,10 @@ def check_paper(model: Model | None = None, items: list[Item] | None = None, *, 
         for it in items:
             by_where.setdefault(it.where, []).append(it)
         best_level = {}
-        for level, desc, ev in _hypotheses(model, items):
+        hyps = list(_hypotheses(model, items))  # cheap: nothing is derived until asked for
+        edited = {h: r for r, h in enumerate(h for h, (_, _, ev) in enumerate(hyps) if ev.edit is not None)}
+        screen = _Screen(model, sorted({it.quantity for it in bad}), [hyps[h][2].edit for h in edited])
+        for h, (level, desc, ev) in enumerate(hyps):
             # rounding: only "computed from the rounded coefficients" may explain it, and exactly
             todo = [it for it in bad if best_level.get(it.quantity + it.where, 99) >= level
                     and not (level == 1 and it.quantity.startswith("coef:"))
@@ -337,6 +411,8 @@ def check_paper(model: Model | None = None, items: list[Item] | None = None, *, 
                 break
             for it in todo:
                 key = it.quantity + it.where
+                if h in edited and not screen.maybe(it, edited[h]):
+                    continue
                 try:
                     close = _agrees if it.quantity + it.where in rounding else _close
                     if not close(it, ev(it.quantity)):
@@ -448,8 +524,7 @@ def _arrangement_search(model: Model, pc: sp.Expr, pb: sp.Expr) -> str | None:
     want, fpoints = [], []
     for ps in points:
         fpoints.append({str(k): Fraction(int(v.p), int(v.q)) for k, v in ps.items()})
-        want.append(tuple(Fraction(int(x.p), int(x.q)) for x in (sp.nsimplify(pc.xreplace(ps)),
-                                                                 sp.nsimplify(pb.xreplace(ps)))))
+        want.append(tuple(Fraction(int(x.p), int(x.q)) for x in (pc.xreplace(ps), pb.xreplace(ps))))
     nodes = ("base", *model.mass_names)
     node_pairs = [frozenset(p) for p in itertools.combinations(nodes, 2)]
     stated = {e.name: frozenset(e.nodes) for e in model.elements}
@@ -491,8 +566,12 @@ def _closed_form_check(model: Model) -> dict[str, Any]:
     pc, pb = paper_printed_reduction(*args)
     c, b = reduction_symbolic(model)
     vals = {s[k]: v for k, v in model.values().items()} | {dv.OMEGA: model.impedance.omega}
-    same_c = sp.cancel(sp.together(pc - c)) == 0
-    same_b = sp.cancel(sp.together(pb - b)) == 0
+    point = _screen_point([*s.values(), dv.OMEGA])
+
+    def same(x: sp.Expr, y: sp.Expr) -> bool:  # a rational function nonzero at one point is not zero
+        return (x - y).xreplace(point) == 0 and sp.cancel(sp.together(x - y)) == 0
+
+    same_c, same_b = same(pc, c), same(pb, b)
     found = None
     if not (same_c and same_b):
         found = _arrangement_search(model, pc, pb)

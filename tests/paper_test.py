@@ -160,3 +160,42 @@ def test_check_paper_cli_json():
 def test_eval_rejects_unknown_locators():
     with pytest.raises(KeyError):
         _Eval(preset())("nonsense:1")
+
+
+def test_the_typo_screen_agrees_with_exact_evaluation():
+    """The vectorised float pre-filter of the digit-typo search, against the exact value of the same edits."""
+    from derive.paper import _hypotheses, _Screen
+
+    paper = preset()
+    hyps = [ev for lvl, d, ev in _hypotheses(paper, load_items()) if ev.edit is not None]
+    assert len(hyps) > 500
+    sample = hyps[::25]
+    qs = ["x:I:x1:mu:sin", "x:II:x2:eta:cos", "rhs:I:x1:mu:cos:2", "delta:1", "index:W:0", "coef:b12", "force:II:1:dx0"]
+    screen = _Screen(paper, qs, [ev.edit for ev in sample])
+    assert set(screen.values) == set(qs)
+    for h, ev in enumerate(sample):
+        for q in qs:
+            try:
+                exact = ev(q)
+            except ZeroDivisionError:
+                continue
+            assert screen.values[q][h] == pytest.approx(exact, rel=1e-10, abs=1e-300), (ev.edit, q)
+            # and the screen lets the exact value's own printed form through
+            assert screen.maybe(Item("s", q, f"{exact:.9e}"), h)
+
+
+def test_the_typo_screen_decides_nothing_itself():
+    """check-paper with and without the screen gives the same findings (the screen only skips hopeless edits)."""
+    import derive.paper as P
+
+    items = _printed(replace(preset(), elements=tuple(replace(e, value=e.value * 10) if e.name == "c1" else e
+                                                      for e in preset().elements)), ["x:I:x1:eta:sin", "delta:1"])
+    fast = check_paper(preset(), items)
+    real = P._Screen.maybe
+    try:
+        P._Screen.maybe = lambda self, item, h: True
+        slow = check_paper(preset(), items)
+    finally:
+        P._Screen.maybe = real
+    assert [c.as_dict() for c in fast] == [c.as_dict() for c in slow]
+    assert all("element c1" in c.explanation for c in fast), [c.explanation for c in fast]
