@@ -7,16 +7,39 @@
 """
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
+from importlib import import_module
 
-from .analysis import Analysis, analyze, to_json
 from .errors import DeriveError, ModelError, OutputError, ParameterError, RenderError, ResonanceError
-from .model import Model, load, loads, preset
 
-try:
-    __version__ = version("derive")
-except PackageNotFoundError:  # pragma: no cover - running from a bare checkout
-    __version__ = "0+unknown"
+# The public names load their module on first use: ``import derive`` (and so every command) starts without
+# SymPy, which lets ``derive report`` fork its drawing process before SymPy loads (see derive.plots.Painter).
+_LAZY = {"Analysis": "analysis", "analyze": "analysis", "to_json": "analysis",
+         "Model": "model", "load": "model", "loads": "model", "preset": "model"}
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version  # ~30 ms: only when asked
+
+    try:
+        return version("derive")
+    except PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        return "0+unknown"
+
+
+def __getattr__(name: str):
+    if name == "__version__":
+        globals()[name] = value = _version()
+        return value
+    if name in _LAZY:
+        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'derive' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY) | {"__version__"})
+
 
 __all__ = [
     "Analysis",

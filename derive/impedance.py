@@ -17,6 +17,7 @@ import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
+from .curves import ReductionCurve
 from .derivation import OMEGA, Network, assemble
 from .model import Model
 
@@ -131,35 +132,6 @@ def _symbolic(topology: tuple, output: str) -> tuple[sp.Expr, sp.Expr]:
 def reduction_symbolic(model: Model) -> tuple[sp.Expr, sp.Expr]:
     """(c(w), b(w)) of the reduction in the physical symbols and ``OMEGA`` (cached per topology)."""
     return _symbolic(model.topology(), model.impedance.output)
-
-
-@dataclass(frozen=True)
-class ReductionCurve:
-    """c(w), b(w), |K*|, loss angle and the criterion bound over a frequency grid (floats)."""
-
-    output: str
-    omega: np.ndarray
-    c: np.ndarray
-    b: np.ndarray
-    m: float
-
-    @property
-    def modulus(self) -> np.ndarray:
-        return np.hypot(self.c, self.omega * self.b)
-
-    @property
-    def loss_angle_deg(self) -> np.ndarray:
-        return np.degrees(np.arctan2(self.omega * self.b, self.c))
-
-    @property
-    def bound(self) -> np.ndarray:
-        """2 sqrt(c m), NaN where c <= 0."""
-        with np.errstate(invalid="ignore"):
-            return np.where(self.c > 0, 2.0 * np.sqrt(np.abs(self.c) * self.m), np.nan)
-
-    @property
-    def holds(self) -> np.ndarray:
-        return np.nan_to_num(self.b - self.bound, nan=-1.0) > 0
 
 
 def reduction_curve(model: Model, net: Network, omega: np.ndarray) -> ReductionCurve:

@@ -10,60 +10,14 @@ and the motion transmissibility |X_i / X_0| for the base channel.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
 
+from .curves import Channel, FrequencyResponse
 from .derivation import Characteristic, Network
 
 __all__ = ["Channel", "FrequencyResponse", "frequency_response", "polynomial_table"]
-
-
-@dataclass(frozen=True)
-class Channel:
-    """One unit load: ``kind`` is ``force`` (on mass ``on``) or ``base_acceleration``."""
-
-    kind: str
-    on: str | None
-
-    @property
-    def label(self) -> str:
-        return f"unit force on {self.on}" if self.kind == "force" else "unit base acceleration"
-
-    @property
-    def unit(self) -> str:
-        return "m/N" if self.kind == "force" else "s^2"
-
-
-@dataclass(frozen=True)
-class FrequencyResponse:
-    """Complex responses on a frequency grid; arrays are (channel, coordinate, frequency)."""
-
-    omega: np.ndarray
-    names: tuple[str, ...]
-    channels: tuple[Channel, ...]
-    H: np.ndarray
-    transmitted: np.ndarray
-    base_motion: np.ndarray  # X_i / X_0 under base motion (displacement transmissibility, complex)
-
-    @property
-    def amplitude(self) -> np.ndarray:
-        return np.abs(self.H)
-
-    @property
-    def phase_deg(self) -> np.ndarray:
-        """Unwrapped along frequency."""
-        return np.degrees(np.unwrap(np.angle(self.H), axis=-1))
-
-    @property
-    def transmissibility(self) -> np.ndarray:
-        """|F_T / F| for force channels; for the base channel |F_T / (m_total a)| is not defined: NaN."""
-        out = np.abs(self.transmitted).astype(float)
-        for k, ch in enumerate(self.channels):
-            if ch.kind != "force":
-                out[k] = np.nan
-        return out
 
 
 def polynomial_table(char: Characteristic, net: Network, names: tuple[str, ...]

@@ -19,6 +19,7 @@ from typing import Sequence
 import numpy as np
 import sympy as sp
 
+from .curves import GeneralSolution
 from .derivation import Characteristic, Network
 from .errors import ResonanceError
 from .model import Load, Model, Variant
@@ -183,20 +184,6 @@ def evaluate_terms(terms: Sequence[Term], names: Sequence[str], t: np.ndarray) -
         x[i] += s * sn + c * cs
         v[i] += w * (s * cs - c * sn)
     return x, v
-
-
-@dataclass(frozen=True)
-class GeneralSolution:
-    """x(t), v(t) = steady state + homogeneous part, sampled on ``t``; ``modal`` = (root, C_i) per root."""
-
-    variant: str
-    t: np.ndarray
-    x: np.ndarray
-    v: np.ndarray
-    x_steady: np.ndarray
-    v_steady: np.ndarray
-    method: str
-    modal: tuple[tuple[complex, tuple[complex, ...]], ...] | None
 
 
 def _expm(A: np.ndarray) -> np.ndarray:

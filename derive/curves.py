@@ -1,0 +1,102 @@
+"""Numeric results over a grid (frequency or time): the data the figures draw.
+
+Plain frozen dataclasses of numpy arrays, importable without SymPy, so that a drawing process needs
+nothing but numpy and matplotlib. They are computed in :mod:`derive.response`, :mod:`derive.impedance`
+and :mod:`derive.solution` (which re-export them).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Channel", "FrequencyResponse", "ReductionCurve", "GeneralSolution"]
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One unit load: ``kind`` is ``force`` (on mass ``on``) or ``base_acceleration``."""
+
+    kind: str
+    on: str | None
+
+    @property
+    def label(self) -> str:
+        return f"unit force on {self.on}" if self.kind == "force" else "unit base acceleration"
+
+    @property
+    def unit(self) -> str:
+        return "m/N" if self.kind == "force" else "s^2"
+
+
+@dataclass(frozen=True)
+class FrequencyResponse:
+    """Complex responses on a frequency grid; arrays are (channel, coordinate, frequency)."""
+
+    omega: np.ndarray
+    names: tuple[str, ...]
+    channels: tuple[Channel, ...]
+    H: np.ndarray
+    transmitted: np.ndarray
+    base_motion: np.ndarray  # X_i / X_0 under base motion (displacement transmissibility, complex)
+
+    @property
+    def amplitude(self) -> np.ndarray:
+        return np.abs(self.H)
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        """Unwrapped along frequency."""
+        return np.degrees(np.unwrap(np.angle(self.H), axis=-1))
+
+    @property
+    def transmissibility(self) -> np.ndarray:
+        """|F_T / F| for force channels; for the base channel |F_T / (m_total a)| is not defined: NaN."""
+        out = np.abs(self.transmitted).astype(float)
+        for k, ch in enumerate(self.channels):
+            if ch.kind != "force":
+                out[k] = np.nan
+        return out
+
+
+@dataclass(frozen=True)
+class ReductionCurve:
+    """c(w), b(w), |K*|, loss angle and the criterion bound over a frequency grid (floats)."""
+
+    output: str
+    omega: np.ndarray
+    c: np.ndarray
+    b: np.ndarray
+    m: float
+
+    @property
+    def modulus(self) -> np.ndarray:
+        return np.hypot(self.c, self.omega * self.b)
+
+    @property
+    def loss_angle_deg(self) -> np.ndarray:
+        return np.degrees(np.arctan2(self.omega * self.b, self.c))
+
+    @property
+    def bound(self) -> np.ndarray:
+        """2 sqrt(c m), NaN where c <= 0."""
+        with np.errstate(invalid="ignore"):
+            return np.where(self.c > 0, 2.0 * np.sqrt(np.abs(self.c) * self.m), np.nan)
+
+    @property
+    def holds(self) -> np.ndarray:
+        return np.nan_to_num(self.b - self.bound, nan=-1.0) > 0
+
+
+@dataclass(frozen=True)
+class GeneralSolution:
+    """x(t), v(t) = steady state + homogeneous part, sampled on ``t``; ``modal`` = (root, C_i) per root."""
+
+    variant: str
+    t: np.ndarray
+    x: np.ndarray
+    v: np.ndarray
+    x_steady: np.ndarray
+    v_steady: np.ndarray
+    method: str
+    modal: tuple[tuple[complex, tuple[complex, ...]], ...] | None
