@@ -5,7 +5,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import __version__
 from .errors import DeriveError
 
 __all__ = ["main"]
@@ -39,12 +38,22 @@ def _analyze(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     import time
 
+    from .plots import Painter
+
+    t0 = time.perf_counter()
+    # forked before SymPy loads: the figure process imports matplotlib while this one derives
+    with Painter().start() as painter:
+        return _report_with(args, painter, t0)
+
+
+def _report_with(args: argparse.Namespace, painter, t0: float) -> int:
+    import shutil
+    import time
+
     from .analysis import analyze
     from .report import write_report
 
-    t0 = time.perf_counter()
     model = _model(args.params)
-    import shutil
 
     if args.format is None:  # the default: the PDF too when TeX is there (asked explicitly, a missing TeX is an error)
         formats = ("md", "tex", "pdf") if shutil.which("latexmk") else ("md", "tex")
@@ -61,7 +70,7 @@ def _report(args: argparse.Namespace) -> int:
     a = analyze(model)
     if log:
         log(f"analysis: {time.perf_counter() - t0:.2f} s")
-    files = write_report(a, out, formats, title=args.title, force=args.force, log=log)
+    files = write_report(a, out, formats, title=args.title, force=args.force, log=log, painter=painter)
     print(f"derive: wrote {len(files)} files to {out}/ ({', '.join(p.name for p in files if p.parent == out)})")
     if args.verbose:
         print(f"  total: {time.perf_counter() - t0:.2f} s", file=sys.stderr)
@@ -91,11 +100,21 @@ def _notebook(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Version(argparse.Action):
+    """``--version``, looked up only when asked (reading the package metadata costs every command ~30 ms)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from . import __version__
+
+        print(f"derive {__version__}")
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="derive", description="From the parameters of a vibration isolator to a checked engineering analysis.",
         epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--version", action="version", version=f"derive {__version__}")
+    p.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     p.add_argument("--debug", action="store_true", help="show a traceback on errors")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     params_help = "TOML parameter file (default: the paper's parameter set)"
@@ -156,5 +175,19 @@ def main(argv: list[str] | None = None) -> int:
         return 70
 
 
+def run() -> None:  # pragma: no cover - the console script; exercised by the subprocess tests
+    """``derive`` as a command: main(), then exit without tearing the interpreter down.
+
+    Everything is written and closed by then (reports atomically, the figure process joined), so the
+    ~0.1 s Python spends freeing SymPy's and matplotlib's objects at exit buys nothing.
+    """
+    import os
+
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

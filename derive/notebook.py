@@ -47,6 +47,7 @@ def build(model: Model) -> nbformat.NotebookNode:
               "model = with_values(model, overrides)\n"
               "a = derive.analyze(model)\n"
               "d, num = a.derivation, a.numeric\n"
+              "frame = figures.frame(a)  # what the plots label: coordinates, load frequencies, ...\n"
               "print(model.title)\nprint({k: float(v) for k, v in model.values().items()})"),
         _md("## Equations of motion\n\nForce form $M\\ddot x + B\\dot x + Cx = b_0\\dot x_0 + c_0 x_0 + F$, "
             "then per mass (the paper's (1)-(2)) with the coefficients $b_{ij}$, $c_{ij}$."),
@@ -81,14 +82,14 @@ def build(model: Model) -> nbformat.NotebookNode:
               "    for t in ss.terms:\n"
               "        print(v.name, t.coordinate, float(t.omega), f\"sin {float(t.sin):.10e}\", f\"cos {float(t.cos):.10e}\")\n"
               "    gs = a.general_solution(v.name)\n"
-              "    figures.plot_time(gs, a, plt); plt.show()\n"
-              "    figures.plot_phase_plane(gs, a, plt); plt.show()"),
+              "    figures.plot_time(gs, frame, plt); plt.show()\n"
+              "    figures.plot_phase_plane(gs, frame, plt); plt.show()"),
         _md("## Amplitude-frequency characteristics and transmissibility (Fig. 3)"),
-        _code("fr = a.frequency_response()\nfigures.plot_afc(fr, a, plt); plt.show()\n"
-              "figures.plot_transmissibility(fr, a, plt); plt.show()"),
+        _code("fr = a.frequency_response()\nfigures.plot_afc(fr, frame, plt); plt.show()\n"
+              "figures.plot_transmissibility(fr, frame, plt); plt.show()"),
         _md("## Single-mass reduction (impedance method) and criterion (11)"),
         _code("r = a.reduction\nprint(r.as_dict())\ncur = a.reduction_curve()\n"
-              "figures.plot_reduction(cur, a, plt); plt.show()\nfigures.plot_criterion(cur, a, plt); plt.show()"),
+              "figures.plot_reduction(cur, frame, plt); plt.show()\nfigures.plot_criterion(cur, frame, plt); plt.show()"),
     ]
     if is_paper:
         cells += [_md("## The paper's printed numbers\n\nEach reproduced, or its error found by a search "

@@ -300,9 +300,14 @@ def _latexmk(folder: Path) -> None:
 
 
 def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex", "pdf"), *, title: str | None = None,
-                 force: bool = False, log: Callable[[str], None] | None = None) -> list[Path]:
-    """Write report files, ``results.json`` and ``figures/`` into ``out`` atomically; returns the files written."""
+                 force: bool = False, log: Callable[[str], None] | None = None, painter=None) -> list[Path]:
+    """Write report files, ``results.json`` and ``figures/`` into ``out`` atomically; returns the files written.
+
+    ``painter`` is a started :class:`derive.plots.Painter` (the CLI starts one before loading SymPy); without
+    one the figures get their own, drawing while the text is built.
+    """
     from . import figures
+    from .plots import Painter
 
     say = log or (lambda _msg: None)
     for f in formats:
@@ -315,22 +320,24 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
         raise OutputError(f"{out}: folder holds other files (not a derive report); use --force to replace it")
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".derive-", dir=out.parent))
+    own = painter is None
+    painter = Painter().start() if own else painter
     try:
         figfmts = tuple(dict.fromkeys((["svg"] if "md" in formats else []) + (["pdf"] if {"tex", "pdf"} & set(formats) else [])))
         t0 = time.perf_counter()
         say("drawing figures and building the report context ...")
-        wait = figures.render_all(a, tmp / "figures", figfmts, background=True)  # drawn while the context is built
+        # drawn in another process while the context is built
+        wait = figures.render_all(a, tmp / "figures", figfmts, background=True, painter=painter)
         ctx = context(a, title=title)
         say(f"context: {time.perf_counter() - t0:.2f} s")
-        wait()
-        say(f"figures ({', '.join(figfmts)}): done after {time.perf_counter() - t0:.2f} s")
-        t0 = time.perf_counter()
         if "md" in formats:
             (tmp / "report.md").write_text(render(a, "md", ctx=ctx), encoding="utf-8")
         if "tex" in formats or "pdf" in formats:
             (tmp / "report.tex").write_text(render(a, "tex", ctx=ctx), encoding="utf-8")
         (tmp / "results.json").write_text(to_json(a), encoding="utf-8")
-        say(f"templates: {time.perf_counter() - t0:.2f} s")
+        say(f"templates and results.json: done after {time.perf_counter() - t0:.2f} s")
+        wait()
+        say(f"figures ({', '.join(figfmts)}): done after {time.perf_counter() - t0:.2f} s")
         if "pdf" in formats:
             t0 = time.perf_counter()
             _latexmk(tmp)
@@ -351,6 +358,10 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
     except BaseException:
+        painter.close(kill=True)  # first: nothing may draw into the folder once it is removed
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    finally:
+        if own:
+            painter.close()
     return sorted(p for p in out.rglob("*") if p.is_file() and p.name != MARKER)

@@ -1,0 +1,531 @@
+"""Drawing (matplotlib, Agg): every figure from its plain data twin, and the process that draws them.
+
+Nothing here needs SymPy: the data are :mod:`derive.curves` arrays, a :class:`Schematic` and a :class:`Frame`
+(the few model facts a plot labels), so :class:`Painter` can fork before the caller loads SymPy and import
+matplotlib meanwhile. Output is deterministic: a fixed SVG hash salt, no dates in SVG/PDF metadata, fixed
+fonts, sizes and margins; the same data give the same bytes, drawn in one process or several.
+"""
+from __future__ import annotations
+
+import gc
+import math
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .curves import FrequencyResponse, GeneralSolution, ReductionCurve
+from .errors import RenderError
+
+__all__ = ["Frame", "Schematic", "Painter", "draw", "plot_schematic", "plot_afc", "plot_phase_response",
+           "plot_transmissibility", "plot_reduction", "plot_criterion", "plot_time", "plot_phase_plane"]
+
+
+@dataclass(frozen=True)
+class Frame:
+    """What the plots say about the model: coordinate names, load frequencies to mark (rad/s), the
+    reduction's evaluation frequency and output mass."""
+
+    coordinates: tuple[str, ...]
+    load_omegas: tuple[float, ...]
+    reduction_omega: float
+    output: str
+
+
+_SUB = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
+_SUP = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
+
+
+def _sub(name: str) -> str:
+    """``x12`` -> ``x₁₂``: coordinate names with Unicode subscripts (no mathtext: see :func:`_mpl`)."""
+    return name[0] + name[1:].translate(_SUB)
+
+
+def _sci(label: str) -> str:
+    """A log-axis tick label from matplotlib's mathtext form, in Unicode: ``$\\mathdefault{10^{-3}}$`` -> 10⁻³."""
+    if not (label.startswith("$\\mathdefault{") and label.endswith("}$")):
+        return label
+    body = label[len("$\\mathdefault{"):-2].replace("\\times", "×")
+    head, _, exp = body.partition("^{")
+    out = head + exp.rstrip("}").translate(_SUP) if exp else head
+    return out.replace("-", "−") if out.startswith("-") else out
+
+
+def _log_formatter():
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    class UnicodeLog(LogFormatterSciNotation):
+        """matplotlib's log-axis labels, written in Unicode instead of mathtext (same ticks, same labels)."""
+
+        def __call__(self, x, pos=None):
+            return _sci(super().__call__(x, pos))
+
+    return UnicodeLog
+
+
+def _plain_text(fig) -> None:
+    """Every log axis labelled without mathtext: a mathtext layout costs ~10 ms per label and output format."""
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    cls = _log_formatter()
+    for ax in [*fig.axes, *(c for a in fig.axes for c in a.child_axes)]:  # child: the Hz axis
+        for axis in (ax.xaxis, ax.yaxis):
+            for get, put in ((axis.get_major_formatter, axis.set_major_formatter),
+                             (axis.get_minor_formatter, axis.set_minor_formatter)):
+                f = get()
+                if type(f) is LogFormatterSciNotation:
+                    put(cls(f._base, labelOnlyBase=f.labelOnlyBase, minor_thresholds=f.minor_thresholds,
+                            linthresh=f._linthresh))
+
+
+def _minor_marks(fig) -> None:
+    """Minor ticks of log axes drawn as one marker line per axis.
+
+    The marks are the ones matplotlib draws (its minor locations, its TICKDOWN/TICKLEFT markers, sizes and
+    colours), but matplotlib builds five artists for every tick, and that was a third of the drawing time.
+    Limits are frozen first so that the marks cannot move them.
+    """
+    import matplotlib as mpl
+    from matplotlib import lines
+    from matplotlib.ticker import NullLocator
+
+    rc = mpl.rcParams
+    for ax in fig.axes:
+        ax.set_xlim(ax.get_xlim())
+        ax.set_ylim(ax.get_ylim())
+        axes = [(ax, ax.xaxis, "x", 0.0, lines.TICKDOWN, None), (ax, ax.yaxis, "y", 0.0, lines.TICKLEFT, None)]
+        for sec in ax.child_axes:  # the Hz axis on top: its marks go on the parent, at y = 1
+            sec._set_lims()
+            axes.append((ax, sec.xaxis, "x", 1.0, lines.TICKUP, _hz_to_w))
+        for host, axis, xy, at, marker, to_host in axes:
+            if "log" not in axis.get_scale():
+                continue
+            lo, hi = sorted(axis.get_view_interval())
+            locs = [v for v in axis.get_minorticklocs() if lo <= v <= hi]
+            if any(axis.get_minor_formatter().format_ticks(locs)):
+                continue  # a range of under a decade or so: the minor ticks carry the labels, keep them
+            axis.set_minor_locator(NullLocator())
+            if not locs:
+                continue
+            if to_host is not None:
+                locs = [to_host(v) for v in locs]
+            pos, other = (locs, [at] * len(locs))
+            xs, ys, tr = (pos, other, host.get_xaxis_transform()) if xy == "x" else (other, pos, host.get_yaxis_transform())
+            host.add_artist(lines.Line2D(xs, ys, transform=tr, marker=marker, linestyle="none", clip_on=False,
+                                         markersize=rc[f"{xy}tick.minor.size"], color=rc[f"{xy}tick.color"],
+                                         markeredgewidth=rc[f"{xy}tick.minor.width"], zorder=2.5))
+
+
+def _mpl():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    matplotlib.rcParams.update({
+        "text.parse_math": False,  # user names are shown literally, and mathtext is the slowest text path
+        "svg.hashsalt": "derive", "svg.fonttype": "none", "pdf.fonttype": 3, "font.size": 9,
+        "pdf.compression": 1,  # zlib level 6 costs ~5x the time of level 1 for ~10% smaller figures
+        "axes.grid": True, "grid.alpha": 0.3, "figure.dpi": 100, "savefig.bbox": "standard",
+        "path.simplify": True, "axes.titlesize": 9, "legend.fontsize": 8, "lines.linewidth": 1.2,
+    })
+    return plt
+
+
+@dataclass(frozen=True)
+class Schematic:
+    """Node positions and element drawing order for the network picture."""
+
+    nodes: dict[str, tuple[float, float]]
+    elements: tuple[tuple[str, str, str, str, float], ...]  # name, kind, a, b, horizontal offset
+
+
+def plot_schematic(data: Schematic, plt):
+    fig, ax = plt.subplots(figsize=(4.2, 1.6 + 1.1 * max(y for _, y in data.nodes.values())))
+    ax.set_axis_off()
+    xs = [x for x, _ in data.nodes.values()]
+    for name, kind, a, b, off in data.elements:
+        (xa, ya), (xb, yb) = data.nodes[a], data.nodes[b]
+        if a == "base":
+            xa = xb
+        if b == "base":
+            xb = xa
+        xa, xb = xa + off, xb + off
+        lo, hi = sorted([(ya, xa), (yb, xb)])
+        y0, y1 = lo[0] + (0.35 if lo[0] > 0 else 0.0), hi[0] - 0.35
+        x0, x1 = lo[1], hi[1]
+        t = np.linspace(0, 1, 200)
+        xm, ym = x0 + (x1 - x0) * t, y0 + (y1 - y0) * t
+        if kind == "spring":
+            zig = 0.15 * np.sign(np.sin(2 * np.pi * 6 * np.clip((t - 0.2) / 0.6, 0, 1))) * ((t > 0.2) & (t < 0.8))
+            ax.plot(xm + zig, ym, color="C0")
+        else:
+            ax.plot([x0, x1], [y0, y1], color="C3")
+            yc = (y0 + y1) / 2
+            xc = (x0 + x1) / 2
+            ax.add_patch(plt.Rectangle((xc - 0.18, yc - 0.25), 0.36, 0.4, fill=False, color="C3"))
+            ax.plot([xc - 0.12, xc + 0.12], [yc + 0.05, yc + 0.05], color="C3", lw=2.5)
+        ax.text((x0 + x1) / 2 + 0.25, (y0 + y1) / 2, name, fontsize=8, va="center")
+    for n, (x, y) in data.nodes.items():
+        if n == "base":
+            continue
+        ax.add_patch(plt.Rectangle((x - 0.8, y - 0.35), 1.6, 0.7, color="0.85", ec="0.2"))
+        ax.text(x, y, n, ha="center", va="center", fontsize=9)
+    span = (min(xs) - 1.5, max(xs) + 1.5)
+    ax.fill_between(span, -0.25, 0, hatch="///", facecolor="none", edgecolor="0.4", lw=0)
+    ax.plot(span, [0, 0], color="0.2")
+    ax.text(span[0], -0.5, "base (x₀)", fontsize=8)
+    ax.set_xlim(span[0] - 0.2, span[1] + 0.8)
+    ax.set_ylim(-0.8, max(y for _, y in data.nodes.values()) + 0.8)
+    ax.set_aspect("equal")
+    return fig
+
+
+def _fit(fig, top: float = 0.75, hspace: float = 0.55, left: float = 0.8, bottom: float = 0.5):
+    """Fixed margins in inches (tight_layout would cost one more full draw of every figure)."""
+    w, h = fig.get_size_inches()
+    n = max(1, len(fig.axes) and len({ax.get_subplotspec().rowspan.start for ax in fig.axes
+                                       if ax.get_subplotspec() is not None}))
+    fig.subplots_adjust(left=left / w, right=1 - 0.2 / w, bottom=bottom / h, top=1 - top / h,
+                        hspace=hspace * n / max(h - top - bottom, 0.5), wspace=0.45)
+
+
+def _w_to_hz(w):
+    return w / (2 * math.pi)
+
+
+def _hz_to_w(f):
+    return f * 2 * math.pi
+
+
+def _hz_axis(ax):
+    sec = ax.secondary_xaxis("top", functions=(_w_to_hz, _hz_to_w))
+    sec.set_xlabel("frequency (Hz)", labelpad=2)
+    sec.xaxis.set_minor_formatter(_null())
+
+
+def _null():
+    from matplotlib.ticker import NullFormatter
+
+    return NullFormatter()
+
+
+def _title(ax, text: str, top: bool = False):
+    """A title at a fixed height (automatic placement costs a layout pass per axes)."""
+    ax.set_title(text, y=1.0, pad=30 if top else 3)  # pad in points: above the Hz axis of a top panel
+
+
+def _lean(ax):
+    """No labels on minor ticks of the (many-decade) frequency axis: each is a mathtext parse and a layout box."""
+    ax.xaxis.set_minor_formatter(_null())
+
+
+def _marks(ax, f: Frame):
+    for w in f.load_omegas:
+        ax.axvline(w, color="0.6", lw=0.6, ls=":")
+
+
+def _per_channel(fr: FrequencyResponse, f: Frame, plt, values, ylabel, title, label, log_y: bool, height: float):
+    """One panel per load channel, one line per coordinate."""
+    nch = len(fr.channels)
+    fig, axes = plt.subplots(nch, 1, figsize=(6.2, height * nch), sharex=True, squeeze=False)
+    for k, (ax, ch) in enumerate(zip(axes[:, 0], fr.channels)):
+        for i, c in enumerate(f.coordinates):
+            (ax.loglog if log_y else ax.semilogx)(fr.omega, values[k, i], label=label(c))
+        ax.set_ylabel(ylabel(ch))
+        _title(ax, title(ch), k == 0)
+        _lean(ax)
+        _marks(ax, f)
+        if k == 0:  # the same lines in every panel: one legend (each one costs a layout per format)
+            ax.legend(loc="best")
+            _hz_axis(ax)
+    axes[-1, 0].set_xlabel("angular frequency ω (rad/s)")
+    _fit(fig)
+    return fig
+
+
+def plot_afc(fr: FrequencyResponse, f: Frame, plt):
+    return _per_channel(fr, f, plt, fr.amplitude, lambda ch: f"amplitude ({ch.unit})",
+                        lambda ch: f"response to a {ch.label}", lambda c: f"|{_sub(c)}|", True, 2.2)
+
+
+def plot_phase_response(fr: FrequencyResponse, f: Frame, plt):
+    return _per_channel(fr, f, plt, fr.phase_deg, lambda ch: "phase (deg)",
+                        lambda ch: f"phase, {ch.label} (unwrapped)", lambda c: _sub(c), False, 2.0)
+
+
+def plot_transmissibility(fr: FrequencyResponse, f: Frame, plt):
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6), sharex=True)
+    tr = fr.transmissibility
+    for k, ch in enumerate(fr.channels):
+        if ch.kind == "force":
+            ax1.loglog(fr.omega, tr[k], label=f"{ch.label}")
+    ax1.axhline(1.0, color="0.3", lw=0.8, ls="--")
+    ax1.set_ylabel("|transmitted / applied force|")
+    _title(ax1, "force transmissibility to the base", True)
+    ax1.legend(loc="best")
+    _hz_axis(ax1)
+    for i, c in enumerate(f.coordinates):
+        ax2.loglog(fr.omega, np.abs(fr.base_motion[i]), label=f"|{_sub(c)} / x₀|")
+    ax2.axhline(1.0, color="0.3", lw=0.8, ls="--")
+    ax2.set_ylabel("motion transmissibility")
+    _title(ax2, "response to base motion")
+    ax2.set_xlabel("angular frequency ω (rad/s)")
+    ax2.legend(loc="best")
+    for ax in (ax1, ax2):
+        _marks(ax, f)
+        _lean(ax)
+    _fit(fig)
+    return fig
+
+
+def plot_reduction(cur: ReductionCurve, f: Frame, plt):
+    fig, axes = plt.subplots(3, 1, figsize=(6.2, 6.0), sharex=True)
+    w0 = f.reduction_omega
+    axes[0].loglog(cur.omega, np.abs(cur.c), label="|c(ω)| (N/m)")
+    axes[0].loglog(cur.omega, cur.modulus, label="|K*(ω)| (N/m)")
+    _title(axes[0], f"single-mass equivalent on {f.output}", True)
+    axes[0].legend(loc="best")
+    _hz_axis(axes[0])
+    damped = bool(np.any(np.abs(cur.b) > 0))  # an undamped network has b = 0: no log axis for it
+    (axes[1].loglog if damped else axes[1].semilogx)(cur.omega, np.abs(cur.b), color="C2", label="b(ω) (N s/m)")
+    axes[1].legend(loc="best")
+    axes[2].semilogx(cur.omega, cur.loss_angle_deg, color="C3")
+    axes[2].set_ylabel("loss angle (deg)")
+    axes[2].set_xlabel("angular frequency ω (rad/s)")
+    for ax in axes:
+        ax.axvline(w0, color="0.5", lw=0.8, ls="--")
+        _lean(ax)
+    _fit(fig)
+    return fig
+
+
+def plot_criterion(cur: ReductionCurve, f: Frame, plt):
+    fig, ax = plt.subplots(figsize=(6.2, 3.0))
+    damped = bool(np.any(np.abs(cur.b) > 0))
+    (ax.loglog if damped else ax.semilogx)(cur.omega, np.abs(cur.b), label="b(ω)")
+    ax.plot(cur.omega, cur.bound, label="2√(c(ω) m)")
+    ok = cur.holds
+    ax.fill_between(cur.omega, 1e-300, 1, where=ok, transform=ax.get_xaxis_transform(), color="C2", alpha=0.12,
+                    label="criterion (11) holds")
+    ax.axvline(f.reduction_omega, color="0.5", lw=0.8, ls="--")
+    ax.set_xlabel("angular frequency ω (rad/s)")
+    ax.set_ylabel("N s/m")
+    _title(ax, "criterion (11): b > 2√(c m)", True)
+    _lean(ax)
+    ax.legend(loc="best")
+    _hz_axis(ax)
+    _fit(fig, top=0.8)
+    return fig
+
+
+def plot_time(gs: GeneralSolution, f: Frame, plt):
+    n = len(f.coordinates)
+    fig, axes = plt.subplots(n, 1, figsize=(6.2, 1.9 * n + 0.4), sharex=True, squeeze=False)
+    for i, (ax, c) in enumerate(zip(axes[:, 0], f.coordinates)):
+        ax.plot(gs.t, gs.x[i], label="from the initial state", lw=0.9)
+        ax.plot(gs.t, gs.x_steady[i], label="steady state", lw=0.8, ls="--")
+        ax.set_ylabel(f"{_sub(c)} (m)")
+    axes[0, 0].legend(loc="upper right")  # the same two lines in every panel
+    axes[-1, 0].set_xlabel("time t (s)")
+    _fit(fig, top=0.2, hspace=0.25)
+    return fig
+
+
+def plot_phase_plane(gs: GeneralSolution, f: Frame, plt):
+    n = len(f.coordinates)
+    fig, axes = plt.subplots(1, n, figsize=(3.1 * n, 3.0), squeeze=False)
+    for i, (ax, c) in enumerate(zip(axes[0], f.coordinates)):
+        ax.plot(gs.x[i], gs.v[i], lw=0.7, label="from the initial state")
+        ax.plot(gs.x_steady[i], gs.v_steady[i], lw=0.7, ls="--", label="steady state")
+        ax.plot([0], [0], "k+")
+        ax.set_xlabel(f"{_sub(c)} (m)")
+        ax.set_ylabel(f"{_sub('v' + c[1:])} (m/s)")
+        ax.ticklabel_format(style="sci", scilimits=(-2, 3))
+    axes[0, 0].legend(loc="best")
+    _fit(fig, top=0.2, left=0.9)
+    return fig
+
+
+_PLOTS: dict[str, Callable] = {"schematic": lambda d, f, plt: plot_schematic(d, plt), "afc": plot_afc,
+                               "phase_response": plot_phase_response, "transmissibility": plot_transmissibility,
+                               "reduction": plot_reduction, "criterion": plot_criterion, "time": plot_time,
+                               "phase": plot_phase_plane}
+
+
+def _kind(name: str) -> str:
+    """``time_v2`` -> ``time``, ``phase_v1`` -> ``phase``; other names are their own kind."""
+    return name.split("_v")[0] if name.startswith(("time_v", "phase_v")) else name
+
+
+def draw(name: str, data: object, frame: Frame, folder: Path, formats: tuple[str, ...]) -> str:
+    """Draw figure ``name`` from its data into ``folder/name.<fmt>`` for each format (svg, pdf, png)."""
+    plt = _mpl()
+    try:
+        fig = _PLOTS[_kind(name)](data, frame, plt)
+        _plain_text(fig)
+        _minor_marks(fig)
+        for fmt in formats:
+            meta = {"Date": None} if fmt == "svg" else {"CreationDate": None, "ModDate": None} if fmt == "pdf" else {}
+            fig.savefig(Path(folder) / f"{name}.{fmt}", format=fmt, metadata=meta)
+    except (ValueError, OverflowError, OSError, RuntimeError) as exc:  # matplotlib on data it cannot draw
+        raise RenderError(f"figure {name}: {type(exc).__name__}: {exc}") from None
+    finally:
+        plt.close("all")
+    return name
+
+
+# --------------------------------------------------------------------------- the drawing process
+
+_JOB: tuple | None = None  # (data, frame, folder, formats) for the pool's forked workers
+
+
+def _draw_named(name: str) -> str:
+    data, frame, folder, formats = _JOB
+    return draw(name, data[name], frame, folder, formats)
+
+
+_COST = {"afc": 9, "phase_response": 9, "transmissibility": 7, "phase": 6, "reduction": 6, "time": 4,
+         "criterion": 4, "schematic": 1}  # relative drawing times, measured on the paper's figures
+
+
+def _order(names) -> list[str]:
+    """The slowest figures first, so that the workers finish together (longest-processing-time order)."""
+    return sorted(names, key=lambda k: -_COST.get(_kind(k), 5))
+
+
+def _draw_all(job: tuple, workers: int) -> list[str]:
+    global _JOB
+    data, frame, folder, formats = job
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    if workers <= 1 or len(data) <= 2:
+        return [draw(k, d, frame, folder, formats) for k, d in data.items()]
+    import multiprocessing as mp
+
+    _JOB = job
+    try:
+        with mp.get_context("fork").Pool(min(workers, len(data))) as pool:
+            return pool.map(_draw_named, _order(data), chunksize=1)
+    finally:
+        _JOB = None
+
+
+def _serve(conn, other_end, workers: int) -> None:
+    """The drawing process: import matplotlib while the parent derives, draw one job, report, exit."""
+    import signal
+
+    other_end.close()  # the parent's end, inherited by the fork: closed, so that the parent's close() is our EOF
+    # terminate() raises SystemExit here: leaving the pool's block terminates and joins its workers, so that
+    # nothing draws into a folder after the parent has seen this process end
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
+    try:
+        _mpl()
+        gc.freeze()  # matplotlib's modules: never garbage, and not to be scanned (or copied) by the drawers
+        job = conn.recv()
+        if job is not None:
+            conn.send(("ok", _draw_all(job, workers)))
+    except EOFError:  # the parent went away (or closed without a job)
+        pass
+    except BaseException as exc:  # reported to the parent, which raises it
+        msg = str(exc) if isinstance(exc, RenderError) else f"{type(exc).__name__}: {exc}"
+        try:
+            conn.send(("error", msg))
+        except OSError:
+            pass
+    finally:
+        conn.close()
+
+
+class Painter:
+    """Draws a report's figures in a separate process, started before the caller's heavy work.
+
+    ``start()`` forks at once: the child imports matplotlib (a third of a second) while the caller imports
+    SymPy and derives. ``paint(...)`` hands it the figure data; the child forks up to ``workers`` drawers
+    (default: the cores, at most 4). ``wait()`` returns the names drawn and raises :class:`RenderError` for
+    a failed figure. Without ``fork`` (or with ``workers=1`` and no ``start()``), ``paint`` draws in-process.
+    Use it as a context manager so that the child never outlives an error.
+
+    >>> with Painter(workers=1) as p:   # no start(): draws in this process
+    ...     p.paint({}, Frame(("x1",), (), 1.0, "m1"), Path("."), ())
+    ...     p.wait()
+    []
+    """
+
+    def __init__(self, workers: int | None = None):
+        self.workers = workers if workers is not None else min(4, os.cpu_count() or 1)
+        self._conn = self._proc = self._sender = None
+        self._done: list[str] | None = None
+
+    def start(self) -> "Painter":
+        import multiprocessing as mp
+
+        if self._proc is None and "fork" in mp.get_all_start_methods():
+            gc.freeze()  # what is loaded so far stays shared with the child (a collection would copy its pages)
+            ctx = mp.get_context("fork")
+            parent, child = ctx.Pipe()
+            self._proc = ctx.Process(target=_serve, args=(child, parent, self.workers), name="derive-painter")
+            self._proc.start()
+            child.close()
+            self._conn = parent
+        return self
+
+    def paint(self, data: dict[str, object], frame: Frame, folder: Path, formats: tuple[str, ...]) -> None:
+        """Draw ``data`` (figure name -> data twin) into ``folder``; in the child when started."""
+        job = (dict(data), frame, str(folder), tuple(formats))
+        if self._conn is None:
+            self._done = _draw_all(job, 1)
+        else:
+            # ~1 MB through a 64 kB pipe: sent from a thread, so that the caller need not wait for the child
+            # to finish importing matplotlib and read it
+            import threading
+
+            self._sender = threading.Thread(target=self._send, args=(job,), name="derive-painter-send", daemon=True)
+            self._sender.start()
+
+    def _send(self, job: tuple) -> None:
+        try:
+            self._conn.send(job)
+        except (OSError, AttributeError):  # closed meanwhile (an error in the caller): nothing to draw
+            pass
+
+    def wait(self) -> list[str]:
+        """The names drawn, once every file is written."""
+        if self._conn is None:
+            return list(self._done or [])
+        try:
+            status, value = self._conn.recv()
+        except EOFError:
+            raise RenderError("the figure process ended without drawing (killed?)") from None
+        finally:
+            self.close()
+        if status != "ok":
+            raise RenderError(value)
+        return list(value)
+
+    def close(self, kill: bool = False) -> None:
+        """End the child: it exits when its pipe closes, at once with ``kill``; safe to call twice."""
+        if kill and self._proc is not None:
+            self._proc.terminate()  # first: a sender blocked on a full pipe is released by the child's end
+        if self._sender is not None:
+            self._sender.join()
+            self._sender = None
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+        if self._proc is not None:
+            if kill:
+                self._proc.terminate()
+            self._proc.join(timeout=60)
+            if self._proc.is_alive():
+                self._proc.terminate()
+                self._proc.join()
+            self._proc = None
+
+    def __enter__(self) -> "Painter":
+        return self
+
+    def __exit__(self, exc_type, *_) -> None:
+        self.close(kill=exc_type is not None)  # after an error nobody waits for the figures

@@ -1,0 +1,124 @@
+"""Drawing: the figure process, its failure modes, and the cheaper ways of drawing the same marks and labels."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from derive import RenderError, figures, plots
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_drawing_side_does_not_load_sympy():
+    """What the figure process is forked with (derive, its CLI, plots, curves) must not pull SymPy in."""
+    code = "import sys, derive, derive.cli, derive.plots, derive.curves; print('sympy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
+
+
+def test_unicode_log_labels():
+    assert plots._sci(r"$\mathdefault{10^{-3}}$") == "10⁻³"
+    assert plots._sci(r"$\mathdefault{10^{12}}$") == "10¹²"
+    assert plots._sci(r"$\mathdefault{2\times10^{3}}$") == "2×10³"
+    assert plots._sci(r"$\mathdefault{-10^{2}}$") == "−10²"
+    assert plots._sci(r"$\mathdefault{1}$") == "1"
+    assert plots._sci("") == ""
+    assert plots._sub("x12") == "x₁₂"
+
+
+def _loglog(ymin: float, ymax: float):
+    plt = plots._mpl()
+    fig, ax = plt.subplots()
+    w = np.logspace(-0.3, 2.8, 50)
+    ax.loglog(w, np.linspace(ymin, ymax, 50))
+    return plt, fig, ax
+
+
+def test_minor_marks_are_the_minor_ticks_matplotlib_would_draw():
+    plt, fig, ax = _loglog(1e-9, 1e-3)
+    lo, hi = ax.get_xlim()
+    want_x = [v for v in ax.xaxis.get_minorticklocs() if lo <= v <= hi]
+    lo, hi = ax.get_ylim()
+    want_y = [v for v in ax.yaxis.get_minorticklocs() if lo <= v <= hi]
+    limits = (ax.get_xlim(), ax.get_ylim())
+    plots._minor_marks(fig)
+    from matplotlib import lines
+
+    got = {m.get_marker(): m for m in ax.lines}
+
+    assert np.allclose(got[lines.TICKDOWN].get_xdata(), want_x) and len(want_x) > 10
+    assert np.allclose(got[lines.TICKLEFT].get_ydata(), want_y) and len(want_y) > 10
+    assert ax.xaxis.get_minorticklocs().size == 0 and ax.yaxis.get_minorticklocs().size == 0
+    assert (ax.get_xlim(), ax.get_ylim()) == limits  # the marks did not move the limits
+    plt.close(fig)
+
+
+def test_labelled_minor_ticks_are_kept():
+    """Under a decade of range matplotlib labels the minor ticks (4.1e3, 4.2e3, ...): those stay real ticks."""
+    plt, fig, ax = _loglog(4000.0, 4300.0)
+    fig.canvas.draw()
+    plots._plain_text(fig)
+    before = ax.yaxis.get_minorticklocs()
+    plots._minor_marks(fig)
+    assert np.array_equal(ax.yaxis.get_minorticklocs(), before) and before.size > 0
+    fig.canvas.draw()
+    labels = [t.get_text() for t in ax.yaxis.get_ticklabels(minor=True) if t.get_text()]
+    assert labels and all("$" not in t for t in labels) and any("×10³" in t for t in labels), labels
+    plt.close(fig)
+
+
+def test_no_mathtext_reaches_the_files():
+    for svg in (ROOT / "reports" / "paper" / "figures").glob("*.svg"):
+        text = svg.read_text(encoding="utf-8")
+        assert "mathdefault" not in text and "$" not in text, svg.name
+
+
+@pytest.fixture(scope="module")
+def data(paper_analysis):
+    return figures.figure_data(paper_analysis), figures.frame(paper_analysis)
+
+
+def test_forked_and_in_process_drawing_give_the_same_bytes(data, tmp_path):
+    d, fr = data
+    with plots.Painter(workers=1) as p:  # not started: draws here
+        p.paint(d, fr, tmp_path / "here", ("svg", "pdf"))
+        assert sorted(p.wait()) == sorted(d)
+    with plots.Painter(workers=2).start() as p:
+        p.paint(d, fr, tmp_path / "forked", ("svg", "pdf"))
+        assert sorted(p.wait()) == sorted(d)
+    here = sorted((tmp_path / "here").iterdir())
+    assert len(here) == 2 * len(d)
+    for f in here:
+        assert f.read_bytes() == (tmp_path / "forked" / f.name).read_bytes(), f.name
+
+
+def test_a_failing_figure_is_a_render_error(data, tmp_path):
+    d, fr = data
+    bad = {"afc": d["afc"], "nonsense": d["afc"]}
+    with plots.Painter(workers=2).start() as p:
+        p.paint(bad, fr, tmp_path, ("svg",))
+        with pytest.raises(RenderError, match="nonsense"):
+            p.wait()
+
+
+def test_after_a_kill_nothing_draws(data, tmp_path):
+    d, fr = data
+    p = plots.Painter(workers=2).start()
+    p.paint(d, fr, tmp_path, ("svg", "pdf"))
+    time.sleep(0.6)  # mid-drawing
+    p.close(kill=True)
+    seen = sorted(x.name for x in tmp_path.iterdir())
+    time.sleep(0.8)
+    assert sorted(x.name for x in tmp_path.iterdir()) == seen
+    assert len(seen) < 2 * len(d)  # it was indeed stopped before the end
+
+
+def test_closing_an_idle_painter_is_prompt():
+    t = time.perf_counter()
+    plots.Painter().start().close()
+    assert time.perf_counter() - t < 30  # it waits for matplotlib's import at most, never for a job
