@@ -26,8 +26,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as d:
         rep = cold([sys.executable, "-m", "derive.cli", "report", "--format", "md,tex", "--out", f"{d}/r", "--force"], n)
         ana = cold([sys.executable, "-m", "derive.cli", "analyze", "--json"], n)
+        chk = cold([sys.executable, "-m", "derive.cli", "check-paper", "--json"], n)
     print(f"import sympy, numpy, matplotlib, jinja2 (cold process): {base:.2f} s")
     print(f"derive analyze --json (cold process): {ana:.2f} s = {ana / base:.1f}x the import baseline")
+    print(f"derive check-paper --json (cold process, the full typo search): {chk:.2f} s = {chk / base:.1f}x")
     print(f"derive report --format md,tex (cold process, with figures and the paper's errata): {rep:.2f} s "
           f"= {rep / base:.1f}x the import baseline  [goal <= 3x]")
 

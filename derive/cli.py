@@ -69,7 +69,7 @@ def _report_with(args: argparse.Namespace, painter, t0: float) -> int:
         print(f"derive: analysing {model.source}", file=sys.stderr)
     a = analyze(model)
     if log:
-        log(f"analysis: {time.perf_counter() - t0:.2f} s")
+        log(f"SymPy loaded, model read and analysed: {time.perf_counter() - t0:.2f} s")
     files = write_report(a, out, formats, title=args.title, force=args.force, log=log, painter=painter)
     print(f"derive: wrote {len(files)} files to {out}/ ({', '.join(p.name for p in files if p.parent == out)})")
     if args.verbose:

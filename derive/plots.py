@@ -413,6 +413,21 @@ def _draw_all(job: tuple, workers: int) -> list[str]:
         _JOB = None
 
 
+def _warm_up() -> None:
+    """Import matplotlib and its SVG/PDF writers and load the fonts once, here, for every drawer forked later."""
+    import io
+
+    plt = _mpl()
+    fig, ax = plt.subplots(figsize=(2, 2))
+    ax.loglog([1.0, 10.0], [1.0, 10.0], label="ω")
+    ax.legend()
+    _plain_text(fig)
+    _minor_marks(fig)
+    for fmt in ("svg", "pdf"):
+        fig.savefig(io.BytesIO(), format=fmt)
+    plt.close(fig)
+
+
 def _serve(conn, other_end, workers: int) -> None:
     """The drawing process: import matplotlib while the parent derives, draw one job, report, exit."""
     import signal
@@ -422,7 +437,7 @@ def _serve(conn, other_end, workers: int) -> None:
     # nothing draws into a folder after the parent has seen this process end
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
     try:
-        _mpl()
+        _warm_up()
         gc.freeze()  # matplotlib's modules: never garbage, and not to be scanned (or copied) by the drawers
         job = conn.recv()
         if job is not None:
