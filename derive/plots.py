@@ -120,6 +120,7 @@ def _minor_marks(fig) -> None:
 
 
 def _mpl():
+    """pyplot on the Agg backend with derive's fixed style; returns the ``pyplot`` module."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -478,11 +479,14 @@ class Painter:
         import multiprocessing as mp
 
         if self._proc is None and "fork" in mp.get_all_start_methods():
-            gc.freeze()  # what is loaded so far stays shared with the child (a collection would copy its pages)
             ctx = mp.get_context("fork")
             parent, child = ctx.Pipe()
             self._proc = ctx.Process(target=_serve, args=(child, parent, self.workers), name="derive-painter")
-            self._proc.start()
+            gc.freeze()  # the child's collector leaves what it inherits alone (scanning it would copy its pages)
+            try:
+                self._proc.start()
+            finally:
+                gc.unfreeze()  # while this process collects as before
             child.close()
             self._conn = parent
         return self
