@@ -249,7 +249,7 @@ def _per_channel(fr: FrequencyResponse, f: Frame, plt, values, ylabel, title, la
 
 
 def plot_afc(fr: FrequencyResponse, f: Frame, plt):
-    return _per_channel(fr, f, plt, fr.amplitude, lambda ch: f"amplitude ({ch.unit})",
+    return _per_channel(fr, f, plt, fr.amplitude, lambda ch: f"amplitude ({ch.unit.replace('^2', '²')})",
                         lambda ch: f"response to a {ch.label}", lambda c: f"|{_sub(c)}|", True, 2.2)
 
 
@@ -265,7 +265,7 @@ def plot_transmissibility(fr: FrequencyResponse, f: Frame, plt):
         if ch.kind == "force":
             ax1.loglog(fr.omega, tr[k], label=f"{ch.label}")
     ax1.axhline(1.0, color="0.3", lw=0.8, ls="--")
-    ax1.set_ylabel("|transmitted / applied force|")
+    ax1.set_ylabel("|Fₜ / F|")  # transmitted over applied force
     _title(ax1, "force transmissibility to the base", True)
     ax1.legend(loc="best")
     _hz_axis(ax1)
