@@ -144,32 +144,44 @@ class Schematic:
     elements: tuple[tuple[str, str, str, str, float], ...]  # name, kind, a, b, horizontal offset
 
 
+def _ends(data: Schematic, a: str, b: str, off: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where an element's drawing starts and ends: box edge to box edge (or the ground line)."""
+    (xa, ya), (xb, yb) = data.nodes[a], data.nodes[b]
+    if a == "base":
+        xa = xb
+    if b == "base":
+        xb = xa
+    if ya == yb:  # masses side by side: horizontal, parallel elements stacked
+        xl, xr = sorted((xa, xb))
+        return np.array([xl + 0.8, ya + off / 2]), np.array([xr - 0.8, ya + off / 2])
+    lo, hi = sorted([(ya, xa + off), (yb, xb + off)])
+    return np.array([lo[1], lo[0] + (0.35 if lo[0] > 0 else 0.0)]), np.array([hi[1], hi[0] - 0.35])
+
+
 def plot_schematic(data: Schematic, plt):
     fig, ax = plt.subplots(figsize=(4.2, 1.6 + 1.1 * max(y for _, y in data.nodes.values())))
     ax.set_axis_off()
     xs = [x for x, _ in data.nodes.values()]
     for name, kind, a, b, off in data.elements:
-        (xa, ya), (xb, yb) = data.nodes[a], data.nodes[b]
-        if a == "base":
-            xa = xb
-        if b == "base":
-            xb = xa
-        xa, xb = xa + off, xb + off
-        lo, hi = sorted([(ya, xa), (yb, xb)])
-        y0, y1 = lo[0] + (0.35 if lo[0] > 0 else 0.0), hi[0] - 0.35
-        x0, x1 = lo[1], hi[1]
-        t = np.linspace(0, 1, 200)
-        xm, ym = x0 + (x1 - x0) * t, y0 + (y1 - y0) * t
+        p0, p1 = _ends(data, a, b, off)
+        u = (p1 - p0) / max(float(np.hypot(*(p1 - p0))), 1e-9)  # along the element
+        nrm = np.array([u[1], -u[0]]) if u[1] > 0 or (u[1] == 0 and u[0] < 0) else np.array([-u[1], u[0]])
+        if u[1] == 0 and off < 0:  # the lower of side-by-side elements: its zigzag and label face down
+            nrm = -nrm
+        t = np.linspace(0, 1, 200)[:, None]
+        c = (p0 + p1) / 2
         if kind == "spring":
             zig = 0.15 * np.sign(np.sin(2 * np.pi * 6 * np.clip((t - 0.2) / 0.6, 0, 1))) * ((t > 0.2) & (t < 0.8))
-            ax.plot(xm + zig, ym, color="C0")
-        else:
-            ax.plot([x0, x1], [y0, y1], color="C3")
-            yc = (y0 + y1) / 2
-            xc = (x0 + x1) / 2
-            ax.add_patch(plt.Rectangle((xc - 0.18, yc - 0.25), 0.36, 0.4, fill=False, color="C3"))
-            ax.plot([xc - 0.12, xc + 0.12], [yc + 0.05, yc + 0.05], color="C3", lw=2.5)
-        ax.text((x0 + x1) / 2 + 0.25, (y0 + y1) / 2, name, fontsize=8, va="center")
+            pts = p0 + (p1 - p0) * t + zig * nrm
+            ax.plot(pts[:, 0], pts[:, 1], color="C0")
+        else:  # a dashpot: rod, cylinder open at one end, piston
+            ax.plot([p0[0], p1[0]], [p0[1], p1[1]], color="C3")
+            cyl = [c + s * u + q * nrm for s, q in ((0.15, -0.18), (-0.25, -0.18), (-0.25, 0.18), (0.15, 0.18))]
+            ax.plot(*np.array(cyl).T, color="C3")
+            piston = np.array([c + 0.05 * u - 0.12 * nrm, c + 0.05 * u + 0.12 * nrm])
+            ax.plot(piston[:, 0], piston[:, 1], color="C3", lw=2.5)
+        tx, ty = c + 0.3 * nrm
+        ax.text(tx, ty, name, fontsize=8, va="center", ha="left" if nrm[0] > 0.5 else "center")
     for n, (x, y) in data.nodes.items():
         if n == "base":
             continue

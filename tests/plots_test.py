@@ -122,3 +122,17 @@ def test_closing_an_idle_painter_is_prompt():
     t = time.perf_counter()
     plots.Painter().start().close()
     assert time.perf_counter() - t < 30  # it waits for matplotlib's import at most, never for a job
+
+
+def test_schematic_draws_side_by_side_masses_horizontally(paper):
+    """The paper's m1 and m2 both sit on the base: c1 and b1 between them run level, box edge to box edge."""
+    sch = figures.schematic_data(paper)
+    assert sch.nodes["m1"][1] == sch.nodes["m2"][1]
+    ends = {name: plots._ends(sch, a, b, off) for name, kind, a, b, off in sch.elements}
+    for name in ("c1", "b1"):
+        p0, p1 = ends[name]
+        assert p0[1] == p1[1] and abs(p1[0] - p0[0]) > 1.0, (name, p0, p1)
+    assert ends["c1"][0][1] != ends["b1"][0][1]  # the parallel pair does not overlap
+    for name in ("b", "c0"):  # to the ground: vertical, from the ground line up to the box
+        p0, p1 = ends[name]
+        assert p0[0] == p1[0] and p0[1] == 0.0 and p1[1] > 0.0, (name, p0, p1)
