@@ -1,7 +1,6 @@
 """Bad input: one clear line naming the file, the key and the rule; a non-zero exit; never a traceback."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest

@@ -120,7 +120,6 @@ def test_printed_closed_forms_differ_from_the_condensation():
 
 @pytest.mark.parametrize("element,nodes", [("b", ("base", "m2")), ("c1", ("base", "m1")), ("c0", ("m1", "m2"))])
 def test_arrangement_search_recovers_a_rewired_element(element, nodes):
-    from derive import derivation as dv
     from derive.impedance import reduction_symbolic
     from derive.paper import _arrangement_search
 
@@ -138,7 +137,7 @@ def test_arrangement_search_recovers_a_series_pair():
 
     paper = preset()
     s = dv.derive(paper).symbols
-    m1, m2, b, b1, c0, c1, w = (*(s[k] for k in ("m1", "m2", "b", "b1", "c0", "c1")), dv.OMEGA)
+    m1, b, b1, c0, c1, w = (*(s[k] for k in ("m1", "b", "b1", "c0", "c1")), dv.OMEGA)
     z = c1 * sp.I * w * b1 / (c1 + sp.I * w * b1)
     k11 = -w**2 * m1 + sp.I * w * b + z
     ks = sp.expand_complex(sp.together(c0 + z - z**2 / k11))
