@@ -569,7 +569,10 @@ def _closed_form_check(model: Model) -> dict[str, Any]:
     point = _screen_point([*s.values(), dv.OMEGA])
 
     def same(x: sp.Expr, y: sp.Expr) -> bool:  # a rational function nonzero at one point is not zero
-        return (x - y).xreplace(point) == 0 and sp.cancel(sp.together(x - y)) == 0
+        at = (x - y).xreplace(point)
+        if at.is_Rational and at != 0:
+            return False
+        return sp.cancel(sp.together(x - y)) == 0  # zero there, or a pole: decide symbolically
 
     same_c, same_b = same(pc, c), same(pb, b)
     found = None

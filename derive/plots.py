@@ -420,7 +420,11 @@ def _draw_all(job: tuple, workers: int) -> list[str]:
 
     _JOB = job
     try:
-        with mp.get_context("fork").Pool(min(workers, len(data))) as pool:
+        try:
+            pool = mp.get_context("fork").Pool(min(workers, len(data)))
+        except OSError:  # no POSIX semaphores here (a container without /dev/shm): one drawer
+            return [draw(k, d, frame, folder, formats) for k, d in data.items()]
+        with pool:
             return pool.map(_draw_named, _order(data), chunksize=1)
     finally:
         _JOB = None

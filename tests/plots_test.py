@@ -136,3 +136,18 @@ def test_schematic_draws_side_by_side_masses_horizontally(paper):
     for name in ("b", "c0"):  # to the ground: vertical, from the ground line up to the box
         p0, p1 = ends[name]
         assert p0[0] == p1[0] and p0[1] == 0.0 and p1[1] > 0.0, (name, p0, p1)
+
+
+def test_without_semaphores_one_process_draws(data, tmp_path, monkeypatch):
+    """Where a pool cannot be made (no /dev/shm), the figures are still drawn, by one process."""
+    import multiprocessing as mp
+
+    class NoPool:
+        def Pool(self, *a, **k):
+            raise OSError("[Errno 38] Function not implemented")
+
+    d, fr = data
+    small = {k: d[k] for k in ("schematic", "criterion", "time_v1")}
+    monkeypatch.setattr(mp, "get_context", lambda method=None: NoPool())
+    done = plots._draw_all((small, fr, str(tmp_path), ("svg",)), 2)
+    assert sorted(done) == sorted(small) and len(list(tmp_path.glob("*.svg"))) == 3
