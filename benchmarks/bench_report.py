@@ -1,37 +1,55 @@
 """Cold-process timing of `derive report --format md,tex` for the paper preset against the import baseline.
 
 Run: python benchmarks/bench_report.py [repeats]
-Both are measured in this run, as the best of N cold processes; the goal is a ratio within 3x.
+Every command is run once per round, rounds interleaved, so that a machine that slows down or speeds up
+during the run affects the baseline and the report alike; each figure is the best of the rounds. The goal
+is a ratio within 3x. The report's figures are drawn by a second process, so the ratio also depends on a
+second core being free: on a busy shared machine it rises.
 """
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import tempfile
 import time
 
 
-def cold(cmd: list[str], repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True)
-        best = min(best, time.perf_counter() - t)
-    return best
+def once(cmd: list[str]) -> float:
+    t = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True)
+    return time.perf_counter() - t
 
 
 def main() -> None:
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 3
-    base = cold([sys.executable, "-c", "import sympy, numpy, matplotlib, jinja2"], n)
+    py = sys.executable
     with tempfile.TemporaryDirectory() as d:
-        rep = cold([sys.executable, "-m", "derive.cli", "report", "--format", "md,tex", "--out", f"{d}/r", "--force"], n)
-        ana = cold([sys.executable, "-m", "derive.cli", "analyze", "--json"], n)
-        chk = cold([sys.executable, "-m", "derive.cli", "check-paper", "--json"], n)
+        cmds = {
+            "base": [py, "-c", "import sympy, numpy, matplotlib, jinja2"],
+            "report": [py, "-m", "derive.cli", "report", "--format", "md,tex", "--out", f"{d}/r", "--force"],
+            "analyze": [py, "-m", "derive.cli", "analyze", "--json"],
+            "check": [py, "-m", "derive.cli", "check-paper", "--json"],
+        }
+        times: dict[str, list[float]] = {k: [] for k in cmds}
+        for _ in range(n):
+            for k, cmd in cmds.items():
+                times[k].append(once(cmd))
+        res = subprocess.run([py, "-m", "derive.cli", "report", "--format", "md,tex", "--out", f"{d}/v", "-v"],
+                             check=True, capture_output=True, text=True)  # where the time goes
+    best = {k: min(v) for k, v in times.items()}
+    base, rep = best["base"], best["report"]
+    print(f"{os.cpu_count()} cores, best of {n} interleaved rounds")
     print(f"import sympy, numpy, matplotlib, jinja2 (cold process): {base:.2f} s")
-    print(f"derive analyze --json (cold process): {ana:.2f} s = {ana / base:.1f}x the import baseline")
-    print(f"derive check-paper --json (cold process, the full typo search): {chk:.2f} s = {chk / base:.1f}x")
+    print(f"derive analyze --json (cold process): {best['analyze']:.2f} s = {best['analyze'] / base:.1f}x the import baseline")
+    print(f"derive check-paper --json (cold process, the full typo search): {best['check']:.2f} s "
+          f"= {best['check'] / base:.1f}x")
     print(f"derive report --format md,tex (cold process, with figures and the paper's errata): {rep:.2f} s "
           f"= {rep / base:.1f}x the import baseline  [goal <= 3x]")
+    ratios = sorted(r / b for r, b in zip(times["report"], times["base"]))
+    print(f"  per round, report / baseline: median {ratios[len(ratios) // 2]:.1f}x, range {ratios[0]:.1f}-{ratios[-1]:.1f}x")
+    print("stages of one run (the figures are drawn by a separate process meanwhile):")
+    print("\n".join("  " + ln.strip() for ln in res.stderr.splitlines() if ln.startswith("  ")))
 
 
 if __name__ == "__main__":
