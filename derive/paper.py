@@ -401,7 +401,9 @@ def check_paper(model: Model | None = None, items: list[Item] | None = None, *, 
         best_level = {}
         hyps = list(_hypotheses(model, items))  # cheap: nothing is derived until asked for
         edited = {h: r for r, h in enumerate(h for h, (_, _, ev) in enumerate(hyps) if ev.edit is not None)}
-        screen = _Screen(model, sorted({it.quantity for it in bad}), [hyps[h][2].edit for h in edited])
+        # only mismatches are searched among the typos (a rounding is explained by the rounded coefficients)
+        typo_search = sorted({it.quantity for it in bad if it.quantity + it.where not in rounding})
+        screen = _Screen(model, typo_search, [hyps[h][2].edit for h in edited])
         for h, (level, desc, ev) in enumerate(hyps):
             # rounding: only "computed from the rounded coefficients" may explain it, and exactly
             todo = [it for it in bad if best_level.get(it.quantity + it.where, 99) >= level
