@@ -12,7 +12,7 @@ from importlib import import_module
 from .errors import DeriveError, ModelError, OutputError, ParameterError, RenderError, ResonanceError
 
 # The public names load their module on first use: ``import derive`` (and so every command) starts without
-# SymPy, which lets ``derive report`` fork its drawing process before SymPy loads (see derive.plots.Painter).
+# SymPy, which lets ``derive report`` fork its drawing process before SymPy loads (see derive.painter).
 _LAZY = {"Analysis": "analysis", "analyze": "analysis", "to_json": "analysis",
          "Model": "model", "load": "model", "loads": "model", "preset": "model"}
 

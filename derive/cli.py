@@ -38,7 +38,7 @@ def _analyze(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     import time
 
-    from .plots import Painter
+    from .painter import Painter
 
     t0 = time.perf_counter()
     # forked before SymPy loads: the figure process imports matplotlib while this one derives

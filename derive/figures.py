@@ -1,5 +1,6 @@
 """Figures: the data twin of every plot (computed here from an :class:`~derive.analysis.Analysis`) and
-their rendering by :mod:`derive.plots`, which draws and needs nothing but numpy and matplotlib.
+their rendering by :mod:`derive.plots` in the figure process of :mod:`derive.painter`; both need nothing
+but numpy and matplotlib.
 
 >>> from derive import analyze, preset
 >>> sorted(figure_data(analyze(preset("paper"))))[:3]
@@ -11,7 +12,8 @@ from pathlib import Path
 
 from .analysis import Analysis
 from .model import Model
-from .plots import (Frame, Painter, Schematic, plot_afc, plot_criterion, plot_phase_plane, plot_phase_response,
+from .painter import Painter
+from .plots import (Frame, Schematic, plot_afc, plot_criterion, plot_phase_plane, plot_phase_response,
                     plot_reduction, plot_schematic, plot_time, plot_transmissibility)
 
 __all__ = ["Frame", "Schematic", "frame", "schematic_data", "figure_data", "render_all", "plot_schematic",

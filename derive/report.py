@@ -303,11 +303,11 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
                  force: bool = False, log: Callable[[str], None] | None = None, painter=None) -> list[Path]:
     """Write report files, ``results.json`` and ``figures/`` into ``out`` atomically; returns the files written.
 
-    ``painter`` is a started :class:`derive.plots.Painter` (the CLI starts one before loading SymPy); without
+    ``painter`` is a started :class:`derive.painter.Painter` (the CLI starts one before loading SymPy); without
     one the figures get their own, drawing while the text is built.
     """
     from . import figures
-    from .plots import Painter
+    from .painter import Painter
 
     say = log or (lambda _msg: None)
     for f in formats:

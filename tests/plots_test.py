@@ -9,14 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from derive import RenderError, figures, plots
+from derive import RenderError, figures, painter, plots
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_the_drawing_side_does_not_load_sympy():
     """What the figure process is forked with (derive, its CLI, plots, curves) must not pull SymPy in."""
-    code = "import sys, derive, derive.cli, derive.plots, derive.curves; print('sympy' in sys.modules)"
+    code = "import sys, derive, derive.cli, derive.painter, derive.plots, derive.curves; print('sympy' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
 
@@ -85,10 +85,10 @@ def data(paper_analysis):
 
 def test_forked_and_in_process_drawing_give_the_same_bytes(data, tmp_path):
     d, fr = data
-    with plots.Painter(workers=1) as p:  # not started: draws here
+    with painter.Painter(workers=1) as p:  # not started: draws here
         p.paint(d, fr, tmp_path / "here", ("svg", "pdf"))
         assert sorted(p.wait()) == sorted(d)
-    with plots.Painter(workers=2).start() as p:
+    with painter.Painter(workers=2).start() as p:
         p.paint(d, fr, tmp_path / "forked", ("svg", "pdf"))
         assert sorted(p.wait()) == sorted(d)
     here = sorted((tmp_path / "here").iterdir())
@@ -100,7 +100,7 @@ def test_forked_and_in_process_drawing_give_the_same_bytes(data, tmp_path):
 def test_a_failing_figure_is_a_render_error(data, tmp_path):
     d, fr = data
     bad = {"afc": d["afc"], "nonsense": d["afc"]}
-    with plots.Painter(workers=2).start() as p:
+    with painter.Painter(workers=2).start() as p:
         p.paint(bad, fr, tmp_path, ("svg",))
         with pytest.raises(RenderError, match="nonsense"):
             p.wait()
@@ -108,7 +108,7 @@ def test_a_failing_figure_is_a_render_error(data, tmp_path):
 
 def test_after_a_kill_nothing_draws(data, tmp_path):
     d, fr = data
-    p = plots.Painter(workers=2).start()
+    p = painter.Painter(workers=2).start()
     p.paint(d, fr, tmp_path, ("svg", "pdf"))
     time.sleep(0.6)  # mid-drawing
     p.close(kill=True)
@@ -120,7 +120,7 @@ def test_after_a_kill_nothing_draws(data, tmp_path):
 
 def test_closing_an_idle_painter_is_prompt():
     t = time.perf_counter()
-    plots.Painter().start().close()
+    painter.Painter().start().close()
     assert time.perf_counter() - t < 30  # it waits for matplotlib's import at most, never for a job
 
 
@@ -149,5 +149,5 @@ def test_without_semaphores_one_process_draws(data, tmp_path, monkeypatch):
     d, fr = data
     small = {k: d[k] for k in ("schematic", "criterion", "time_v1")}
     monkeypatch.setattr(mp, "get_context", lambda method=None: NoPool())
-    done = plots._draw_all((small, fr, str(tmp_path), ("svg",)), 2)
+    done = painter._draw_all((small, fr, str(tmp_path), ("svg",)), 2)
     assert sorted(done) == sorted(small) and len(list(tmp_path.glob("*.svg"))) == 3
