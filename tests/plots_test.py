@@ -1,6 +1,7 @@
 """Drawing: the figure process, its failure modes, and the cheaper ways of drawing the same marks and labels."""
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import time
@@ -151,3 +152,52 @@ def test_without_semaphores_one_process_draws(data, tmp_path, monkeypatch):
     monkeypatch.setattr(mp, "get_context", lambda method=None: NoPool())
     done = painter._draw_all((small, fr, str(tmp_path), ("svg",)), 2)
     assert sorted(done) == sorted(small) and len(list(tmp_path.glob("*.svg"))) == 3
+
+
+def _pixels(pdf: Path, tmp: Path) -> np.ndarray:
+    import matplotlib.image as mi
+
+    stem = tmp / pdf.stem
+    subprocess.run(["pdftoppm", "-png", "-r", "100", "-singlefile", str(pdf), str(stem)], check=True)
+    return mi.imread(str(stem) + ".png")
+
+
+@pytest.mark.skipif(not shutil.which("pdftoppm"), reason="poppler-utils not installed")
+@pytest.mark.parametrize("name", ["afc", "schematic", "criterion", "phase_v2"])
+def test_one_drawing_for_svg_and_pdf_matches_two_savefigs(data, tmp_path, name):
+    """The merged SVG+PDF save: the SVG is byte for byte savefig's, the PDF has the same text and picture."""
+    d, fr = data
+    plt = plots._mpl()
+    out = {}
+    for how in ("merged", "savefig"):
+        folder = tmp_path / how
+        folder.mkdir()
+        fig = plots._PLOTS[plots._kind(name)](d[name], fr, plt)
+        plots._plain_text(fig)
+        plots._minor_marks(fig)
+        if how == "merged":
+            plots._save_svg_and_pdf(fig, folder / f"{name}.svg", folder / f"{name}.pdf")
+        else:
+            for fmt in ("svg", "pdf"):
+                fig.savefig(folder / f"{name}.{fmt}", format=fmt, metadata=plots._META[fmt])
+        plt.close(fig)
+        out[how] = folder
+    assert (out["merged"] / f"{name}.svg").read_bytes() == (out["savefig"] / f"{name}.svg").read_bytes()
+    text = [subprocess.run(["pdftotext", str(out[h] / f"{name}.pdf"), "-"], capture_output=True, text=True).stdout
+            for h in ("merged", "savefig")]
+    assert text[0] == text[1] and text[0].strip()
+    a, b = (_pixels(out[h] / f"{name}.pdf", out[h]) for h in ("merged", "savefig"))
+    assert a.shape == b.shape
+    off = (np.abs(a - b).max(axis=-1) > 0.1).mean()
+    assert off < 0.002, f"{off:.4%} of the pixels differ"  # text placed by the SVG's metrics: a few glyph edges
+
+
+def test_the_merged_save_falls_back_to_savefig(data, tmp_path, monkeypatch):
+    d, fr = data
+
+    def broken(*a, **k):
+        raise AttributeError("an internal that another matplotlib renamed")
+
+    monkeypatch.setattr(plots, "_save_svg_and_pdf", broken)
+    plots.draw("criterion", d["criterion"], fr, tmp_path, ("svg", "pdf"))
+    assert (tmp_path / "criterion.svg").stat().st_size > 1000 and (tmp_path / "criterion.pdf").stat().st_size > 1000
