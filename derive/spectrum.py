@@ -112,7 +112,7 @@ def spectrum(a: Sequence[sp.Expr]) -> Spectrum:
     for factor, mult in factors:
         if factor.degree() == 0:
             continue
-        for z in _roots(factor):
+        for z in _roots(factor, axis):
             for w in axis:  # exactly on the imaginary axis: make Re exactly 0
                 if abs(z - 1j * w) <= 1e-20 * max(1.0, abs(w)):
                     z = complex(0.0, w)
@@ -121,17 +121,34 @@ def spectrum(a: Sequence[sp.Expr]) -> Spectrum:
     return Spectrum(tuple(modes))
 
 
-def _roots(factor: sp.Poly) -> list[complex]:
-    """Roots of a square-free factor to 30 digits; real roots come out with an exact zero imaginary part.
+def _resolved(r, digits: int, axis: Sequence[float]) -> bool:
+    """Is the sign of Re r known at this precision? (Real roots and exact imaginary-axis roots are.)"""
+    re, im = sp.re(r), sp.im(r)
+    if im == 0 or any(abs(float(im) - w) <= 1e-20 * max(1.0, abs(w)) for w in axis):
+        return True
+    return abs(re) > abs(r) * sp.Float(10) ** (4 - digits)
 
-    mpmath's Durand-Kerner (``nroots``) first; for the rare stiff factor where it does not converge,
-    numpy's companion eigenvalues polished by Newton's method at 40 digits.
+
+def _roots(factor: sp.Poly, axis: Sequence[float] = ()) -> list[complex]:
+    """Roots of a square-free factor to 30 digits or more; real roots come out with an exact zero imaginary part.
+
+    mpmath's Durand-Kerner (``nroots``) first, with the precision doubled (up to 480 digits) while a complex
+    root's real part is below it: a root off the imaginary axis (``axis``: the exact axis frequencies) has a
+    nonzero real part, whose sign decides stability (a weakly coupled mode can have Re ~ 1e-31 |root|).
+    For the rare stiff factor where it does not converge, numpy's companion eigenvalues polished by Newton's
+    method at 40 digits.
     """
-    try:
-        rs = factor.nroots(n=_DIGITS, maxsteps=500)
+    rs, digits = None, _DIGITS
+    while digits <= 480:
+        try:
+            rs = factor.nroots(n=digits, maxsteps=500)
+        except NoConvergence:
+            break
+        if all(_resolved(r, digits, axis) for r in rs):
+            break
+        digits *= 2
+    if rs is not None:
         return [complex(float(sp.re(r)), 0.0) if sp.im(r) == 0 else complex(r) for r in rs]
-    except NoConvergence:
-        pass
     coeffs = factor.all_coeffs()
     n_real = len(factor.real_roots())  # exact count (isolation intervals), decides which roots are real
     with mpmath.workdps(40):

@@ -109,14 +109,15 @@ def test_a_failing_figure_is_a_render_error(data, tmp_path):
 
 def test_after_a_kill_nothing_draws(data, tmp_path):
     d, fr = data
+    many = {f"time_v{k}": d["time_v1"] for k in range(1, 41)}  # ~4 s of drawing: surely stopped midway
     p = painter.Painter(workers=2).start()
-    p.paint(d, fr, tmp_path, ("svg", "pdf"))
-    time.sleep(0.6)  # mid-drawing
+    p.paint(many, fr, tmp_path, ("svg", "pdf"))
+    time.sleep(1.0)
     p.close(kill=True)
     seen = sorted(x.name for x in tmp_path.iterdir())
     time.sleep(0.8)
     assert sorted(x.name for x in tmp_path.iterdir()) == seen
-    assert len(seen) < 2 * len(d)  # it was indeed stopped before the end
+    assert len(seen) < 2 * len(many)  # it was indeed stopped before the end
 
 
 def test_closing_an_idle_painter_is_prompt():

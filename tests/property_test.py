@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import sympy as sp
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import derive
@@ -38,8 +38,29 @@ def networks(draw):
     return "\n".join(lines)
 
 
+# found by hypothesis: m3's mode (948.7 rad/s) is damped only through two 0.05 N/m springs, Re = -8.5e-32:
+# at 30 digits its real part came out 0 ("marginal") while the exact Hurwitz test said stable
+WEAKLY_COUPLED = "\n".join([
+    "[masses]", "m1 = 0.05", "m2 = 150", "m3 = 0.05",
+    *(f'[[elements]]\nname = "{nm}"\nkind = "{k}"\nbetween = ["{a}", "{b}"]\nvalue = {v}' for nm, k, a, b, v in (
+        ("e0", "spring", "base", "m1", "0.05"), ("e1", "spring", "m1", "m2", "0.05"),
+        ("e2", "spring", "m2", "m3", "0.05"), ("e3", "spring", "base", "m3", "4.5e4"),
+        ("e4", "damper", "base", "m1", "0.05"))),
+    '[[variants]]', 'name = "v"',
+    'loads = [{ kind = "force", on = "m1", amplitude = 1.0, omega = 0.7 }, '
+    '{ kind = "base_acceleration", amplitude = 0.5, omega = 3.0, shape = "cos" }]'])
+
+
+def test_a_root_whose_real_part_is_below_30_digits():
+    a = derive.analyze(derive.loads(WEAKLY_COUPLED))
+    assert a.stability.hurwitz and a.spectrum.stable
+    fast = max(a.spectrum.roots, key=lambda r: abs(r.imag))
+    assert -1e-31 < fast.real < -1e-32 and abs(abs(fast.imag) - 948.6838250966443) < 1e-9
+
+
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(networks())
+@example(WEAKLY_COUPLED)
 def test_random_networks(text):
     model = derive.loads(text)
     a = derive.analyze(model)
@@ -75,6 +96,9 @@ def test_random_networks(text):
                 else:  # cos base acceleration A: x0 = -A/w^2
                     x0 = -float(ld.amplitude) / w**2
                     F += (np.array([float(x) for x in net.c0]) + 1j * w * np.array([float(x) for x in net.b0])) * x0
-            assert np.allclose(Kw @ X, F, rtol=1e-9, atol=1e-12 * np.max(np.abs(F)))
+            # backward error, per row: float rounding of K X is ~eps |K||X|, which near a resonance (|X| >> |F|)
+            # exceeds any tolerance taken relative to F alone (a zero entry of F had 1e-12 absolute)
+            bound = 1e-10 * (np.abs(Kw) @ np.abs(X) + np.abs(F))
+            assert np.all(np.abs(Kw @ X - F) <= bound), (np.abs(Kw @ X - F), bound)
     doc = a.as_dict()
     assert doc["schema"] == "derive.results/1"
