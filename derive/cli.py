@@ -182,7 +182,15 @@ def run() -> None:  # pragma: no cover - the console script; exercised by the su
     ~0.1 s Python spends freeing SymPy's and matplotlib's objects at exit buys nothing.
     """
     import os
+    import signal
 
+    # `timeout`, a CI runner or `kill` stop derive with SIGTERM: exit as on Ctrl-C, through the cleanup
+    # (the figure process is stopped and the half-built report folder removed), with the usual code 143
+    def terminated(*_):
+        print("derive: terminated", file=sys.stderr)
+        sys.exit(143)
+
+    signal.signal(signal.SIGTERM, terminated)
     code = main()
     sys.stdout.flush()
     sys.stderr.flush()

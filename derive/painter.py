@@ -73,8 +73,10 @@ def _serve(conn, other_end, workers: int) -> None:
     import signal
 
     other_end.close()  # the parent's end, inherited by the fork: closed, so that the parent's close() is our EOF
-    # terminate() raises SystemExit here: leaving the pool's block terminates and joins its workers, so that
-    # nothing draws into a folder after the parent has seen this process end
+    # Ctrl-C is the parent's to handle (it then terminates this process); a pool whose workers are interrupted
+    # midway can deadlock. terminate() raises SystemExit here and in the drawers (they inherit both): leaving
+    # the pool's block terminates and joins them, so nothing draws into a folder the parent has removed.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
     try:
         _warm_up()

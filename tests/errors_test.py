@@ -196,3 +196,37 @@ def test_mutations_of_the_paper_preset_never_crash(data):
         derive.to_json(a)
     except derive.DeriveError as exc:
         assert str(exc) and "\n" not in str(exc)
+
+
+@pytest.mark.parametrize("sig,code", [("SIGINT", 130), ("SIGTERM", 143)])
+@pytest.mark.parametrize("delay", [0.3, 0.75])
+def test_a_stopped_report_leaves_nothing_behind(tmp_path, sig, code, delay):
+    """Ctrl-C or SIGTERM at any stage: the exit code says so, no half-built folder, no figure process left."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "r"
+    p = subprocess.Popen([sys.executable, "-m", "derive.cli", "report", "--format", "md,tex", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(delay)
+    os.killpg(p.pid, getattr(signal, sig)) if sig == "SIGINT" else p.send_signal(getattr(signal, sig))  # Ctrl-C: all
+    _, err = p.communicate(timeout=60)
+    assert p.returncode in (0, code), err
+    if p.returncode == 0:  # it was faster than the signal: then the report is whole
+        assert (out / "report.md").exists() and len(list((out / "figures").iterdir())) == 20
+    else:
+        assert ("interrupted" if sig == "SIGINT" else "terminated") in err
+        assert not out.exists()
+    assert not [x for x in tmp_path.iterdir() if x.name.startswith(".derive-")]
+    for _ in range(50):  # every process of the group (the figure process, its drawers) has ended
+        try:
+            os.killpg(p.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        raise AssertionError("a process of the report is still running")
