@@ -17,6 +17,7 @@ EXIT_CODES = """exit codes:
   4  rendering failed (template, figure, TeX, notebook)
   5  the output location cannot be written
   70 internal error (a bug in derive; --debug shows the traceback)
+  130, 143  stopped by Ctrl-C or SIGTERM (nothing half-written is left)
 """
 
 
