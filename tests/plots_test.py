@@ -109,7 +109,7 @@ def test_a_failing_figure_is_a_render_error(data, tmp_path):
 
 def test_after_a_kill_nothing_draws(data, tmp_path):
     d, fr = data
-    many = {f"time_v{k}": d["time_v1"] for k in range(1, 41)}  # ~4 s of drawing: surely stopped midway
+    many = {f"time_v{k}": d["time_v1"] for k in range(1, 121)}  # ~6 s for two drawers: stopped midway
     p = painter.Painter(workers=2).start()
     p.paint(many, fr, tmp_path, ("svg", "pdf"))
     time.sleep(1.0)
