@@ -51,31 +51,41 @@ def _sci(label: str) -> str:
     return out.replace("-", "−") if out.startswith("-") else out
 
 
-def _log_formatter():
-    from matplotlib.ticker import LogFormatterSciNotation
+def _unicode(inner):
+    """matplotlib's own formatter, its labels written in Unicode instead of mathtext (same ticks, same text)."""
+    from matplotlib.ticker import Formatter
 
-    class UnicodeLog(LogFormatterSciNotation):
-        """matplotlib's log-axis labels, written in Unicode instead of mathtext (same ticks, same labels)."""
+    class Unicode(Formatter):
+        def set_axis(self, axis):
+            super().set_axis(axis)
+            inner.set_axis(axis)
+
+        def set_locs(self, locs):
+            inner.set_locs(locs)
 
         def __call__(self, x, pos=None):
-            return _sci(super().__call__(x, pos))
+            return _sci(inner(x, pos))
 
-    return UnicodeLog
+        def format_ticks(self, values):
+            return [_sci(t) for t in inner.format_ticks(values)]
+
+        def __getattr__(self, name):  # format_data, get_offset, labelOnlyBase, ...
+            return getattr(inner, name)
+
+    return Unicode()
 
 
 def _plain_text(fig) -> None:
     """Every log axis labelled without mathtext: a mathtext layout costs ~10 ms per label and output format."""
-    from matplotlib.ticker import LogFormatterSciNotation
+    from matplotlib.ticker import LogFormatterMathtext
 
-    cls = _log_formatter()
     for ax in [*fig.axes, *(c for a in fig.axes for c in a.child_axes)]:  # child: the Hz axis
         for axis in (ax.xaxis, ax.yaxis):
             for get, put in ((axis.get_major_formatter, axis.set_major_formatter),
                              (axis.get_minor_formatter, axis.set_minor_formatter)):
                 f = get()
-                if type(f) is LogFormatterSciNotation:
-                    put(cls(f._base, labelOnlyBase=f.labelOnlyBase, minor_thresholds=f.minor_thresholds,
-                            linthresh=f._linthresh))
+                if isinstance(f, LogFormatterMathtext):
+                    put(_unicode(f))
 
 
 def _minor_marks(fig) -> None:
@@ -95,7 +105,7 @@ def _minor_marks(fig) -> None:
         ax.set_ylim(ax.get_ylim())
         axes = [(ax, ax.xaxis, "x", 0.0, lines.TICKDOWN, None), (ax, ax.yaxis, "y", 0.0, lines.TICKLEFT, None)]
         for sec in ax.child_axes:  # the Hz axis on top: its marks go on the parent, at y = 1
-            sec._set_lims()
+            sec.set_xlim(*(_w_to_hz(x) for x in ax.get_xlim()))  # as its draw will set them
             axes.append((ax, sec.xaxis, "x", 1.0, lines.TICKUP, _hz_to_w))
         for host, axis, xy, at, marker, to_host in axes:
             if "log" not in axis.get_scale():
