@@ -257,18 +257,21 @@ def _inputs(model: Model) -> Iterator[tuple[str, sp.Rational, Callable[[Model, s
             es[k] = replace(es[k], value=x)
             return replace(m, elements=tuple(es))
         yield f"element {e.name}", e.value, put
-    # a load is stated once in the text and applies to every variant that has it
-    seen: dict[tuple, list] = {}
-    for vi, v in enumerate(model.variants):
-        for li, ld in enumerate(v.loads):
-            seen.setdefault((ld.kind, ld.on, ld.symbol), []).append((vi, li))
-    for (kind, on, sym), where in seen.items():
-        vi, li = where[0]
-        ld = model.variants[vi].loads[li]
+    for ld, where in _load_groups(model):
         for attr in ("amplitude", "omega"):
             def put(m, x, where=where, attr=attr):
                 return _edit_loads(m, where, lambda l: replace(l, **{attr: x}))
             yield f"{attr} of the load {ld.describe()}", getattr(ld, attr), put
+
+
+def _load_groups(model: Model) -> list[tuple[Load, list[tuple[int, int]]]]:
+    """Each load as the text states it (once, applying to every variant that has it), with its (variant,
+    load) positions."""
+    seen: dict[tuple, list] = {}
+    for vi, v in enumerate(model.variants):
+        for li, ld in enumerate(v.loads):
+            seen.setdefault((ld.kind, ld.on, ld.symbol), []).append((vi, li))
+    return [(model.variants[where[0][0]].loads[where[0][1]], where) for where in seen.values()]
 
 
 def _edit_loads(model: Model, where, fn: Callable[[Load], Load]) -> Model:
@@ -290,12 +293,7 @@ def _hypotheses(model: Model, items: list[Item]) -> Iterator[tuple[int, str, _Ev
         c0 = sp.Matrix([sp.Rational(printed[f"c{i + 1}0"].printed) for i in range(n)])
         net = dv.Network(*(sp.ImmutableMatrix(x) for x in (M, B, C, b0, c0)))
         yield 1, "computed from the paper's printed (rounded) coefficients b_ij, c_ij", _Eval(model, net)
-    seen = {}
-    for vi, v in enumerate(model.variants):
-        for li, ld in enumerate(v.loads):
-            seen.setdefault((ld.kind, ld.on, ld.symbol), []).append((vi, li))
-    for (kind, on, sym), where in seen.items():
-        ld = model.variants[where[0][0]].loads[where[0][1]]
+    for ld, where in _load_groups(model):
         other = "cos" if ld.shape == "sin" else "sin"
         yield 2, f"the load {ld.describe()} taken as {other} instead of {ld.shape}", _Eval(
             _edit_loads(model, where, lambda l, o=other: replace(l, shape=o)))
@@ -386,19 +384,18 @@ def check_paper(model: Model | None = None, items: list[Item] | None = None, *, 
         v = base(it.quantity)
         results[it.quantity + it.where] = (it, v, *_verdict(it, v))
     bad = [it for it, v, rel, dg, vd in results.values() if vd != "match"]
-    explanations: dict[str, tuple[int, int, str, tuple[str, ...]]] = {}
+    explanations: dict[str, tuple[int, str, tuple[str, ...]]] = {}  # key -> (level, description, also)
     for it in bad:
         if results[it.quantity + it.where][4] == "mismatch":
             m = _misprint(it, results[it.quantity + it.where][1])
             if m:
-                explanations[it.quantity + it.where] = (0, 0, m, ())
+                explanations[it.quantity + it.where] = (0, m, ())
     rounding = {it.quantity + it.where for it in bad if results[it.quantity + it.where][4] == "rounding"}
     bad = [it for it in bad if it.quantity + it.where not in explanations]
     if search and bad:
         by_where: dict[str, list[Item]] = {}
         for it in items:
             by_where.setdefault(it.where, []).append(it)
-        best_level = {}
         hyps = list(_hypotheses(model, items))  # cheap: nothing is derived until asked for
         edited = {h: r for r, h in enumerate(h for h, (_, _, ev) in enumerate(hyps) if ev.edit is not None)}
         # only mismatches are searched among the typos (a rounding is explained by the rounded coefficients)
@@ -406,7 +403,7 @@ def check_paper(model: Model | None = None, items: list[Item] | None = None, *, 
         screen = _Screen(model, typo_search, [hyps[h][2].edit for h in edited])
         for h, (level, desc, ev) in enumerate(hyps):
             # rounding: only "computed from the rounded coefficients" may explain it, and exactly
-            todo = [it for it in bad if best_level.get(it.quantity + it.where, 99) >= level
+            todo = [it for it in bad if explanations.get(it.quantity + it.where, (99,))[0] >= level
                     and not (level == 1 and it.quantity.startswith("coef:"))
                     and (level == 1 or it.quantity + it.where not in rounding)]
             if not todo:
@@ -416,7 +413,7 @@ def check_paper(model: Model | None = None, items: list[Item] | None = None, *, 
                 if h in edited and not screen.maybe(it, edited[h]):
                     continue
                 try:
-                    close = _agrees if it.quantity + it.where in rounding else _close
+                    close = _agrees if key in rounding else _close
                     if not close(it, ev(it.quantity)):
                         continue
                     also = tuple(o.quantity for o in by_where[it.where]
@@ -424,16 +421,14 @@ def check_paper(model: Model | None = None, items: list[Item] | None = None, *, 
                                  and _close(o, ev(o.quantity)))
                 except (ZeroDivisionError, ArithmeticError, ValueError, StopIteration):
                     continue
-                score = (level, -len(also))
                 old = explanations.get(key)
-                if old is None or score < (old[0], -len(old[3])):
-                    explanations[key] = (level, len(also), desc, also)
-                    best_level[key] = level
+                if old is None or (level, -len(also)) < (old[0], -len(old[2])):
+                    explanations[key] = (level, desc, also)
     out = []
     for key, (it, v, rel, dg, vd) in results.items():
         ex = explanations.get(key)
-        out.append(Check(it, v, rel, dg, vd, ex[2] if ex else ("unexplained" if vd == "mismatch" else None),
-                         ex[3] if ex else ()))
+        out.append(Check(it, v, rel, dg, vd, ex[1] if ex else ("unexplained" if vd == "mismatch" else None),
+                         ex[2] if ex else ()))
     return out
 
 
