@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from .errors import RenderError
-from .plots import Frame, _kind, _minor_marks, _mpl, _plain_text, draw
+from .plots import Frame, _finish, _kind, _mpl, draw
 
 __all__ = ["Painter"]
 
@@ -37,16 +37,18 @@ def _draw_all(job: tuple, workers: int) -> list[str]:
     global _JOB
     data, frame, folder, formats = job
     Path(folder).mkdir(parents=True, exist_ok=True)
-    if workers <= 1 or len(data) <= 2:
-        return [draw(k, d, frame, folder, formats) for k, d in data.items()]
-    import multiprocessing as mp
-
-    _JOB = job
+    _JOB = job  # set before the pool forks its workers: they read it
     try:
-        try:
-            pool = mp.get_context("fork").Pool(min(workers, len(data)))
-        except OSError:  # no POSIX semaphores here (a container without /dev/shm): one drawer
-            return [draw(k, d, frame, folder, formats) for k, d in data.items()]
+        pool = None
+        if workers > 1 and len(data) > 2:
+            import multiprocessing as mp
+
+            try:
+                pool = mp.get_context("fork").Pool(min(workers, len(data)))
+            except OSError:  # no POSIX semaphores here (a container without /dev/shm): one drawer
+                pass
+        if pool is None:
+            return [_draw_named(k) for k in data]
         with pool:
             return pool.map(_draw_named, _order(data), chunksize=1)
     finally:
@@ -61,8 +63,7 @@ def _warm_up() -> None:
     fig, ax = plt.subplots(figsize=(2, 2))
     ax.loglog([1.0, 10.0], [1.0, 10.0], label="ω")
     ax.legend()
-    _plain_text(fig)
-    _minor_marks(fig)
+    _finish(fig)
     for fmt in ("svg", "pdf"):
         fig.savefig(io.BytesIO(), format=fmt)
     plt.close(fig)
@@ -176,8 +177,6 @@ class Painter:
             self._conn.close()
             self._conn = None
         if self._proc is not None:
-            if kill:
-                self._proc.terminate()
             self._proc.join(timeout=60)
             if self._proc.is_alive():
                 self._proc.terminate()

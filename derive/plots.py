@@ -17,7 +17,7 @@ import numpy as np
 from .curves import FrequencyResponse, GeneralSolution, ReductionCurve
 from .errors import RenderError
 
-__all__ = ["Frame", "Schematic", "draw", "plot_schematic", "plot_afc", "plot_phase_response",
+__all__ = ["Frame", "Schematic", "figure", "draw", "plot_schematic", "plot_afc", "plot_phase_response",
            "plot_transmissibility", "plot_reduction", "plot_criterion", "plot_time", "plot_phase_plane"]
 
 
@@ -224,7 +224,7 @@ def _hz_to_w(f):
 def _hz_axis(ax):
     sec = ax.secondary_xaxis("top", functions=(_w_to_hz, _hz_to_w))
     sec.set_xlabel("frequency (Hz)", labelpad=2)
-    sec.xaxis.set_minor_formatter(_null())
+    _lean(sec)
 
 
 def _null():
@@ -239,7 +239,7 @@ def _title(ax, text: str, top: bool = False):
 
 
 def _lean(ax):
-    """No labels on minor ticks of the (many-decade) frequency axis: each is a mathtext parse and a layout box."""
+    """No labels on minor ticks of a frequency axis (they would crowd it; unlabelled, they are drawn as marks)."""
     ax.xaxis.set_minor_formatter(_null())
 
 
@@ -384,6 +384,15 @@ def _kind(name: str) -> str:
 _META = {"svg": {"Date": None}, "pdf": {"CreationDate": None, "ModDate": None}}  # no dates: same bytes
 
 
+def _both(fa, fb):
+    """Call ``fb`` then ``fa`` (whose result counts), each with its own half of any two-part context."""
+    def call(*args, **kw):
+        fb(*[x._b if isinstance(x, _TeeGC) else x for x in args], **kw)
+        return fa(*[x._a if isinstance(x, _TeeGC) else x for x in args], **kw)
+
+    return call
+
+
 class _TeeGC:
     """A graphics context that is two: every setting goes to both, every reading comes from the first."""
 
@@ -392,15 +401,7 @@ class _TeeGC:
 
     def __getattr__(self, name):
         fa = getattr(self._a, name)
-        if not callable(fa) or name.startswith("get_"):
-            return fa
-        fb = getattr(self._b, name)
-
-        def both(*args, **kw):
-            fb(*args, **kw)
-            return fa(*args, **kw)
-
-        return both
+        return fa if not callable(fa) or name.startswith("get_") else _both(fa, getattr(self._b, name))
 
 
 class _Tee:
@@ -427,13 +428,7 @@ class _Tee:
         fa = getattr(self._a, name)
         if not callable(fa) or not name.startswith(("draw_", "open_group", "close_group", "start_", "stop_")):
             return fa
-        fb = getattr(self._b, name)
-
-        def both(*args, **kw):
-            fb(*[x._b if isinstance(x, _TeeGC) else x for x in args], **kw)
-            return fa(*[x._a if isinstance(x, _TeeGC) else x for x in args], **kw)
-
-        return both
+        return _both(fa, getattr(self._b, name))
 
 
 def _save_svg_and_pdf(fig, svg: Path, pdf: Path) -> None:
@@ -475,14 +470,24 @@ def _save(fig, folder: Path, name: str, formats: tuple[str, ...]) -> None:
         fig.savefig(folder / f"{name}.{fmt}", format=fmt, metadata=_META.get(fmt, {}))
 
 
+def _finish(fig) -> None:
+    """What every figure gets before it is saved: Unicode log labels, minor ticks as marks."""
+    _plain_text(fig)
+    _minor_marks(fig)
+
+
+def figure(name: str, data: object, frame: Frame, plt):
+    """The finished figure ``name`` (a kind from ``_PLOTS``, e.g. ``afc`` or ``time_v2``), ready to save."""
+    fig = _PLOTS[_kind(name)](data, frame, plt)
+    _finish(fig)
+    return fig
+
+
 def draw(name: str, data: object, frame: Frame, folder: Path, formats: tuple[str, ...]) -> str:
     """Draw figure ``name`` from its data into ``folder/name.<fmt>`` for each format (svg, pdf, png)."""
     plt = _mpl()
     try:
-        fig = _PLOTS[_kind(name)](data, frame, plt)
-        _plain_text(fig)
-        _minor_marks(fig)
-        _save(fig, Path(folder), name, tuple(formats))
+        _save(figure(name, data, frame, plt), Path(folder), name, tuple(formats))
     except (ValueError, OverflowError, OSError, RuntimeError) as exc:  # matplotlib on data it cannot draw
         raise RenderError(f"figure {name}: {type(exc).__name__}: {exc}") from None
     finally:

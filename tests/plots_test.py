@@ -173,9 +173,7 @@ def test_one_drawing_for_svg_and_pdf_matches_two_savefigs(data, tmp_path, name):
     for how in ("merged", "savefig"):
         folder = tmp_path / how
         folder.mkdir()
-        fig = plots._PLOTS[plots._kind(name)](d[name], fr, plt)
-        plots._plain_text(fig)
-        plots._minor_marks(fig)
+        fig = plots.figure(name, d[name], fr, plt)
         if how == "merged":
             plots._save_svg_and_pdf(fig, folder / f"{name}.svg", folder / f"{name}.pdf")
         else:
