@@ -113,20 +113,22 @@ def spectrum(a: Sequence[sp.Expr]) -> Spectrum:
         if factor.degree() == 0:
             continue
         for z in _roots(factor, axis):
-            for w in axis:  # exactly on the imaginary axis: make Re exactly 0
-                if abs(z - 1j * w) <= 1e-20 * max(1.0, abs(w)):
-                    z = complex(0.0, w)
-            modes.append(Mode(z, mult))
+            w = _on_axis(z, axis)
+            modes.append(Mode(z if w is None else complex(0.0, w), mult))  # exactly on the axis: Re exactly 0
     modes.sort(key=lambda m: (m.root.real, m.root.imag))
     return Spectrum(tuple(modes))
 
 
+def _on_axis(z: complex, axis: Sequence[float]) -> float | None:
+    """The exact imaginary-axis frequency w that the numeric root z stands for (to 1e-20 relative), if any."""
+    return next((w for w in axis if abs(z - 1j * w) <= 1e-20 * max(1.0, abs(w))), None)
+
+
 def _resolved(r, digits: int, axis: Sequence[float]) -> bool:
     """Is the sign of Re r known at this precision? (Real roots and exact imaginary-axis roots are.)"""
-    re, im = sp.re(r), sp.im(r)
-    if im == 0 or any(abs(float(im) - w) <= 1e-20 * max(1.0, abs(w)) for w in axis):
+    if sp.im(r) == 0 or _on_axis(complex(r), axis) is not None:
         return True
-    return abs(re) > abs(r) * sp.Float(10) ** (4 - digits)
+    return abs(sp.re(r)) > abs(r) * sp.Float(10) ** (4 - digits)
 
 
 def _roots(factor: sp.Poly, axis: Sequence[float] = ()) -> list[complex]:
