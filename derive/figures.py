@@ -75,28 +75,18 @@ def figure_data(a: Analysis) -> dict[str, object]:
 
 
 def render_all(a: Analysis, folder: Path, formats: tuple[str, ...], data: dict | None = None,
-               workers: int | None = None, background: bool = False, painter: Painter | None = None):
-    """Draw every figure into ``folder`` in each of ``formats`` (``svg``, ``pdf``, ``png``); returns their names.
+               workers: int | None = None, painter: Painter | None = None):
+    """Draw every figure into ``folder`` in each of ``formats`` (``svg``, ``pdf``, ``png``).
 
-    Figures are drawn by ``painter`` (one is started here if none is given: a forked process with up to
-    ``workers`` drawers); the files are the same bytes however many draw them. With ``background=True`` it
-    returns at once a function that waits for the figures (and raises a failed one as RenderError).
+    With a started ``painter`` (the caller's, who also closes it) it returns at once a function that waits
+    for the figures and returns their names; without one it draws them, by a forked process with up to
+    ``workers`` drawers where it can, and returns the names. The files are the same bytes either way; a
+    failed figure is a RenderError.
     """
     data = figure_data(a) if data is None else data
-    own = painter is None
-    p = Painter(workers).start() if own else painter
-    try:
+    if painter is not None:
+        painter.paint(data, frame(a), folder, formats)
+        return painter.wait
+    with Painter(workers).start() as p:
         p.paint(data, frame(a), folder, formats)
-    except BaseException:
-        if own:
-            p.close(kill=True)
-        raise
-
-    def wait() -> list[str]:
-        try:
-            return p.wait()
-        finally:
-            if own:
-                p.close()
-
-    return wait if background else wait()
+        return p.wait()

@@ -327,7 +327,7 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
         t0 = time.perf_counter()
         say("drawing figures and building the report context ...")
         # drawn in another process while the context is built
-        wait = figures.render_all(a, tmp / "figures", figfmts, background=True, painter=painter)
+        wait = figures.render_all(a, tmp / "figures", figfmts, painter=painter)
         ctx = context(a, title=title)
         say(f"context: {time.perf_counter() - t0:.2f} s")
         if "md" in formats:

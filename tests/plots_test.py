@@ -200,3 +200,8 @@ def test_the_merged_save_falls_back_to_savefig(data, tmp_path, monkeypatch):
     monkeypatch.setattr(plots, "_save_svg_and_pdf", broken)
     plots.draw("criterion", d["criterion"], fr, tmp_path, ("svg", "pdf"))
     assert (tmp_path / "criterion.svg").stat().st_size > 1000 and (tmp_path / "criterion.pdf").stat().st_size > 1000
+
+
+def test_render_all_without_a_painter_draws_every_figure(paper_analysis, data, tmp_path):
+    names = figures.render_all(paper_analysis, tmp_path, ("svg",), data=data[0], workers=2)
+    assert sorted(names) == sorted(data[0]) and sorted(p.stem for p in tmp_path.glob("*.svg")) == sorted(data[0])
