@@ -16,43 +16,147 @@ from .plots import Frame, _finish, _kind, _mpl, draw
 
 __all__ = ["Painter"]
 
-_JOB: tuple | None = None  # (data, frame, folder, formats) for the pool's forked workers
-
-
-def _draw_named(name: str) -> str:
-    data, frame, folder, formats = _JOB
-    return draw(name, data[name], frame, folder, formats)
-
-
 _COST = {"afc": 9, "phase_response": 9, "transmissibility": 7, "phase": 6, "reduction": 6, "time": 4,
          "criterion": 4, "schematic": 1}  # relative drawing times, measured on the paper's figures
 
+_DRAWERS: set[int] = set()  # the pids of this process's drawers, while they run (for _stop_drawers)
 
-def _order(names) -> list[str]:
-    """The slowest figures first, so that the workers finish together (longest-processing-time order)."""
-    return sorted(names, key=lambda k: -_COST.get(_kind(k), 5))
+
+def _shares(names, n: int) -> list[list[str]]:
+    """``names`` split among at most ``n`` drawers: the slowest first, each to the least loaded one (LPT).
+
+    >>> _shares(["schematic", "afc", "time_v1", "criterion"], 2)
+    [['afc'], ['time_v1', 'criterion', 'schematic']]
+    """
+    shares: list[list[str]] = [[] for _ in range(n)]
+    load = [0] * n
+    for k in sorted(names, key=lambda k: -_COST.get(_kind(k), 5)):
+        i = load.index(min(load))
+        shares[i].append(k)
+        load[i] += _COST.get(_kind(k), 5)
+    return [s for s in shares if s]
+
+
+def _message(exc: BaseException) -> str:
+    return str(exc) if isinstance(exc, RenderError) else f"{type(exc).__name__}: {exc}"
+
+
+def _no_sigterm():
+    """Hold SIGTERM back (until the returned mask is restored): a fork and the record of its pid are one step."""
+    import signal
+
+    return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+
+
+def _drawer(job: tuple, share: list[str], w: int) -> None:
+    """A forked drawer: draw ``share``, write ("ok", names) or ("error", message) to fd ``w``, and exit."""
+    import pickle
+    import signal
+
+    try:
+        # nothing of its own to clean up (the folder is the caller's): SIGTERM ends it on the spot
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+        data, frame, folder, formats = job
+        try:
+            out = ("ok", [draw(k, data[k], frame, folder, formats) for k in share])
+        except BaseException as exc:
+            out = ("error", _message(exc))
+        with open(w, "wb") as f:
+            f.write(pickle.dumps(out))
+        sys.stderr.flush()
+    finally:
+        os._exit(0)  # never back into the caller's code (a forked copy of it)
+
+
+def _collect(pid: int, r: int) -> tuple[str, object]:
+    import pickle
+    import signal
+
+    with open(r, "rb") as f:
+        payload = f.read()  # until EOF: the drawer has written its result and is exiting
+    mask = _no_sigterm()
+    try:
+        _, status = os.waitpid(pid, 0)
+        _DRAWERS.discard(pid)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+    if payload:
+        return pickle.loads(payload)  # from our own forked copy
+    how = f"signal {os.WTERMSIG(status)}" if os.WIFSIGNALED(status) else f"exit code {os.waitstatus_to_exitcode(status)}"
+    return "error", f"a figure drawer ended without a result ({how})"
+
+
+def _stop_drawers() -> None:
+    """Kill this process's drawers and wait until they are gone: after it, nothing of ours writes a file."""
+    import signal
+
+    pids = list(_DRAWERS)
+    for pid in pids:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    for pid in pids:
+        try:
+            os.waitpid(pid, 0)
+        except ChildProcessError:
+            pass
+        _DRAWERS.discard(pid)
 
 
 def _draw_all(job: tuple, workers: int) -> list[str]:
-    global _JOB
+    """Draw every figure of ``job``, by up to ``workers`` forked drawers; the names drawn, in ``job``'s order.
+
+    The drawers are plain forks with a pipe each, not a multiprocessing pool: no task queue to deadlock, no
+    worker that a pool replaces behind our back, no POSIX semaphores (containers without /dev/shm), and
+    every pid is known the moment it exists, so a SIGTERM can always kill them all (:func:`_end_now`).
+    """
+    import signal
+
     data, frame, folder, formats = job
     Path(folder).mkdir(parents=True, exist_ok=True)
-    _JOB = job  # set before the pool forks its workers: they read it
+    shares = _shares(data, min(workers, len(data))) if workers > 1 and len(data) > 2 and hasattr(os, "fork") else []
+    if len(shares) < 2:
+        return [draw(k, data[k], frame, folder, formats) for k in data]
+    started: list[tuple[int, int]] = []
     try:
-        pool = None
-        if workers > 1 and len(data) > 2:
-            import multiprocessing as mp
-
+        for share in shares:
+            r, w = os.pipe()
+            mask = _no_sigterm()
             try:
-                pool = mp.get_context("fork").Pool(min(workers, len(data)))
-            except OSError:  # no POSIX semaphores here (a container without /dev/shm): one drawer
-                pass
-        if pool is None:
-            return [_draw_named(k) for k in data]
-        with pool:
-            return pool.map(_draw_named, _order(data), chunksize=1)
+                pid = os.fork()
+                if pid == 0:
+                    os.close(r)
+                    _drawer(job, share, w)
+                _DRAWERS.add(pid)
+            finally:
+                signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+            os.close(w)  # now the drawer holds the only write end: its exit is our EOF
+            started.append((pid, r))
+        results = []
+        while started:
+            results.append(_collect(*started.pop(0)))  # _collect closes the fd, whatever happens
     finally:
-        _JOB = None
+        for _, r in started:  # an error (or a signal) before every result was in: stop the rest
+            os.close(r)
+        _stop_drawers()
+    failed = [value for status, value in results if status != "ok"]
+    if failed:
+        raise RenderError(failed[0])
+    drawn = {k for _, names in results for k in names}
+    return [k for k in data if k in drawn]
+
+
+def _end_now(*_) -> None:
+    """SIGTERM in the figure process: kill its drawers, wait for them, and exit at once.
+
+    Not by raising SystemExit: a signal that lands in a finaliser or weakref callback (matplotlib's transforms
+    have them) has its exception printed and dropped, and the process would go on drawing (a stopped report
+    hung so in CI). The parent waits for this process before it removes the report's folder.
+    """
+    _stop_drawers()
+    os._exit(1)
 
 
 def _warm_up() -> None:
@@ -75,10 +179,9 @@ def _serve(conn, other_end, workers: int) -> None:
 
     other_end.close()  # the parent's end, inherited by the fork: closed, so that the parent's close() is our EOF
     # Ctrl-C is the parent's to handle (it then terminates this process); a pool whose workers are interrupted
-    # midway can deadlock. terminate() raises SystemExit here and in the drawers (they inherit both): leaving
-    # the pool's block terminates and joins them, so nothing draws into a folder the parent has removed.
+    # midway can deadlock. The drawers inherit both handlers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
+    signal.signal(signal.SIGTERM, _end_now)
     try:
         _warm_up()
         gc.freeze()  # matplotlib's modules: never garbage, and not to be scanned (or copied) by the drawers
@@ -88,9 +191,8 @@ def _serve(conn, other_end, workers: int) -> None:
     except EOFError:  # the parent went away (or closed without a job)
         pass
     except BaseException as exc:  # reported to the parent, which raises it
-        msg = str(exc) if isinstance(exc, RenderError) else f"{type(exc).__name__}: {exc}"
         try:
-            conn.send(("error", msg))
+            conn.send(("error", _message(exc)))
         except OSError:
             pass
     finally:
@@ -179,7 +281,7 @@ class Painter:
         if self._proc is not None:
             self._proc.join(timeout=60)
             if self._proc.is_alive():
-                self._proc.terminate()
+                self._proc.kill()
                 self._proc.join()
             self._proc = None
 

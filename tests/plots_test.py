@@ -140,19 +140,60 @@ def test_schematic_draws_side_by_side_masses_horizontally(paper):
         assert p0[0] == p1[0] and p0[1] == 0.0 and p1[1] > 0.0, (name, p0, p1)
 
 
-def test_without_semaphores_one_process_draws(data, tmp_path, monkeypatch):
-    """Where a pool cannot be made (no /dev/shm), the figures are still drawn, by one process."""
-    import multiprocessing as mp
+def test_no_posix_semaphores_are_needed(data, tmp_path, monkeypatch):
+    """A container without /dev/shm has no POSIX semaphores: the figure process and its drawers use none."""
+    import multiprocessing.synchronize as mps
 
-    class NoPool:
-        def Pool(self, *a, **k):
-            raise OSError("[Errno 38] Function not implemented")
+    def no_semaphores(*a, **k):
+        raise OSError("[Errno 38] Function not implemented")
 
+    monkeypatch.setattr(mps.SemLock, "__init__", no_semaphores)  # inherited by the forks
     d, fr = data
     small = {k: d[k] for k in ("schematic", "criterion", "time_v1")}
-    monkeypatch.setattr(mp, "get_context", lambda method=None: NoPool())
-    done = painter._draw_all((small, fr, str(tmp_path), ("svg",)), 2)
-    assert sorted(done) == sorted(small) and len(list(tmp_path.glob("*.svg"))) == 3
+    with painter.Painter(workers=2).start() as p:
+        p.paint(small, fr, tmp_path, ("svg",))
+        assert sorted(p.wait()) == sorted(small)
+    assert len(list(tmp_path.glob("*.svg"))) == 3
+
+
+def test_a_drawer_that_dies_is_a_render_error(data, tmp_path, monkeypatch):
+    import os
+
+    d, fr = data
+    monkeypatch.setattr(painter, "draw", lambda *a: os._exit(3))  # in the forked drawers only
+    with pytest.raises(RenderError, match=r"drawer ended without a result \(exit code 3\)"):
+        painter._draw_all(({k: d[k] for k in ("schematic", "criterion", "time_v1")}, fr, str(tmp_path), ("svg",)), 2)
+    assert not painter._DRAWERS
+
+
+def test_sigterm_ends_the_figure_process_even_inside_a_finaliser():
+    """The CI failure: SIGTERM handled in a weakref callback had its SystemExit dropped, and drawing went on."""
+    code = """if True:
+        import os, signal, time
+        from derive import painter
+        signal.signal(signal.SIGTERM, painter._end_now)
+        class Finaliser:
+            def __del__(self):
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)  # the handler runs here, inside the finaliser
+        Finaliser()
+        print("went on")
+    """
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 1 and "went on" not in res.stdout, (res.returncode, res.stdout, res.stderr)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_the_drawers_shares(n):
+    """Every figure once; the busiest drawer within LPT's bound, 4/3 of the best possible (Graham 1969)."""
+    names = ["afc", "phase_response", "transmissibility", "reduction", "criterion", "schematic"]
+    names += [f"{k}_v{i}" for i in range(1, 4) for k in ("time", "phase")]
+    shares = painter._shares(names, n)
+    assert len(shares) == n and sorted(k for s in shares for k in s) == sorted(names)
+    cost = [painter._COST[plots._kind(k)] for k in names]
+    best_possible = max(sum(cost) / n, max(cost))
+    assert max(sum(painter._COST[plots._kind(k)] for k in s) for s in shares) <= 4 / 3 * best_possible
+    assert painter._shares(["afc", "criterion"], 4) == [["afc"], ["criterion"]]  # no idle drawers
 
 
 def _pixels(pdf: Path, tmp: Path) -> np.ndarray:
