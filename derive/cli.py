@@ -185,13 +185,25 @@ def run() -> None:  # pragma: no cover - the console script; exercised by the su
     import os
     import signal
 
-    # `timeout`, a CI runner or `kill` stop derive with SIGTERM: exit as on Ctrl-C, through the cleanup
-    # (the figure process is stopped and the half-built report folder removed), with the usual code 143
-    def terminated(*_):
-        print("derive: terminated", file=sys.stderr)
-        sys.exit(143)
+    from .errors import ask_to_stop, stop_asked
 
-    signal.signal(signal.SIGTERM, terminated)
+    # `timeout`, a CI runner or `kill` stop derive with SIGTERM: exit as on Ctrl-C, through the cleanup
+    # (the figure process is stopped and the half-built report folder removed), with the usual code 143.
+    # Both are also remembered, so that one landing in a finaliser (its exception dropped) still stops us.
+    def stop(signum, _frame):
+        if signum == signal.SIGTERM:
+            print("derive: terminated", file=sys.stderr)
+        ask_to_stop(signum)
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    shown = sys.unraisablehook
+
+    def unraisable(u):  # our stop, raised inside a finaliser and dropped: no traceback, the checkpoint raises it
+        if not (stop_asked() is not None and isinstance(u.exc_value, (KeyboardInterrupt, SystemExit))):
+            shown(u)
+
+    sys.unraisablehook = unraisable
     code = main()
     sys.stdout.flush()
     sys.stderr.flush()

@@ -11,7 +11,12 @@ __all__ = [
     "ResonanceError",
     "RenderError",
     "OutputError",
+    "ask_to_stop",
+    "checkpoint",
+    "stop_asked",
 ]
+
+_STOPPED_BY: int | None = None  # the signal that asked this process to stop, once one has
 
 
 class DeriveError(Exception):
@@ -53,3 +58,35 @@ class OutputError(DeriveError, OSError):
     """The output location cannot be written as asked."""
 
     exit_code = 5
+
+
+def _stop_exception(signum: int) -> BaseException:
+    import signal
+
+    return KeyboardInterrupt() if signum == signal.SIGINT else SystemExit(128 + signum)
+
+
+def ask_to_stop(signum: int) -> None:
+    """Stop this process for ``signum`` (Ctrl-C, SIGTERM): raise now, and again at the next :func:`checkpoint`.
+
+    The CLI's signal handlers call it. Raising alone is not enough: a signal that arrives while Python runs a
+    finaliser or a weakref callback (matplotlib and SymPy have many) has its exception printed as "Exception
+    ignored in ..." and dropped, and the program would go on as if nothing had been asked.
+    """
+    global _STOPPED_BY
+    _STOPPED_BY = signum
+    raise _stop_exception(signum)
+
+
+def stop_asked() -> int | None:
+    """The signal that asked this process to stop, or None."""
+    return _STOPPED_BY
+
+
+def checkpoint() -> None:
+    """Raise the stop that was asked for, if any; called before anything is published (a report moved in place).
+
+    >>> checkpoint()   # nothing asked: nothing happens
+    """
+    if _STOPPED_BY is not None:
+        raise _stop_exception(_STOPPED_BY)

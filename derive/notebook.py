@@ -11,7 +11,7 @@ import nbformat
 from nbformat import v4
 
 from . import __version__
-from .errors import RenderError
+from .errors import RenderError, checkpoint
 from .model import Model, preset_path
 
 __all__ = ["build", "execute", "write_notebook"]
@@ -130,6 +130,11 @@ def write_notebook(model: Model, out: Path, *, run: bool = False) -> Path:
         execute(nb, cwd=out.parent if out.parent.exists() else None)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
-    nbformat.write(nb, str(tmp))
-    tmp.replace(out)
+    try:
+        nbformat.write(nb, str(tmp))
+        checkpoint()  # a Ctrl-C or SIGTERM whose exception was dropped still stops us before we publish
+        tmp.replace(out)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return out

@@ -21,7 +21,7 @@ import sympy as sp
 from . import __version__
 from .analysis import Analysis, to_json
 from .derivation import LAMBDA, paper_determinant_forms
-from .errors import OutputError, RenderError
+from .errors import OutputError, RenderError, checkpoint
 from .formatting import Latexer, md_escape, num_tex, tex_escape
 from .impedance import reduction_symbolic
 from .solution import steady_state
@@ -345,6 +345,7 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
             if "tex" not in formats:
                 (tmp / "report.tex").unlink()
         (tmp / MARKER).write_text(json.dumps({"generator": f"derive {__version__}"}) + "\n", encoding="utf-8")
+        checkpoint()  # a Ctrl-C or SIGTERM whose exception was dropped still stops us before we publish
         old = None
         if out.exists() and (out / MARKER).exists():
             # keep what other commands wrote beside the report (the notebook), unless regenerated here

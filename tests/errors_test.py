@@ -230,3 +230,52 @@ def test_a_stopped_report_leaves_nothing_behind(tmp_path, sig, code, delay):
         time.sleep(0.1)
     else:
         raise AssertionError("a process of the report is still running")
+
+
+def test_a_stop_whose_exception_was_dropped_still_stops_the_report(tmp_path):
+    """A SIGTERM handled inside a finaliser: Python prints its SystemExit and drops it; derive stops anyway."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "r"
+    code = f"""if True:
+        import os, signal, sys, time
+        from derive import cli, report
+        real = report.context
+        class Finaliser:
+            def __del__(self):
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)  # the handler runs here: its exception is dropped
+        def context(*a, **k):
+            Finaliser()
+            return real(*a, **k)
+        report.context = context
+        real_checkpoint = report.checkpoint
+        def checkpoint():
+            try:
+                real_checkpoint()
+            except BaseException:
+                print("stopped by the checkpoint", flush=True)  # not by the dropped exception
+                raise
+        report.checkpoint = checkpoint
+        sys.argv = ["derive", "report", "--format", "md", "--out", {str(out)!r}]
+        cli.run()
+    """
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 143 and "stopped by the checkpoint" in res.stdout, res.stderr
+    assert res.stderr == "derive: terminated\n"  # the dropped exception is not shown as a traceback
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("signum,exc", [("SIGINT", KeyboardInterrupt), ("SIGTERM", SystemExit)])
+def test_nothing_is_published_once_a_stop_was_asked(paper_analysis, tmp_path, monkeypatch, signum, exc):
+    import signal
+
+    from derive import errors, notebook, report
+
+    monkeypatch.setattr(errors, "_STOPPED_BY", getattr(signal, signum))
+    with pytest.raises(exc):
+        report.write_report(paper_analysis, tmp_path / "r", ("md",))
+    with pytest.raises(exc):
+        notebook.write_notebook(paper_analysis.model, tmp_path / "n.ipynb")
+    assert not list(tmp_path.iterdir())
