@@ -185,7 +185,7 @@ def run() -> None:  # pragma: no cover - the console script; exercised by the su
     import os
     import signal
 
-    from .errors import ask_to_stop, stop_asked
+    from .stopping import ask_to_stop, stop_asked
 
     # `timeout`, a CI runner or `kill` stop derive with SIGTERM: exit as on Ctrl-C, through the cleanup
     # (the figure process is stopped and the half-built report folder removed), with the usual code 143.

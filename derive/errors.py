@@ -11,12 +11,8 @@ __all__ = [
     "ResonanceError",
     "RenderError",
     "OutputError",
-    "ask_to_stop",
-    "checkpoint",
-    "stop_asked",
+    "cannot_write",
 ]
-
-_STOPPED_BY: int | None = None  # the signal that asked this process to stop, once one has
 
 
 class DeriveError(Exception):
@@ -60,33 +56,16 @@ class OutputError(DeriveError, OSError):
     exit_code = 5
 
 
-def _stop_exception(signum: int) -> BaseException:
-    import signal
+def cannot_write(out, what: str, exc: OSError) -> OutputError:
+    """The one-line error for an output that the file system refused (``exc`` names the file it refused).
 
-    return KeyboardInterrupt() if signum == signal.SIGINT else SystemExit(128 + signum)
-
-
-def ask_to_stop(signum: int) -> None:
-    """Stop this process for ``signum`` (Ctrl-C, SIGTERM): raise now, and again at the next :func:`checkpoint`.
-
-    The CLI's signal handlers call it. Raising alone is not enough: a signal that arrives while Python runs a
-    finaliser or a weakref callback (matplotlib and SymPy have many) has its exception printed as "Exception
-    ignored in ..." and dropped, and the program would go on as if nothing had been asked.
+    >>> print(cannot_write("r", "the report", FileNotFoundError(2, "No such file or directory", "r/.tmp")))
+    r: cannot write the report: No such file or directory (r/.tmp)
     """
-    global _STOPPED_BY
-    _STOPPED_BY = signum
-    raise _stop_exception(signum)
+    from pathlib import Path
 
-
-def stop_asked() -> int | None:
-    """The signal that asked this process to stop, or None."""
-    return _STOPPED_BY
-
-
-def checkpoint() -> None:
-    """Raise the stop that was asked for, if any; called before anything is published (a report moved in place).
-
-    >>> checkpoint()   # nothing asked: nothing happens
-    """
-    if _STOPPED_BY is not None:
-        raise _stop_exception(_STOPPED_BY)
+    up = next((q for q in Path(out).parents if q.exists()), None)  # the nearest existing folder above
+    if up is not None and not up.is_dir():
+        return OutputError(f"{out}: cannot write {what}: {up} is not a folder")
+    where = f" ({exc.filename})" if exc.filename is not None and str(exc.filename) != str(out) else ""
+    return OutputError(f"{out}: cannot write {what}: {exc.strerror or exc}{where}")

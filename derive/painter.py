@@ -13,6 +13,7 @@ from pathlib import Path
 
 from .errors import RenderError
 from .plots import Frame, _finish, _kind, _mpl, draw
+from .stopping import deferred
 
 __all__ = ["Painter"]
 
@@ -41,46 +42,35 @@ def _message(exc: BaseException) -> str:
     return str(exc) if isinstance(exc, RenderError) else f"{type(exc).__name__}: {exc}"
 
 
-def _no_sigterm():
-    """Hold SIGTERM back (until the returned mask is restored): a fork and the record of its pid are one step."""
-    import signal
-
-    return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
-
-
 def _drawer(job: tuple, share: list[str], w: int) -> None:
     """A forked drawer: draw ``share``, write ("ok", names) or ("error", message) to fd ``w``, and exit."""
     import pickle
     import signal
 
     try:
-        # nothing of its own to clean up (the folder is the caller's): SIGTERM ends it on the spot
+        # nothing of its own to clean up (the folder is the caller's): SIGTERM ends it on the spot; Ctrl-C is
+        # the caller's to handle (it then stops the drawers)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         data, frame, folder, formats = job
         try:
             out = ("ok", [draw(k, data[k], frame, folder, formats) for k in share])
         except BaseException as exc:
             out = ("error", _message(exc))
+        sys.stderr.flush()
         with open(w, "wb") as f:
             f.write(pickle.dumps(out))
-        sys.stderr.flush()
     finally:
         os._exit(0)  # never back into the caller's code (a forked copy of it)
 
 
 def _collect(pid: int, r: int) -> tuple[str, object]:
     import pickle
-    import signal
 
     with open(r, "rb") as f:
-        payload = f.read()  # until EOF: the drawer has written its result and is exiting
-    mask = _no_sigterm()
-    try:
-        _, status = os.waitpid(pid, 0)
-        _DRAWERS.discard(pid)
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        payload = f.read()  # until EOF: the drawer has written its files and its result, and is exiting
+    _DRAWERS.discard(pid)  # so no longer one to wait for before the folder may go
+    _, status = os.waitpid(pid, 0)
     if payload:
         return pickle.loads(payload)  # from our own forked copy
     how = f"signal {os.WTERMSIG(status)}" if os.WIFSIGNALED(status) else f"exit code {os.waitstatus_to_exitcode(status)}"
@@ -112,8 +102,6 @@ def _draw_all(job: tuple, workers: int) -> list[str]:
     worker that a pool replaces behind our back, no POSIX semaphores (containers without /dev/shm), and
     every pid is known the moment it exists, so a SIGTERM can always kill them all (:func:`_end_now`).
     """
-    import signal
-
     data, frame, folder, formats = job
     Path(folder).mkdir(parents=True, exist_ok=True)
     shares = _shares(data, min(workers, len(data))) if workers > 1 and len(data) > 2 and hasattr(os, "fork") else []
@@ -123,15 +111,12 @@ def _draw_all(job: tuple, workers: int) -> list[str]:
     try:
         for share in shares:
             r, w = os.pipe()
-            mask = _no_sigterm()
-            try:
+            with deferred():  # a SIGTERM between the fork and the record of the pid would miss the drawer
                 pid = os.fork()
                 if pid == 0:
                     os.close(r)
                     _drawer(job, share, w)
                 _DRAWERS.add(pid)
-            finally:
-                signal.pthread_sigmask(signal.SIG_SETMASK, mask)
             os.close(w)  # now the drawer holds the only write end: its exit is our EOF
             started.append((pid, r))
         results = []

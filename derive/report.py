@@ -21,10 +21,11 @@ import sympy as sp
 from . import __version__
 from .analysis import Analysis, to_json
 from .derivation import LAMBDA, paper_determinant_forms
-from .errors import OutputError, RenderError, checkpoint
+from .errors import DeriveError, OutputError, RenderError, cannot_write
 from .formatting import Latexer, md_escape, num_tex, tex_escape
 from .impedance import reduction_symbolic
 from .solution import steady_state
+from .stopping import checkpoint, deferred
 from .verdicts import conclusions, peaks
 
 __all__ = ["context", "render", "write_report", "templates_dir", "FORMATS", "MARKER"]
@@ -299,6 +300,27 @@ def _latexmk(folder: Path) -> None:
         (folder / f"report.{ext}").unlink(missing_ok=True)
 
 
+def _publish(tmp: Path, out: Path) -> None:
+    """Move the finished report ``tmp`` to ``out``, in place of a previous report there: all or nothing.
+
+    A Ctrl-C or SIGTERM meanwhile takes effect right after (between the two renames it would leave neither
+    report in place); a failed move puts the previous report back.
+    """
+    with deferred():
+        checkpoint()  # a Ctrl-C or SIGTERM whose exception was dropped (in a finaliser) still stops us here
+        old = out.parent / f".derive-old-{os.getpid()}-{out.name}" if out.exists() else None
+        if old is not None:
+            out.rename(old)
+        try:
+            tmp.rename(out)
+        except BaseException:
+            if old is not None:
+                old.rename(out)
+            raise
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+
+
 def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex", "pdf"), *, title: str | None = None,
                  force: bool = False, log: Callable[[str], None] | None = None, painter=None) -> list[Path]:
     """Write report files, ``results.json`` and ``figures/`` into ``out`` atomically; returns the files written.
@@ -318,8 +340,11 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
         raise OutputError(f"{out}: exists and is not a folder")
     if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists() and not force:
         raise OutputError(f"{out}: folder holds other files (not a derive report); use --force to replace it")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=".derive-", dir=out.parent))
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".derive-", dir=out.parent))
+    except OSError as exc:
+        raise cannot_write(out, "the report", exc) from None
     own = painter is None
     painter = Painter().start() if own else painter
     try:
@@ -345,22 +370,17 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
             if "tex" not in formats:
                 (tmp / "report.tex").unlink()
         (tmp / MARKER).write_text(json.dumps({"generator": f"derive {__version__}"}) + "\n", encoding="utf-8")
-        checkpoint()  # a Ctrl-C or SIGTERM whose exception was dropped still stops us before we publish
-        old = None
         if out.exists() and (out / MARKER).exists():
             # keep what other commands wrote beside the report (the notebook), unless regenerated here
             for f in out.iterdir():
                 if f.is_file() and f.suffix == ".ipynb" and not (tmp / f.name).exists():
                     shutil.copy2(f, tmp / f.name)
-        if out.exists():
-            old = out.parent / f".derive-old-{os.getpid()}-{out.name}"
-            out.rename(old)
-        tmp.rename(out)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
+        _publish(tmp, out)
+    except BaseException as exc:
         painter.close(kill=True)  # first: nothing may draw into the folder once it is removed
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError) and not isinstance(exc, DeriveError) and exc.filename is not None:
+            raise cannot_write(out, "the report", exc) from None
         raise
     finally:
         if own:

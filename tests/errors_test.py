@@ -115,6 +115,16 @@ def test_unreadable_files(tmp_path, capsys, kind):
             "large": "1 MB"}[kind] in err
 
 
+@pytest.mark.parametrize("cmd,name", [("report", "r"), ("notebook", "n.ipynb")])
+def test_an_output_under_a_file_is_an_output_error(tmp_path, capsys, cmd, name):
+    (tmp_path / "notes.txt").write_text("mine")
+    out = tmp_path / "notes.txt" / "sub" / name
+    code, _, err = _run([cmd, "--out", str(out)] + (["--format", "md"] if cmd == "report" else []), capsys)
+    assert code == 5 and len(err.strip().splitlines()) == 1, err
+    assert f"{out}: cannot write the {cmd}: {tmp_path / 'notes.txt'} is not a folder" in err
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["notes.txt"]
+
+
 def test_all_damping_zero_is_analysed_as_marginal(tmp_path, capsys):
     f = tmp_path / "undamped.toml"
     f.write_text(GOOD.replace('kind = "damper"', 'kind = "spring"'), encoding="utf-8")
@@ -271,9 +281,9 @@ def test_a_stop_whose_exception_was_dropped_still_stops_the_report(tmp_path):
 def test_nothing_is_published_once_a_stop_was_asked(paper_analysis, tmp_path, monkeypatch, signum, exc):
     import signal
 
-    from derive import errors, notebook, report
+    from derive import notebook, report, stopping
 
-    monkeypatch.setattr(errors, "_STOPPED_BY", getattr(signal, signum))
+    monkeypatch.setattr(stopping, "_STOPPED_BY", getattr(signal, signum))
     with pytest.raises(exc):
         report.write_report(paper_analysis, tmp_path / "r", ("md",))
     with pytest.raises(exc):

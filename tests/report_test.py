@@ -138,6 +138,54 @@ def test_report_refuses_a_foreign_folder_and_is_atomic(paper_analysis, tmp_path)
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".derive-")]
 
 
+def test_a_failed_move_puts_the_previous_report_back(paper_analysis, tmp_path, monkeypatch):
+    out = tmp_path / "r"
+    write_report(paper_analysis, out, ("md",))
+    before = {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    real = Path.rename
+
+    def rename(self, target):
+        if self.name.startswith(".derive-") and not self.name.startswith(".derive-old-"):
+            raise PermissionError(13, "Permission denied", str(self))  # the new report cannot move in
+        return real(self, target)
+
+    monkeypatch.setattr(Path, "rename", rename)
+    with pytest.raises(derive.OutputError, match=r"r: cannot write the report: Permission denied"):
+        write_report(paper_analysis, out, ("md",), title="the new one")
+    assert {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["r"]
+
+
+def test_a_stop_during_the_move_takes_effect_after_it(paper_analysis, tmp_path, monkeypatch):
+    """SIGTERM between moving the old report aside and the new one in: held back, so one report is in place."""
+    import signal
+
+    out = tmp_path / "r"
+    write_report(paper_analysis, out, ("md",))
+    real = Path.rename
+    moves = []
+
+    def rename(self, target):
+        moves.append(Path(target).name)
+        if self == out:  # the previous report moves aside: the signal arrives now
+            os.kill(os.getpid(), signal.SIGTERM)
+        return real(self, target)
+
+    def stop(*_):
+        raise SystemExit(143)
+
+    monkeypatch.setattr(Path, "rename", rename)
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        with pytest.raises(SystemExit):
+            write_report(paper_analysis, out, ("md",), title="the new one")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert moves[-1] == "r", moves  # the stop took effect after the new report moved in
+    assert "the new one" in (out / "report.md").read_text(), moves
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["r"]
+
+
 @needs_tex
 def test_committed_paper_report_is_current(tmp_path):
     """Regenerates reports/paper and compares every committed file (PDF by its text)."""

@@ -1,0 +1,84 @@
+"""Stopping: Ctrl-C and SIGTERM end derive cleanly, wherever they land, and never between two renames.
+
+Python runs a signal's handler in the main thread between two bytecodes, and that may be inside a finaliser
+or a weakref callback (matplotlib and SymPy have many): an exception raised there is printed as "Exception
+ignored in ..." and dropped, and the program goes on as if nothing had been asked. So the CLI's handlers
+also *record* the stop (:func:`ask_to_stop`), and whatever publishes a result calls :func:`checkpoint`
+first. Where a stop must not cut a step in two (moving a report in place, forking a drawer and noting its
+pid) the step runs under :func:`deferred`. Masking the signal instead (``pthread_sigmask``) would not do:
+it holds back one thread, and numpy's BLAS threads would take the signal for the process.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import threading
+
+__all__ = ["ask_to_stop", "stop_asked", "checkpoint", "deferred"]
+
+_STOPPED_BY: int | None = None  # the signal that asked this process to stop, once one has
+_STOPS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _exception(signum: int) -> BaseException:
+    return KeyboardInterrupt() if signum == signal.SIGINT else SystemExit(128 + signum)
+
+
+def ask_to_stop(signum: int) -> None:
+    """Stop this process for ``signum``: raise now, and again at every :func:`checkpoint` (the CLI's handlers)."""
+    global _STOPPED_BY
+    _STOPPED_BY = signum
+    raise _exception(signum)
+
+
+def stop_asked() -> int | None:
+    """The signal that asked this process to stop, or None."""
+    return _STOPPED_BY
+
+
+def checkpoint() -> None:
+    """Raise the stop that was asked for, if any: called before anything is published.
+
+    >>> checkpoint()   # nothing asked: nothing happens
+    """
+    if _STOPPED_BY is not None:
+        raise _exception(_STOPPED_BY)
+
+
+@contextlib.contextmanager
+def deferred():
+    """Run the block whole: Ctrl-C and SIGTERM that arrive meanwhile are handled right after it, as they
+    would have been (the handlers in place before, the default action, or nothing when ignored).
+
+    Only the main thread can change handlers; elsewhere the block runs as it is.
+
+    >>> seen = []
+    >>> try:
+    ...     with deferred():
+    ...         signal.raise_signal(signal.SIGINT)
+    ...         seen.append("the block, whole")
+    ... except KeyboardInterrupt:
+    ...     seen.append("then Ctrl-C")
+    >>> seen
+    ['the block, whole', 'then Ctrl-C']
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+    before = {}
+    for s in _STOPS:
+        if signal.getsignal(s) is not None:  # None: a handler not set from Python, which we could not restore
+            before[s] = signal.signal(s, lambda signum, _frame: got.append(signum))
+    try:
+        yield
+    finally:
+        for s, handler in before.items():
+            signal.signal(s, handler)
+        for s in dict.fromkeys(got):
+            handler = before[s]
+            if callable(handler):
+                handler(s, None)
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), s)
