@@ -4,6 +4,8 @@ The CLI catches exactly these, prints the one-line message and exits with the cl
 """
 from __future__ import annotations
 
+import contextlib
+
 __all__ = [
     "DeriveError",
     "ParameterError",
@@ -11,7 +13,7 @@ __all__ = [
     "ResonanceError",
     "RenderError",
     "OutputError",
-    "cannot_write",
+    "writing",
 ]
 
 
@@ -56,16 +58,31 @@ class OutputError(DeriveError, OSError):
     exit_code = 5
 
 
-def cannot_write(out, what: str, exc: OSError) -> OutputError:
-    """The one-line error for an output that the file system refused (``exc`` names the file it refused).
+@contextlib.contextmanager
+def writing(out, what: str):
+    """Writing ``what`` to ``out``: a refusal of the file system in the block (an OSError that names a
+    file) becomes the one-line :class:`OutputError`; other errors pass as they are.
 
-    >>> print(cannot_write("r", "the report", FileNotFoundError(2, "No such file or directory", "r/.tmp")))
-    r: cannot write the report: No such file or directory (r/.tmp)
+    >>> with writing("r", "the report"):
+    ...     raise FileNotFoundError(2, "No such file or directory", "r/.tmp")
+    Traceback (most recent call last):
+    derive.errors.OutputError: r: cannot write the report: No such file or directory (r/.tmp)
     """
+    try:
+        yield
+    except DeriveError:
+        raise
+    except OSError as exc:
+        if exc.filename is None:  # not about a file (a broken pipe to the figure process, ...)
+            raise
+        raise _cannot_write(out, what, exc) from None
+
+
+def _cannot_write(out, what: str, exc: OSError) -> OutputError:
     from pathlib import Path
 
     up = next((q for q in Path(out).parents if q.exists()), None)  # the nearest existing folder above
     if up is not None and not up.is_dir():
         return OutputError(f"{out}: cannot write {what}: {up} is not a folder")
-    where = f" ({exc.filename})" if exc.filename is not None and str(exc.filename) != str(out) else ""
+    where = f" ({exc.filename})" if str(exc.filename) != str(out) else ""
     return OutputError(f"{out}: cannot write {what}: {exc.strerror or exc}{where}")

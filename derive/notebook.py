@@ -11,7 +11,7 @@ import nbformat
 from nbformat import v4
 
 from . import __version__
-from .errors import RenderError, cannot_write
+from .errors import RenderError, writing
 from .model import Model, preset_path
 from .stopping import checkpoint
 
@@ -130,17 +130,16 @@ def write_notebook(model: Model, out: Path, *, run: bool = False) -> Path:
     if run:
         execute(nb, cwd=out.parent if out.parent.exists() else None)
     tmp = out.with_name(f".{out.name}.tmp")
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        nbformat.write(nb, str(tmp))
-        checkpoint()  # a Ctrl-C or SIGTERM whose exception was dropped still stops us before we publish
-        tmp.replace(out)
-    except BaseException as exc:
+    with writing(out, "the notebook"):
         try:
-            tmp.unlink(missing_ok=True)
-        except OSError:  # e.g. the folder cannot be made or listed: there is no temp file either
-            pass
-        if isinstance(exc, OSError) and exc.filename is not None:
-            raise cannot_write(out, "the notebook", exc) from None
-        raise
+            out.parent.mkdir(parents=True, exist_ok=True)
+            nbformat.write(nb, str(tmp))
+            checkpoint()  # a Ctrl-C or SIGTERM whose exception was dropped still stops us before we publish
+            tmp.replace(out)
+        except BaseException:
+            try:
+                tmp.unlink(missing_ok=True)
+            except OSError:  # e.g. the folder cannot be made or listed: there is no temp file either
+                pass
+            raise
     return out

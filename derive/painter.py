@@ -29,12 +29,13 @@ def _shares(names, n: int) -> list[list[str]]:
     >>> _shares(["schematic", "afc", "time_v1", "criterion"], 2)
     [['afc'], ['time_v1', 'criterion', 'schematic']]
     """
+    cost = {k: _COST.get(_kind(k), 5) for k in names}
     shares: list[list[str]] = [[] for _ in range(n)]
     load = [0] * n
-    for k in sorted(names, key=lambda k: -_COST.get(_kind(k), 5)):
+    for k in sorted(names, key=lambda k: -cost[k]):
         i = load.index(min(load))
         shares[i].append(k)
-        load[i] += _COST.get(_kind(k), 5)
+        load[i] += cost[k]
     return [s for s in shares if s]
 
 
@@ -163,8 +164,7 @@ def _serve(conn, other_end, workers: int) -> None:
     import signal
 
     other_end.close()  # the parent's end, inherited by the fork: closed, so that the parent's close() is our EOF
-    # Ctrl-C is the parent's to handle (it then terminates this process); a pool whose workers are interrupted
-    # midway can deadlock. The drawers inherit both handlers.
+    # Ctrl-C is the parent's to handle: it then terminates this process, which stops its drawers (_end_now)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _end_now)
     try:

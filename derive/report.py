@@ -21,7 +21,7 @@ import sympy as sp
 from . import __version__
 from .analysis import Analysis, to_json
 from .derivation import LAMBDA, paper_determinant_forms
-from .errors import DeriveError, OutputError, RenderError, cannot_write
+from .errors import OutputError, RenderError, writing
 from .formatting import Latexer, md_escape, num_tex, tex_escape
 from .impedance import reduction_symbolic
 from .solution import steady_state
@@ -321,6 +321,40 @@ def _publish(tmp: Path, out: Path) -> None:
             shutil.rmtree(old, ignore_errors=True)
 
 
+def _build(a: Analysis, tmp: Path, out: Path, formats: tuple[str, ...], title: str | None,
+           say: Callable[[str], None], painter) -> None:
+    """Write the whole report into ``tmp`` (figures by ``painter``), ready to be moved to ``out``."""
+    from . import figures
+
+    figfmts = tuple(dict.fromkeys((["svg"] if "md" in formats else []) + (["pdf"] if {"tex", "pdf"} & set(formats) else [])))
+    t0 = time.perf_counter()
+    say("drawing figures and building the report context ...")
+    # drawn in another process while the context is built
+    wait = figures.render_all(a, tmp / "figures", figfmts, painter=painter)
+    ctx = context(a, title=title)
+    say(f"context: {time.perf_counter() - t0:.2f} s")
+    if "md" in formats:
+        (tmp / "report.md").write_text(render(a, "md", ctx=ctx), encoding="utf-8")
+    if "tex" in formats or "pdf" in formats:
+        (tmp / "report.tex").write_text(render(a, "tex", ctx=ctx), encoding="utf-8")
+    (tmp / "results.json").write_text(to_json(a), encoding="utf-8")
+    say(f"templates and results.json: done after {time.perf_counter() - t0:.2f} s")
+    wait()
+    say(f"figures ({', '.join(figfmts)}): done after {time.perf_counter() - t0:.2f} s")
+    if "pdf" in formats:
+        t0 = time.perf_counter()
+        _latexmk(tmp)
+        say(f"pdf: {time.perf_counter() - t0:.2f} s")
+        if "tex" not in formats:
+            (tmp / "report.tex").unlink()
+    (tmp / MARKER).write_text(json.dumps({"generator": f"derive {__version__}"}) + "\n", encoding="utf-8")
+    if out.exists() and (out / MARKER).exists():
+        # keep what other commands wrote beside the report (the notebook), unless regenerated here
+        for f in out.iterdir():
+            if f.is_file() and f.suffix == ".ipynb" and not (tmp / f.name).exists():
+                shutil.copy2(f, tmp / f.name)
+
+
 def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex", "pdf"), *, title: str | None = None,
                  force: bool = False, log: Callable[[str], None] | None = None, painter=None) -> list[Path]:
     """Write report files, ``results.json`` and ``figures/`` into ``out`` atomically; returns the files written.
@@ -328,7 +362,6 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
     ``painter`` is a started :class:`derive.painter.Painter` (the CLI starts one before loading SymPy); without
     one the figures get their own, drawing while the text is built.
     """
-    from . import figures
     from .painter import Painter
 
     say = log or (lambda _msg: None)
@@ -340,49 +373,19 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
         raise OutputError(f"{out}: exists and is not a folder")
     if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists() and not force:
         raise OutputError(f"{out}: folder holds other files (not a derive report); use --force to replace it")
-    try:
+    with writing(out, "the report"):
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=".derive-", dir=out.parent))
-    except OSError as exc:
-        raise cannot_write(out, "the report", exc) from None
-    own = painter is None
-    painter = Painter().start() if own else painter
-    try:
-        figfmts = tuple(dict.fromkeys((["svg"] if "md" in formats else []) + (["pdf"] if {"tex", "pdf"} & set(formats) else [])))
-        t0 = time.perf_counter()
-        say("drawing figures and building the report context ...")
-        # drawn in another process while the context is built
-        wait = figures.render_all(a, tmp / "figures", figfmts, painter=painter)
-        ctx = context(a, title=title)
-        say(f"context: {time.perf_counter() - t0:.2f} s")
-        if "md" in formats:
-            (tmp / "report.md").write_text(render(a, "md", ctx=ctx), encoding="utf-8")
-        if "tex" in formats or "pdf" in formats:
-            (tmp / "report.tex").write_text(render(a, "tex", ctx=ctx), encoding="utf-8")
-        (tmp / "results.json").write_text(to_json(a), encoding="utf-8")
-        say(f"templates and results.json: done after {time.perf_counter() - t0:.2f} s")
-        wait()
-        say(f"figures ({', '.join(figfmts)}): done after {time.perf_counter() - t0:.2f} s")
-        if "pdf" in formats:
-            t0 = time.perf_counter()
-            _latexmk(tmp)
-            say(f"pdf: {time.perf_counter() - t0:.2f} s")
-            if "tex" not in formats:
-                (tmp / "report.tex").unlink()
-        (tmp / MARKER).write_text(json.dumps({"generator": f"derive {__version__}"}) + "\n", encoding="utf-8")
-        if out.exists() and (out / MARKER).exists():
-            # keep what other commands wrote beside the report (the notebook), unless regenerated here
-            for f in out.iterdir():
-                if f.is_file() and f.suffix == ".ipynb" and not (tmp / f.name).exists():
-                    shutil.copy2(f, tmp / f.name)
-        _publish(tmp, out)
-    except BaseException as exc:
-        painter.close(kill=True)  # first: nothing may draw into the folder once it is removed
-        shutil.rmtree(tmp, ignore_errors=True)
-        if isinstance(exc, OSError) and not isinstance(exc, DeriveError) and exc.filename is not None:
-            raise cannot_write(out, "the report", exc) from None
-        raise
-    finally:
-        if own:
-            painter.close()
+        own = painter is None
+        painter = Painter().start() if own else painter
+        try:
+            _build(a, tmp, out, formats, title, say, painter)
+            _publish(tmp, out)
+        except BaseException:
+            painter.close(kill=True)  # first: nothing may draw into the folder once it is removed
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        finally:
+            if own:
+                painter.close()
     return sorted(p for p in out.rglob("*") if p.is_file() and p.name != MARKER)
