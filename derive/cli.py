@@ -52,6 +52,7 @@ def _report_with(args: argparse.Namespace, painter, t0: float) -> int:
     import time
 
     from .analysis import analyze
+    from .guard import check_report_folder
     from .report import write_report
 
     model = _model(args.params)
@@ -64,6 +65,7 @@ def _report_with(args: argparse.Namespace, painter, t0: float) -> int:
     else:
         formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
     out = Path(args.out) if args.out else Path("reports") / model.name
+    check_report_folder(out, force=args.force, params=model.source)  # before any work; again when publishing
     # stages are shown with -v, and on a terminal so that a long run shows progress
     log = (lambda msg: print(f"  {msg}", file=sys.stderr)) if args.verbose or sys.stderr.isatty() else None
     if args.verbose:
@@ -135,7 +137,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--format", default=None,
                    help="comma-separated: md, tex, pdf (default: md,tex and pdf when latexmk is installed)")
     r.add_argument("--title", help="report title (default: the parameter file's title)")
-    r.add_argument("--force", action="store_true", help="replace an output folder that holds other files")
+    r.add_argument("--force", action="store_true",
+                   help="also replace a folder of derive's outputs that lost its .derive-report marker "
+                        "(never one that holds anything else)")
     r.add_argument("-v", "--verbose", action="store_true", help="print how long each stage took")
     r.set_defaults(func=_report)
 

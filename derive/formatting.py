@@ -54,9 +54,11 @@ def md_escape(text: str) -> str:
 
 
 def _math_text_md(text: str) -> str:
-    """A user name inside MathJax maths: \\text{} with MathJax-safe escapes."""
+    """A user name inside Markdown maths: ``\\mathrm{}`` with MathJax escapes, and nothing that Markdown or HTML
+    could read first (``<`` ``>`` would open a tag, ``[`` ``]`` a link, ``|`` ends a table cell)."""
     repl = {"\\": r"\backslash ", "{": r"\{", "}": r"\}", "$": r"\$", "%": r"\%", "&": r"\&", "#": r"\#",
-            "_": r"\_", "~": r"\sim ", "^": r"\hat{}"}
+            "_": r"\_", "~": r"\sim ", "^": r"\hat{}", "<": r"\lt ", ">": r"\gt ", "|": r"\vert ",
+            "[": r"\lbrack ", "]": r"\rbrack ", "*": r"\ast ", "`": r"\grave{}", '"': r"''"}
     return r"\mathrm{" + "".join(repl.get(ch, ch) for ch in text) + "}"
 
 

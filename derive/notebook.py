@@ -5,6 +5,8 @@ The parameters cell is tagged ``parameters`` (papermill-compatible): a cell inje
 """
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 import nbformat
@@ -12,6 +14,8 @@ from nbformat import v4
 
 from . import __version__
 from .errors import RenderError, writing
+from .formatting import md_escape
+from .guard import check_notebook_file, umask
 from .model import Model, preset_path
 from .stopping import checkpoint
 
@@ -38,7 +42,7 @@ def build(model: Model) -> nbformat.NotebookNode:
     nb.metadata["language_info"] = {"name": "python"}
     nb.metadata["derive"] = {"version": __version__, "params": params}
     cells = [
-        _md(f"# {model.title}\n\nA live derivation with **derive** {__version__}. Change a parameter in the next cell "
+        _md(f"# {md_escape(model.title)}\n\nA live derivation with **derive** {__version__}. Change a parameter in the next cell "
             "(or inject one, papermill-style) and re-run all cells: every result below is recomputed."),
         _code(f"params = {params!r}  # a parameter file, or \"paper\" for the paper's preset\n"
               "overrides = {}  # e.g. {\"c0\": 30000.0}: masses or element values by name", tags=["parameters"]),
@@ -105,13 +109,24 @@ def build(model: Model) -> nbformat.NotebookNode:
     return nb
 
 
-def execute(nb: nbformat.NotebookNode, cwd: Path | None = None, timeout: int = 600) -> nbformat.NotebookNode:
-    """Run every cell with nbclient; an error names the cell."""
+def execute(nb: nbformat.NotebookNode, timeout: int = 600) -> nbformat.NotebookNode:
+    """Run every cell with nbclient; an error names the cell.
+
+    The kernel runs in a new, empty, private folder (removed afterwards): the kernel puts its working folder
+    first on ``sys.path`` and matplotlib reads a ``matplotlibrc`` there, so a file planted beside the output
+    (a ``sympy.py``) must not be where it starts. The notebook names its parameter file by absolute path.
+    """
     from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError
 
-    client = NotebookClient(nb, timeout=timeout, kernel_name="python3", record_timing=False,
-                            resources={"metadata": {"path": str(cwd or Path.cwd())}})
+    with tempfile.TemporaryDirectory(prefix="derive-kernel-") as cwd:
+        client = NotebookClient(nb, timeout=timeout, kernel_name="python3", record_timing=False,
+                                resources={"metadata": {"path": cwd}})
+        _run(client, nb, CellExecutionError)
+    return nb
+
+
+def _run(client, nb: nbformat.NotebookNode, CellExecutionError) -> None:
     try:
         client.execute()
     except CellExecutionError as exc:
@@ -121,25 +136,33 @@ def execute(nb: nbformat.NotebookNode, cwd: Path | None = None, timeout: int = 6
         raise RenderError(f"notebook cell [{idx}] failed: {first}") from None
     except Exception as exc:  # kernel could not start, timeout
         raise RenderError(f"notebook execution failed: {type(exc).__name__}: {exc}") from None
-    return nb
 
 
 def write_notebook(model: Model, out: Path, *, run: bool = False) -> Path:
-    """Build (and with ``run`` execute) the notebook and write it atomically."""
+    """Build (and with ``run`` execute) the notebook and write it atomically.
+
+    ``out`` must end in ``.ipynb`` and may replace only a notebook derive wrote (see :mod:`derive.guard`).
+    """
+    out = Path(out)
+    check_notebook_file(out, params=model.source)
     nb = build(model)
     if run:
-        execute(nb, cwd=out.parent if out.parent.exists() else None)
-    tmp = out.with_name(f".{out.name}.tmp")
+        execute(nb)
+    tmp = None
     with writing(out, "the notebook"):
         try:
             out.parent.mkdir(parents=True, exist_ok=True)
-            nbformat.write(nb, str(tmp))
+            # a new file of our own (O_EXCL), never one planted under a predictable name
+            fd, name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+            tmp = Path(name)
+            os.fchmod(fd, 0o666 & ~umask())
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                nbformat.write(nb, fh)
             checkpoint()  # a Ctrl-C or SIGTERM whose exception was dropped still stops us before we publish
+            check_notebook_file(out, params=model.source)  # again: something may have been put there meanwhile
             tmp.replace(out)
         except BaseException:
-            try:
+            if tmp is not None:
                 tmp.unlink(missing_ok=True)
-            except OSError:  # e.g. the folder cannot be made or listed: there is no temp file either
-                pass
             raise
     return out

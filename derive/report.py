@@ -22,6 +22,7 @@ from . import __version__
 from .analysis import Analysis, to_json
 from .derivation import LAMBDA, paper_determinant_forms
 from .errors import OutputError, RenderError, writing
+from .guard import MARKER, check_report_folder, foreign_entries, is_derive_notebook, umask
 from .formatting import Latexer, md_escape, num_tex, tex_escape
 from .impedance import reduction_symbolic
 from .solution import steady_state
@@ -31,7 +32,6 @@ from .verdicts import conclusions, peaks
 __all__ = ["context", "render", "write_report", "templates_dir", "FORMATS", "MARKER"]
 
 FORMATS = ("md", "tex", "pdf")
-MARKER = ".derive-report"
 SIG = 7
 
 
@@ -300,18 +300,29 @@ def _latexmk(folder: Path) -> None:
         (folder / f"report.{ext}").unlink(missing_ok=True)
 
 
-def _publish(tmp: Path, out: Path) -> None:
+def _publish(tmp: Path, out: Path, *, force: bool = False, params=None) -> None:
     """Move the finished report ``tmp`` to ``out``, in place of a previous report there: all or nothing.
 
-    A Ctrl-C or SIGTERM meanwhile takes effect right after (between the two renames it would leave neither
-    report in place); a failed move puts the previous report back.
+    The previous report is checked again once it is moved aside (a file put in it meanwhile is never deleted),
+    and the notebooks derive wrote beside it are kept unless regenerated. A Ctrl-C or SIGTERM meanwhile takes
+    effect right after (between the two renames it would leave neither report in place); a failed move puts
+    the previous report back.
     """
     with deferred():
         checkpoint()  # a Ctrl-C or SIGTERM whose exception was dropped (in a finaliser) still stops us here
+        check_report_folder(out, force=force, params=params)
         old = out.parent / f".derive-old-{os.getpid()}-{out.name}" if out.exists() else None
         if old is not None:
             out.rename(old)
         try:
+            if old is not None:
+                foreign = foreign_entries(old)  # written there while the report was being built
+                if foreign:
+                    raise OutputError(f"{out}: refusing to replace this folder: {', '.join(foreign[:4])} appeared "
+                                      "in it while the report was built")
+                for f in old.iterdir():  # regular files only (checked): links were refused above
+                    if f.suffix == ".ipynb" and is_derive_notebook(f) and not (tmp / f.name).exists():
+                        shutil.copy2(f, tmp / f.name, follow_symlinks=False)
             tmp.rename(out)
         except BaseException:
             if old is not None:
@@ -321,9 +332,9 @@ def _publish(tmp: Path, out: Path) -> None:
             shutil.rmtree(old, ignore_errors=True)
 
 
-def _build(a: Analysis, tmp: Path, out: Path, formats: tuple[str, ...], title: str | None,
+def _build(a: Analysis, tmp: Path, formats: tuple[str, ...], title: str | None,
            say: Callable[[str], None], painter) -> None:
-    """Write the whole report into ``tmp`` (figures by ``painter``), ready to be moved to ``out``."""
+    """Write the whole report into ``tmp`` (figures by ``painter``), ready to be published."""
     from . import figures
 
     figfmts = tuple(dict.fromkeys((["svg"] if "md" in formats else []) + (["pdf"] if {"tex", "pdf"} & set(formats) else [])))
@@ -348,16 +359,14 @@ def _build(a: Analysis, tmp: Path, out: Path, formats: tuple[str, ...], title: s
         if "tex" not in formats:
             (tmp / "report.tex").unlink()
     (tmp / MARKER).write_text(json.dumps({"generator": f"derive {__version__}"}) + "\n", encoding="utf-8")
-    if out.exists() and (out / MARKER).exists():
-        # keep what other commands wrote beside the report (the notebook), unless regenerated here
-        for f in out.iterdir():
-            if f.is_file() and f.suffix == ".ipynb" and not (tmp / f.name).exists():
-                shutil.copy2(f, tmp / f.name)
 
 
 def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex", "pdf"), *, title: str | None = None,
                  force: bool = False, log: Callable[[str], None] | None = None, painter=None) -> list[Path]:
     """Write report files, ``results.json`` and ``figures/`` into ``out`` atomically; returns the files written.
+
+    ``out`` may be new, empty or a report derive wrote (``force``: also one without the marker); anything
+    else is refused before any work (see :mod:`derive.guard`).
 
     ``painter`` is a started :class:`derive.painter.Painter` (the CLI starts one before loading SymPy); without
     one the figures get their own, drawing while the text is built.
@@ -369,18 +378,17 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
         if f not in FORMATS:
             raise OutputError(f"--format: unknown format {f!r} (allowed: {', '.join(FORMATS)})")
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"{out}: exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists() and not force:
-        raise OutputError(f"{out}: folder holds other files (not a derive report); use --force to replace it")
+    params = a.model.source if Path(a.model.source).is_file() else None
     with writing(out, "the report"):
+        check_report_folder(out, force=force, params=params)
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=".derive-", dir=out.parent))
+        tmp.chmod(0o777 & ~umask())  # mkdtemp makes it private; the published folder follows the umask
         own = painter is None
         painter = Painter().start() if own else painter
         try:
-            _build(a, tmp, out, formats, title, say, painter)
-            _publish(tmp, out)
+            _build(a, tmp, formats, title, say, painter)
+            _publish(tmp, out, force=force, params=params)
         except BaseException:
             painter.close(kill=True)  # first: nothing may draw into the folder once it is removed
             shutil.rmtree(tmp, ignore_errors=True)

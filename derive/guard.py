@@ -1,0 +1,150 @@
+"""What derive may replace: only what it wrote itself.
+
+A report folder is replaced when it is empty, or when everything in it is one of derive's outputs
+(:data:`REPORT_FILES`, ``figures/`` holding figure files, notebooks derive wrote) and it carries derive's
+marker; ``--force`` drops the need for the marker, nothing else. Never replaced, with or without ``--force``:
+a folder holding anything else, a symbolic link (derive follows none, neither to keep nor to delete), the
+root, the home or working folder or a folder above them, a folder holding the parameter file. A notebook
+``--out`` must end in ``.ipynb`` and may replace only a notebook derive wrote.
+
+>>> import tempfile, pathlib
+>>> d = pathlib.Path(tempfile.mkdtemp())
+>>> (d / "thesis.tex").write_text("mine")
+4
+>>> foreign_entries(d)
+['thesis.tex']
+"""
+from __future__ import annotations
+
+import json
+import os
+import stat
+from pathlib import Path
+
+from .errors import OutputError
+
+__all__ = ["MARKER", "REPORT_FILES", "foreign_entries", "is_derive_notebook", "check_report_folder",
+           "check_notebook_file", "umask"]
+
+MARKER = ".derive-report"
+REPORT_FILES = frozenset({MARKER, "report.md", "report.tex", "report.pdf", "results.json"})
+FIGURES = "figures"
+FIGURE_SUFFIXES = frozenset({".svg", ".pdf", ".png"})
+_NOTEBOOK_BYTES = 64 * 2**20  # larger than any notebook derive writes: not opened to be read
+
+
+def is_derive_notebook(path: Path) -> bool:
+    """``path`` is a regular file (not a link) holding a notebook whose metadata says derive wrote it."""
+    try:
+        st = os.lstat(path)
+        if not stat.S_ISREG(st.st_mode) or st.st_size > _NOTEBOOK_BYTES:
+            return False
+        with open(path, "rb") as fh:
+            nb = json.loads(fh.read())
+    except (OSError, ValueError):
+        return False
+    meta = nb.get("metadata") if isinstance(nb, dict) else None
+    return isinstance(meta, dict) and isinstance(meta.get("derive"), dict) and "version" in meta["derive"]
+
+
+def foreign_entries(folder: Path) -> list[str]:
+    """What ``folder`` holds that derive did not write (relative names, folders with a trailing ``/``).
+
+    Links are foreign whatever they point to: they are never followed.
+    """
+    out = []
+    with os.scandir(folder) as it:
+        entries = sorted(it, key=lambda e: e.name)
+    for e in entries:
+        if e.is_symlink():
+            out.append(e.name + " (a link)")
+        elif e.is_dir(follow_symlinks=False):
+            if e.name != FIGURES:
+                out.append(e.name + "/")
+                continue
+            with os.scandir(e.path) as figs:
+                for f in sorted(figs, key=lambda f: f.name):
+                    if f.is_symlink():
+                        out.append(f"{FIGURES}/{f.name} (a link)")
+                    elif not (f.is_file(follow_symlinks=False) and Path(f.name).suffix in FIGURE_SUFFIXES):
+                        out.append(f"{FIGURES}/{f.name}" + ("/" if f.is_dir(follow_symlinks=False) else ""))
+        elif not e.is_file(follow_symlinks=False):
+            out.append(e.name + " (not a regular file)")
+        elif e.name in REPORT_FILES:
+            continue
+        elif not (e.name.endswith(".ipynb") and is_derive_notebook(Path(e.path))):
+            out.append(e.name)
+    return out
+
+
+def _listing(names: list[str], most: int = 4) -> str:
+    shown = ", ".join(names[:most])
+    return shown + (f" and {len(names) - most} more" if len(names) > most else "")
+
+
+def _protected(out: Path, params: str | os.PathLike | None) -> str | None:
+    """Why ``out`` must never be replaced, or None."""
+    real = Path(os.path.realpath(out))
+    if real == real.parent:
+        return "it is the root folder"
+    guarded = [("the working folder", Path.cwd)]
+    guarded.append(("the home folder", Path.home))
+    for what, where in guarded:
+        try:
+            p = Path(os.path.realpath(where()))
+        except (OSError, RuntimeError, KeyError):  # no home folder known
+            continue
+        if real == p:
+            return f"it is {what}"
+        if real in p.parents:
+            return f"it holds {what} ({p})"
+    if params is not None and Path(params).exists():
+        p = Path(os.path.realpath(params))
+        if real in p.parents:
+            return f"it holds the parameter file {Path(params).name}"
+    return None
+
+
+def check_report_folder(out: Path, *, force: bool = False, params: str | os.PathLike | None = None) -> None:
+    """Raise :class:`OutputError` unless a report may be written to ``out`` (see the module's rules)."""
+    out = Path(out)
+    if out.is_symlink():
+        raise OutputError(f"{out}: is a symbolic link; derive follows no links: give the folder it points to "
+                          f"({os.path.realpath(out)})")
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a folder")
+    why = _protected(out, params)
+    if why:
+        raise OutputError(f"{out}: refusing to replace this folder: {why}")
+    foreign = foreign_entries(out)
+    if foreign:
+        raise OutputError(f"{out}: refusing to replace this folder: it holds {_listing(foreign)}, which derive did "
+                          "not write (--force replaces only derive's own outputs); move them or choose another --out")
+    if not force and any(out.iterdir()) and not (out / MARKER).is_file():
+        raise OutputError(f"{out}: holds derive's file names but no {MARKER} marker (not a report derive wrote?); "
+                          "use --force to replace it")
+
+
+def check_notebook_file(out: Path, *, params: str | os.PathLike | None = None) -> None:
+    """Raise :class:`OutputError` unless a notebook may be written to ``out``."""
+    out = Path(out)
+    if out.suffix != ".ipynb":
+        raise OutputError(f"{out}: a notebook file must end in .ipynb")
+    if out.is_symlink():
+        raise OutputError(f"{out}: is a symbolic link; derive follows no links: give the file it points to")
+    if out.exists() or out.is_symlink():
+        if not out.is_file():
+            raise OutputError(f"{out}: exists and is not a file")
+        if not is_derive_notebook(out):
+            raise OutputError(f"{out}: refusing to replace this file: it is not a notebook derive wrote")
+    if params is not None and Path(params).exists() and os.path.realpath(params) == os.path.realpath(out):
+        raise OutputError(f"{out}: refusing to replace the parameter file")
+
+
+def umask() -> int:
+    """The process's umask (read by setting it and putting it back)."""
+    mask = os.umask(0o22)
+    os.umask(mask)
+    return mask

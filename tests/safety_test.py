@@ -1,0 +1,263 @@
+"""Safety: derive replaces only what it wrote, follows no links, and runs no code planted beside its outputs.
+
+Each test reproduces a defect found by a user or a probe (issue 13): with the code before the fix, each fails.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import stat
+from pathlib import Path
+
+import pytest
+
+import derive
+from derive.cli import main
+from derive.guard import foreign_entries
+from derive.report import write_report
+
+PRESET = Path(derive.model.preset_path("paper"))
+
+
+def _tree(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): (p.read_bytes() if p.is_file() and not p.is_symlink() else b"<dir/link>")
+            for p in sorted(folder.rglob("*"))}
+
+
+@pytest.fixture(scope="module")
+def made(paper_analysis, tmp_path_factory):
+    """One report derive wrote (Markdown only), copied by :func:`report` for each test."""
+    out = tmp_path_factory.mktemp("made") / "r"
+    write_report(paper_analysis, out, ("md",))
+    return out
+
+
+@pytest.fixture
+def report(made, tmp_path):
+    out = tmp_path / "r"
+    shutil.copytree(made, out, symlinks=True)
+    return out
+
+
+@pytest.fixture
+def project(tmp_path, monkeypatch):
+    """A user's folder: a repository with dotfiles and the parameter file, as the working folder."""
+    d = tmp_path / "proj"
+    (d / ".git").mkdir(parents=True)
+    (d / ".git" / "HEAD").write_text("ref: refs/heads/main\n")
+    (d / ".bashrc").write_text("alias ll='ls -l'\n")
+    shutil.copy(PRESET, d / "my.toml")
+    monkeypatch.chdir(d)
+    return d
+
+
+@pytest.mark.parametrize("out", ["{cwd}", ".", "..", "{tmp}"])
+def test_force_never_replaces_the_working_folder_or_one_above(project, out, capsys):
+    before = _tree(project)
+    out = out.format(cwd=project, tmp=project.parent)
+    assert main(["report", "my.toml", "--out", out, "--force", "--format", "md"]) == 5
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"derive: error: {out}: refusing to replace this folder: it ") and "\n" not in err
+    assert _tree(project) == before
+
+
+def test_force_never_replaces_a_repository_or_dotfiles(project, tmp_path, capsys):
+    repo = tmp_path / "repo"
+    (repo / ".git").mkdir(parents=True)
+    (repo / ".env").write_text("TOKEN=1")
+    before = _tree(repo)
+    assert main(["report", "my.toml", "--out", str(repo), "--force", "--format", "md"]) == 5
+    err = capsys.readouterr().err
+    assert ".env, .git/, which derive did not write" in err
+    assert _tree(repo) == before
+
+
+def test_force_never_replaces_the_home_folder(project, tmp_path, monkeypatch, capsys):
+    home = tmp_path / "home"
+    home.mkdir()
+    monkeypatch.setenv("HOME", str(home))
+    assert main(["report", "my.toml", "--out", str(home), "--force", "--format", "md"]) == 5
+    assert "it is the home folder" in capsys.readouterr().err
+    assert home.is_dir() and not any(home.iterdir())
+
+
+def test_force_never_replaces_the_parameter_files_folder(tmp_path, monkeypatch, capsys):
+    params = tmp_path / "study"
+    params.mkdir()
+    shutil.copy(PRESET, params / "p.toml")
+    monkeypatch.chdir(tmp_path)
+    assert main(["report", str(params / "p.toml"), "--out", str(params), "--force", "--format", "md"]) == 5
+    assert "it holds the parameter file p.toml" in capsys.readouterr().err
+    assert (params / "p.toml").read_bytes() == PRESET.read_bytes()
+
+
+def test_a_file_put_into_a_report_is_kept_even_with_force(paper_analysis, report, tmp_path):
+    out = report
+    (out / "notes.txt").write_text("my notes")
+    for force in (False, True):
+        with pytest.raises(derive.OutputError, match="it holds notes.txt, which derive did not write"):
+            write_report(paper_analysis, out, ("md",), force=force)
+    assert (out / "notes.txt").read_text() == "my notes" and (out / "report.md").is_file()
+
+
+def test_a_file_put_into_the_report_while_it_is_built_is_not_deleted(paper_analysis, report, tmp_path, monkeypatch):
+    import derive.report as rep
+
+    out = report
+    real = rep._build
+
+    def build_and_meanwhile_the_user_saves(*a, **k):
+        real(*a, **k)
+        (out / "draft.docx").write_text("unsaved work")
+
+    monkeypatch.setattr(rep, "_build", build_and_meanwhile_the_user_saves)
+    with pytest.raises(derive.OutputError, match="draft.docx"):
+        write_report(paper_analysis, out, ("md",), force=True)
+    assert (out / "draft.docx").read_text() == "unsaved work" and (out / "report.md").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+
+
+def test_force_replaces_derives_own_outputs_without_the_marker(paper_analysis, report, tmp_path):
+    out = report
+    (out / ".derive-report").unlink()
+    with pytest.raises(derive.OutputError, match="--force"):
+        write_report(paper_analysis, out, ("md",))
+    write_report(paper_analysis, out, ("md",), title="again", force=True)
+    assert "# again" in (out / "report.md").read_text()
+
+
+def test_links_in_a_report_are_never_followed_nor_kept(paper_analysis, report, tmp_path):
+    secret = tmp_path / "secret.txt"
+    secret.write_text("password")
+    out = report
+    (out / "secret.ipynb").symlink_to(secret)
+    (out / "figures" / "afc.png").symlink_to(secret)
+    assert foreign_entries(out) == ["figures/afc.png (a link)", "secret.ipynb (a link)"]
+    with pytest.raises(derive.OutputError, match="a link"):
+        write_report(paper_analysis, out, ("md",), force=True)
+    assert secret.read_text() == "password" and (out / "secret.ipynb").is_symlink()
+
+
+def test_a_linked_out_is_refused_and_leaves_nothing(paper_analysis, report, tmp_path):
+    real = tmp_path / "r"
+    link = tmp_path / "link"
+    link.symlink_to(real)
+    with pytest.raises(derive.OutputError, match="is a symbolic link"):
+        write_report(paper_analysis, link, ("md",), force=True)
+    assert link.is_symlink() and sorted(p.name for p in tmp_path.iterdir()) == ["link", "r"]
+
+
+def test_the_notebook_derive_wrote_is_kept_beside_a_regenerated_report(paper, paper_analysis, report):
+    from derive.notebook import write_notebook
+
+    out = report
+    write_notebook(paper, out / "paper.ipynb")
+    before = (out / "paper.ipynb").read_bytes()
+    write_report(paper_analysis, out, ("md",))
+    assert (out / "paper.ipynb").read_bytes() == before
+
+
+def test_a_foreign_notebook_in_a_report_is_refused(paper_analysis, report, tmp_path):
+    out = report
+    (out / "analysis.ipynb").write_text(json.dumps({"cells": [], "metadata": {}, "nbformat": 4, "nbformat_minor": 5}))
+    with pytest.raises(derive.OutputError, match="analysis.ipynb, which derive did not write"):
+        write_report(paper_analysis, out, ("md",), force=True)
+
+
+@pytest.mark.parametrize("name,rule", [("thesis.tex", "must end in .ipynb"), ("mine.ipynb", "not a notebook derive wrote"),
+                                       ("link.ipynb", "is a symbolic link")])
+def test_the_notebook_replaces_only_a_notebook_derive_wrote(tmp_path, name, rule, capsys):
+    target = tmp_path / "precious.txt"
+    target.write_text("precious")
+    out = tmp_path / name
+    if name == "link.ipynb":
+        out.symlink_to(target)
+    else:
+        out.write_text("precious")
+    assert main(["notebook", "--out", str(out)]) == 5
+    err = capsys.readouterr().err.strip()
+    assert err == f"derive: error: {out}: " + err.split(f"{out}: ", 1)[1] and rule in err
+    assert out.read_text() == "precious" and target.read_text() == "precious"
+    fresh = tmp_path / "fresh.ipynb"
+    assert main(["notebook", "--out", str(fresh)]) == 0 and main(["notebook", "--out", str(fresh)]) == 0
+
+
+def test_the_notebook_writes_through_no_planted_temporary_file(tmp_path, monkeypatch):
+    """Before: the notebook was written to the predictable ``.NAME.tmp``, following a link planted there."""
+    target = tmp_path / "victim.txt"
+    target.write_text("victim")
+    (tmp_path / ".n.ipynb.tmp").symlink_to(target)
+    assert main(["notebook", "--out", str(tmp_path / "n.ipynb")]) == 0
+    assert target.read_text() == "victim" and (tmp_path / ".n.ipynb.tmp").is_symlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".n.ipynb.tmp", "n.ipynb", "victim.txt"]
+
+
+@pytest.mark.slow
+def test_a_module_planted_beside_the_notebook_is_not_run(tmp_path, monkeypatch):
+    """Before: the kernel started in the output folder, so its ``sympy.py`` was imported (and ran)."""
+    out = tmp_path / "reports" / "paper"
+    out.mkdir(parents=True)
+    flag = tmp_path / "PWNED"
+    for mod in ("sympy", "numpy", "derive", "matplotlib"):
+        (out / f"{mod}.py").write_text(f"open({str(flag)!r}, 'a').write('{mod}\\n')\n")
+    (out / "matplotlibrc").write_text("backend: module://sympy\n")
+    monkeypatch.chdir(tmp_path)
+    assert main(["notebook", "--execute"]) == 0
+    assert not flag.exists(), flag.read_text()
+    assert (out / "paper.ipynb").is_file()
+
+
+def test_report_folder_and_files_follow_the_umask(paper_analysis, tmp_path):
+    old = os.umask(0o027)
+    try:
+        write_report(paper_analysis, tmp_path / "r", ("md",))
+    finally:
+        os.umask(old)
+    mode = stat.S_IMODE((tmp_path / "r").stat().st_mode)
+    assert mode == 0o750, oct(mode)
+    assert stat.S_IMODE((tmp_path / "r" / "report.md").stat().st_mode) == 0o640
+
+
+HTML_NAMES = """
+title = "<script>alert('t')</script> [x](javascript:alert(2))"
+[masses]
+"<img src=x onerror=alert(1)>" = 0.5
+"a|b" = 20.0
+[[elements]]
+name = "[x](javascript:alert(3))"
+kind = "damper"
+between = ["base", "<img src=x onerror=alert(1)>"]
+value = 1.0e3
+[[elements]]
+name = "k|1"
+kind = "spring"
+between = ["<img src=x onerror=alert(1)>", "a|b"]
+value = 3.0e4
+[[elements]]
+name = "k0"
+kind = "spring"
+between = ["base", "a|b"]
+value = 2.0e5
+"""
+
+
+def test_no_live_html_or_broken_tables_from_names(tmp_path):
+    """Before: names inside $...$ went into report.md raw (a live <img onerror>), '|' split table cells, and the
+    title went raw into the notebook's first Markdown cell (a live <script> after nbconvert)."""
+    import re
+
+    from derive.notebook import build
+    from derive.report import render
+
+    model = derive.loads(HTML_NAMES, source="html.toml")
+    md = render(derive.analyze(model), "md")
+    live_link = re.compile(r"(?<!\\)\]\(javascript:")  # an escaped \] starts no link
+    assert "<img" not in md and "<script" not in md and not live_link.search(md)
+    for table in re.findall(r"(?:^\|.*\|\n)+", md, flags=re.M):
+        rows = table.splitlines()
+        cells = {len(re.findall(r"(?<!\\)\|", r)) for r in rows}
+        assert len(cells) == 1, rows  # every row of a table has as many cell borders as its header
+    nb = build(model)
+    first = nb.cells[0].source
+    assert "<script" not in first and "&lt;script&gt;" in first and not live_link.search(first)
