@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -20,6 +21,7 @@ from . import impedance as imp
 from . import response as rsp
 from . import solution as sol
 from .errors import ResonanceError
+from .formatting import json_number
 from .model import Model
 from .spectrum import Spectrum, spectrum
 from .stability import Stability, assess
@@ -31,16 +33,21 @@ SCHEMA = "derive.results/1"
 
 @dataclass(frozen=True)
 class Analysis:
-    """Every result of one model. Symbolic objects are in ``derivation``; exact numbers in ``numeric``."""
+    """Every result of one model. Exact numbers are in ``numeric``; the symbolic ``derivation`` is derived on
+    first use (numbers never wait for symbols)."""
 
     model: Model
-    derivation: dv.Derivation
     numeric: dv.Numeric
     stability: Stability
     spectrum: Spectrum
     steady: dict[str, sol.SteadyState | None]
     resonance: dict[str, str]
     reduction: imp.Reduction
+
+    @cached_property
+    def derivation(self) -> dv.Derivation:
+        """The symbolic derivation of the model's topology (cached per topology)."""
+        return dv.derive(self.model)
 
     # -- on-demand numeric products (figures, notebooks)
     def frequency_response(self, omega: np.ndarray | None = None) -> rsp.FrequencyResponse:
@@ -68,10 +75,11 @@ class Analysis:
 
 def analyze(model: Model) -> Analysis:
     """Derive and evaluate everything for ``model`` (symbolic parts are cached per topology)."""
-    d = dv.derive(model)
     num = dv.numeric(model)
     stab = assess(num.char.delta)
-    spec = spectrum(num.char.delta)
+    net = num.network
+    K = [[[net.C[i, j], net.B[i, j], net.M[i, j]] for j in range(model.n)] for i in range(model.n)]
+    spec = spectrum(num.char.delta, K)
     steady: dict[str, sol.SteadyState | None] = {}
     resonance: dict[str, str] = {}
     for v in model.variants:
@@ -81,7 +89,7 @@ def analyze(model: Model) -> Analysis:
             steady[v.name] = None
             resonance[v.name] = str(exc)
     red = imp.reduction(model, num.network)
-    return Analysis(model, d, num, stab, spec, steady, resonance, red)
+    return Analysis(model, num, stab, spec, steady, resonance, red)
 
 
 def frequency_grid(a: Analysis) -> np.ndarray:
@@ -97,8 +105,8 @@ def frequency_grid(a: Analysis) -> np.ndarray:
     return np.logspace(math.log10(lo), math.log10(hi), st.n_omega)
 
 
-def _f(x: sp.Expr) -> float:
-    return float(x)
+def _f(x: sp.Expr) -> float | str:
+    return json_number(x)
 
 
 def _document(a: Analysis) -> dict[str, Any]:

@@ -67,16 +67,31 @@ class Network:
         return self.M.shape[0]
 
 
-@dataclass(frozen=True)
 class Characteristic:
     """Q(lambda) = det Z(lambda) and adj Z(lambda), as coefficient lists (lowest power first).
 
     ``delta[k]`` is the coefficient of lambda**k (the paper's Delta_k; ``delta[2N] == 1``).
     ``adj[i][j][k]`` is the coefficient of lambda**k in adj(Z)_ij.
+    Either may be given as a function that computes it: it is then computed once, on first use (the
+    numeric stages need only ``delta``; the adjugate is for the decoupled equations in reports).
     """
 
-    delta: tuple[sp.Expr, ...]
-    adj: tuple[tuple[tuple[sp.Expr, ...], ...], ...]
+    __slots__ = ("_delta", "_adj")
+
+    def __init__(self, delta, adj):
+        self._delta, self._adj = delta, adj
+
+    @property
+    def delta(self) -> tuple[sp.Expr, ...]:
+        if callable(self._delta):
+            self._delta = tuple(self._delta())
+        return self._delta
+
+    @property
+    def adj(self) -> tuple[tuple[tuple[sp.Expr, ...], ...], ...]:
+        if callable(self._adj):
+            self._adj = self._adj()
+        return self._adj
 
     @property
     def degree(self) -> int:
@@ -158,31 +173,27 @@ def coefficients(net: Network) -> dict[str, sp.Expr]:
 
 
 def characteristic(net: Network) -> Characteristic:
-    """Q and adj Z of a network by fraction-free determinants of K(lambda) over a polynomial ring."""
+    """Q and adj Z of a network by fraction-free determinants of K(lambda) over a polynomial ring.
+
+    With exact numbers, Q comes from FLINT at once (:func:`derive.exact.charpoly_coeffs`) and the adjugate,
+    over QQ[lambda], only when first used.
+    """
     n = net.n
     if not (net.M.free_symbols or net.B.free_symbols or net.C.free_symbols):
-        # exact numbers: build K over QQ[lambda] directly (domain inference from SymPy expressions is the
-        # slow part here; check-paper's search builds hundreds of these)
-        dom = _QQ_LAMBDA
-        ring = dom.ring
-        rows = [[ring({(k,): sp.QQ.convert(v) for k, v in ((2, net.M[i, j]), (1, net.B[i, j]), (0, net.C[i, j]))
-                       if v != 0}) for j in range(n)] for i in range(n)]
-        dK = DomainMatrix(rows, (n, n), dom)
-    else:
-        K = (net.M * LAMBDA**2 + net.B * LAMBDA + net.C).as_mutable()
-        dK = DomainMatrix.from_Matrix(K)
-        dom = dK.domain
+        from .exact import charpoly_coeffs
+
+        mats = [[[net.M[i, j] if i == j else 0 for j in range(n)] for i in range(n)]]
+        mats += [[[mat[i, j] for j in range(n)] for i in range(n)] for mat in (net.B, net.C)]
+        delta = tuple(sp.Rational(c.numerator, c.denominator) for c in charpoly_coeffs(*mats))
+        return Characteristic(delta, lambda: _numeric_adjugate(net))
+    K = (net.M * LAMBDA**2 + net.B * LAMBDA + net.C).as_mutable()
+    dK = DomainMatrix.from_Matrix(K)
+    dom = dK.domain
     prod_m = sp.Mul(*[net.M[i, i] for i in range(n)])
-    numeric = getattr(dom, "symbols", None) == (LAMBDA,)
     detK = dK.det()
     adjK = dK.adjugate() if n > 1 else None
 
     def coeffs(el, scale: sp.Expr) -> tuple[sp.Expr, ...]:
-        if numeric:  # exact rationals straight from the ring element: no SymPy expression work
-            terms = {m[0]: c for m, c in el.terms()}
-            deg = max(terms, default=0)
-            return tuple(sp.Rational(int(terms[k].numerator), int(terms[k].denominator)) / scale
-                         if k in terms else sp.S.Zero for k in range(deg + 1))
         poly = sp.Poly(dom.to_sympy(el), LAMBDA)
         return tuple(sp.expand(c / scale) for c in reversed(poly.all_coeffs()))
 
@@ -196,6 +207,28 @@ def characteristic(net: Network) -> Characteristic:
 
     adj = tuple(tuple(_pad(adj_entry(i, j), 2 * n - 1) for j in range(n)) for i in range(n))
     return Characteristic(delta, adj)
+
+
+def _numeric_adjugate(net: Network) -> tuple:
+    """adj Z of an exact numeric network over QQ[lambda] (K built directly in the ring: no expression work)."""
+    n = net.n
+    dom = _QQ_LAMBDA
+    ring = dom.ring
+    rows = [[ring({(k,): sp.QQ.convert(v) for k, v in ((2, net.M[i, j]), (1, net.B[i, j]), (0, net.C[i, j]))
+                   if v != 0}) for j in range(n)] for i in range(n)]
+    prod_m = sp.Mul(*[net.M[i, i] for i in range(n)])
+    if n == 1:
+        return (((sp.S.One,),),)
+    adjK = DomainMatrix(rows, (n, n), dom).adjugate().rep.to_ddm()
+
+    def coeffs(el) -> tuple[sp.Expr, ...]:
+        terms = {m[0]: c for m, c in el.terms()}
+        deg = max(terms, default=0)
+        return tuple(sp.Rational(int(terms[k].numerator), int(terms[k].denominator)) / prod_m
+                     if k in terms else sp.S.Zero for k in range(deg + 1))
+
+    return tuple(tuple(_pad(coeffs(adjK[i][j] * dom.convert(net.M[j, j])) if adjK[i][j] else (sp.S.Zero,),
+                            2 * n - 1) for j in range(n)) for i in range(n))
 
 
 _QQ_LAMBDA = sp.QQ[LAMBDA]

@@ -16,7 +16,7 @@ from typing import Iterable, Mapping
 
 import sympy as sp
 
-__all__ = ["latex_name", "tex_escape", "md_escape", "Latexer", "num_tex", "sig"]
+__all__ = ["latex_name", "tex_escape", "md_escape", "Latexer", "num_tex", "sig", "json_number"]
 
 _GREEK = {
     "alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota", "kappa", "lambda", "mu", "nu",
@@ -141,9 +141,35 @@ def sig(x: float, digits: int = 6) -> tuple[str, int]:
     return m, e
 
 
+def _beyond_doubles(x) -> bool:
+    return isinstance(x, sp.Rational) and x != 0 and not (1e-300 < abs(x) < 1e300)
+
+
+def _exact_sig(x: sp.Rational, digits: int) -> tuple[str, int]:
+    """(mantissa, exponent) of an exact number beyond the double range (e.g. a Hurwitz minor at N = 12)."""
+    mant, exp = f"{sp.Float(x, digits):e}".split("e")
+    if "." in mant:
+        mant = mant.rstrip("0").rstrip(".")
+    return mant, int(exp)
+
+
 def num_tex(x, digits: int = 6) -> str:
-    """A number in LaTeX maths: ``8.21429 \\cdot 10^{6}``."""
+    """A number in LaTeX maths: ``8.21429 \\cdot 10^{6}``; exact numbers beyond the double range keep their exponent."""
     if x is None:
         return r"\text{--}"
-    m, e = sig(float(x), digits)
+    m, e = _exact_sig(x, digits) if _beyond_doubles(x) else sig(float(x), digits)
     return m if e == 0 else rf"{m} \cdot 10^{{{e}}}"
+
+
+def json_number(x) -> float | str | None:
+    """A number for JSON: a float, or for an exact number beyond the double range a string in e-notation
+    with 17 significant digits (``"3.3333333333333333e+399"``); JSON has no infinity.
+
+    >>> json_number(sp.Rational(1, 4)), json_number(sp.Rational(10**400, 3)), json_number(None)
+    (0.25, '3.3333333333333333e+399', None)
+    """
+    if x is None:
+        return None
+    if _beyond_doubles(x):
+        return f"{sp.Float(x, 17):.16e}"
+    return float(x)

@@ -104,9 +104,39 @@ def reduction(model: Model, net: Network | None = None) -> Reduction:
     o = model.mass_names.index(imp.output)
     w = imp.omega
     m = net.M[o, o]
-    Kstar = sp.expand_complex(condense(dynamic_stiffness(net, w), o) + w**2 * m)
-    re, im = Kstar.as_real_imag()
-    return Reduction(imp.output, w, m, sp.sympify(re), sp.sympify(im / w))
+    if net.M.free_symbols or net.B.free_symbols or net.C.free_symbols:
+        Kstar = sp.expand_complex(condense(dynamic_stiffness(net, w), o) + w**2 * m)
+        re, im = Kstar.as_real_imag()
+        return Reduction(imp.output, w, m, sp.sympify(re), sp.sympify(im / w))
+    re, im = _condensed_exact(net, o, w)
+    return Reduction(imp.output, w, m, re + w**2 * m, im / w)
+
+
+def _condensed_exact(net: Network, o: int, w: sp.Rational) -> tuple[sp.Rational, sp.Rational]:
+    """(Re, Im) of the Schur complement of K(w) onto ``o``, exactly over QQ(i) by one solve (FLINT)."""
+    from fractions import Fraction
+
+    from .exact import complex_solve
+
+    fr = lambda x: Fraction(int(x.p), int(x.q))  # noqa: E731
+    W = fr(w)
+    n = net.n
+    Kr = [[fr(net.C[i, j]) - W * W * fr(net.M[i, j]) for j in range(n)] for i in range(n)]
+    Ki = [[W * fr(net.B[i, j]) for j in range(n)] for i in range(n)]
+    rest = [i for i in range(n) if i != o]
+    re, im = Kr[o][o], Ki[o][o]
+    if rest:
+        Y = complex_solve([[Kr[i][j] for j in rest] for i in rest], [[Ki[i][j] for j in rest] for i in rest],
+                          [Kr[i][o] for i in rest], [Ki[i][o] for i in rest])
+        if Y is None:  # K_rr singular at w: fall back to the general (limit-free) formula
+            Kstar = sp.expand_complex(condense(dynamic_stiffness(net, w), o))
+            a, b = Kstar.as_real_imag()
+            return sp.Rational(a), sp.Rational(b)
+        for k, i in enumerate(rest):
+            yr, yi = Y[k]
+            re -= Kr[o][i] * yr - Ki[o][i] * yi
+            im -= Kr[o][i] * yi + Ki[o][i] * yr
+    return sp.Rational(re.numerator, re.denominator), sp.Rational(im.numerator, im.denominator)
 
 
 @lru_cache(maxsize=32)

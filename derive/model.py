@@ -48,6 +48,8 @@ __all__ = [
 ]
 
 MAX_FILE_BYTES = 1_000_000
+#: The numeric stages are exact and take seconds at this size (benchmarks/bench_scale.py).
+MAX_MASSES = 40
 #: Magnitudes outside this window would overflow or underflow the double-precision stages.
 MAX_MAGNITUDE, MIN_MAGNITUDE = 1e15, 1e-15
 RESERVED = frozenset({"base", "t", "lambda", "D", "omega"})
@@ -345,8 +347,8 @@ class _Reader:
             self.fail("masses", f"must be a table of name = kg, not {_kind(table)}")
         if not table:
             self.fail("masses", "is empty: give at least one mass")
-        if len(table) > 8:
-            self.fail("masses", f"{len(table)} masses; derive handles at most 8")
+        if len(table) > MAX_MASSES:
+            self.fail("masses", f"{len(table)} masses; derive handles at most {MAX_MASSES}")
         out = []
         for n, v in table.items():
             key = f"masses.{n}"

@@ -217,10 +217,9 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
                      "wn": md.natural_frequency, "zeta": md.damping_ratio, "tau": md.time_constant}
                     for md in a.spectrum.modes]
     ctx["classification"] = a.spectrum.classification
-    ctx["criteria"] = [{**c.as_dict(), "values": [None if x is None else float(x) for x in c.values]}
-                       for c in a.stability.criteria]
-    ctx["indices"] = {k: [None if x is None else float(x) for x in getattr(a.stability, k)]
-                      for k in ("s", "W", "Omega", "alpha")}
+    # exact values: a Hurwitz minor of a 12-mass network is beyond the double range, and num_tex prints it
+    ctx["criteria"] = [{**c.as_dict(), "values": list(c.values)} for c in a.stability.criteria]
+    ctx["indices"] = {k: list(getattr(a.stability, k)) for k in ("s", "W", "Omega", "alpha")}
     # frequency responses
     ctx["peaks"] = peaks(a)
     # reduction

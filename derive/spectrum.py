@@ -1,7 +1,12 @@
 """Roots of Q(lambda) with exact multiplicities, and what they mean: natural frequencies, damping, time constants.
 
-Multiplicities come from the exact square-free factorisation; each factor's roots are found to 30 digits
-(mpmath through ``Poly.nroots``, or polished companion eigenvalues), so the stiff spread of the paper's roots (0.076 .. 312514) costs no accuracy.
+Q is factored exactly over the integers (FLINT); each irreducible factor's roots are isolated with certified
+error bounds (arb balls, 30 digits and more), so the stiff spread of the paper's roots (0.076 .. 312514) costs
+no accuracy, a real root is certified real, a zero root is exactly zero, and a root on the imaginary axis
+(decided exactly: gcd(Re Q(i w), Im Q(i w))) has a real part of exactly zero. The precision is raised until the
+sign of every other root's real part is certified. Marginal stability of a repeated root on the axis is decided
+from the network: the root is semisimple (bounded free motion) when its geometric multiplicity, N minus the
+rank of K(lambda_0) over the factor's number field, equals its multiplicity.
 
 >>> sp_ = spectrum([2, 3, 1])          # lambda^2 + 3 lambda + 2 = (lambda + 1)(lambda + 2)
 >>> [m.root for m in sp_.modes], sp_.classification
@@ -12,16 +17,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Sequence
 
-import mpmath
-import numpy as np
+import flint
 import sympy as sp
-from mpmath.libmp.libhyper import NoConvergence
 
-from .derivation import LAMBDA
+from .exact import integer_poly, rank_mod
 
 __all__ = ["Mode", "Spectrum", "spectrum"]
 
 _DIGITS = 30
+_MAX_DIGITS = 4000
 
 
 @dataclass(frozen=True)
@@ -30,6 +34,12 @@ class Mode:
 
     root: complex
     multiplicity: int
+    geometric: int | None = None  #: for a root on the imaginary axis: N - rank K(root), when known
+
+    @property
+    def semisimple(self) -> bool:
+        """Jordan chains of length one (free motion bounded); unknown geometric multiplicity: only if simple."""
+        return self.multiplicity == 1 or self.geometric == self.multiplicity
 
     @property
     def kind(self) -> str:
@@ -59,7 +69,8 @@ class Mode:
 
     def as_dict(self) -> dict:
         return {
-            "root": [self.root.real, self.root.imag], "multiplicity": self.multiplicity, "kind": self.kind,
+            "root": [self.root.real, self.root.imag], "multiplicity": self.multiplicity,
+            "geometric_multiplicity": self.geometric, "kind": self.kind,
             "natural_frequency": self.natural_frequency, "damping_ratio": self.damping_ratio,
             "time_constant": self.time_constant,
         }
@@ -83,7 +94,7 @@ class Spectrum:
     @property
     def marginal(self) -> bool:
         return not self.stable and all(m.root.real <= 0 for m in self.modes) and all(
-            m.multiplicity == 1 for m in self.modes if m.root.real == 0)
+            m.semisimple for m in self.modes if m.root.real == 0)
 
     @property
     def all_real(self) -> bool:
@@ -103,82 +114,74 @@ class Spectrum:
         return [m for m in self.modes if m.root.imag > 0]
 
 
-def spectrum(a: Sequence[sp.Expr]) -> Spectrum:
-    """Roots of sum a_k lambda^k with exact multiplicities (``a`` exact rationals, lowest power first)."""
-    poly = sp.Poly(list(reversed([sp.sympify(x) for x in a])), LAMBDA)
-    axis = _axis_frequencies(poly)
+def spectrum(a: Sequence[sp.Expr], K: Sequence | None = None) -> Spectrum:
+    """Roots of sum a_k lambda^k with exact multiplicities (``a`` exact rationals, lowest power first).
+
+    ``K[i][j]`` (optional) lists the coefficients of K(lambda)_ij, lowest first: with it the geometric
+    multiplicity of every repeated root on the imaginary axis is found, which decides marginal stability.
+    """
+    a = [sp.Rational(x) for x in a]
+    zeros = next(k for k, x in enumerate(a) if x != 0)
+    _, factors = integer_poly(a[zeros:]).factor()
+    if zeros:
+        factors = [(flint.fmpz_poly([0, 1]), zeros)] + list(factors)
     modes: list[Mode] = []
-    _, factors = poly.sqf_list()
-    for factor, mult in factors:
-        if factor.degree() == 0:
+    for p, mult in factors:
+        if p.degree() <= 0:
             continue
-        for z in _roots(factor, axis):
-            w = _on_axis(z, axis)
-            modes.append(Mode(z if w is None else complex(0.0, w), mult))  # exactly on the axis: Re exactly 0
+        geo = None
+        for z, on_axis in _factor_roots(p):
+            if on_axis and mult > 1 and K is not None:
+                if geo is None:
+                    geo = len(K) - rank_mod(K, p)
+                modes.append(Mode(z, mult, geo))
+            else:
+                modes.append(Mode(z, mult))
     modes.sort(key=lambda m: (m.root.real, m.root.imag))
     return Spectrum(tuple(modes))
 
 
-def _on_axis(z: complex, axis: Sequence[float]) -> float | None:
-    """The exact imaginary-axis frequency w that the numeric root z stands for (to 1e-20 relative), if any."""
-    return next((w for w in axis if abs(z - 1j * w) <= 1e-20 * max(1.0, abs(w))), None)
-
-
-def _resolved(r, digits: int, axis: Sequence[float]) -> bool:
-    """Is the sign of Re r known at this precision? (Real roots and exact imaginary-axis roots are.)"""
-    if sp.im(r) == 0 or _on_axis(complex(r), axis) is not None:
-        return True
-    return abs(sp.re(r)) > abs(r) * sp.Float(10) ** (4 - digits)
-
-
-def _roots(factor: sp.Poly, axis: Sequence[float] = ()) -> list[complex]:
-    """Roots of a square-free factor to 30 digits or more; real roots come out with an exact zero imaginary part.
-
-    mpmath's Durand-Kerner (``nroots``) first, with the precision doubled (up to 480 digits) while a complex
-    root's real part is below it: a root off the imaginary axis (``axis``: the exact axis frequencies) has a
-    nonzero real part, whose sign decides stability (a weakly coupled mode can have Re ~ 1e-31 |root|).
-    For the rare stiff factor where it does not converge, numpy's companion eigenvalues polished by Newton's
-    method at 40 digits.
-    """
-    rs, digits = None, _DIGITS
-    while digits <= 480:
-        try:
-            rs = factor.nroots(n=digits, maxsteps=500)
-        except NoConvergence:
-            break
-        if all(_resolved(r, digits, axis) for r in rs):
-            break
-        digits *= 2
-    if rs is not None:
-        return [complex(float(sp.re(r)), 0.0) if sp.im(r) == 0 else complex(r) for r in rs]
-    coeffs = factor.all_coeffs()
-    n_real = len(factor.real_roots())  # exact count (isolation intervals), decides which roots are real
-    with mpmath.workdps(40):
-        mc = [mpmath.mpf(int(c.p)) / int(c.q) for c in (sp.Rational(x) for x in coeffs)]
-        guesses = np.roots(np.array([float(c) for c in coeffs]))
-        out = []
-        for g in guesses:
-            z = mpmath.mpc(g)
-            for _ in range(100):
-                p, dp = mpmath.polyval(mc, z, derivative=True)
-                if dp == 0:
-                    break
-                step = p / dp
-                z -= step
-                if abs(step) <= abs(z) * mpmath.mpf(10) ** -35:
-                    break
-            out.append(complex(z))
-    out.sort(key=lambda z: abs(z.imag))
-    return [complex(z.real, 0.0) if k < n_real else z for k, z in enumerate(out)]
-
-
-def _axis_frequencies(poly: sp.Poly) -> list[float]:
-    """Real w with Q(i w) = 0, exactly: the real roots of gcd(Re Q(i w), Im Q(i w)) over the rationals."""
-    w = sp.Symbol("w", real=True)
-    a = list(reversed(poly.all_coeffs()))
-    re = sp.Poly(sum((c * (-1) ** (k // 2) * w**k for k, c in enumerate(a) if k % 2 == 0), sp.S.Zero), w, domain="QQ")
-    im = sp.Poly(sum((c * (-1) ** (k // 2) * w**k for k, c in enumerate(a) if k % 2 == 1), sp.S.Zero), w, domain="QQ")
-    g = re.gcd(im) if not im.is_zero else re
+def _axis_count(p: flint.fmpz_poly) -> int:
+    """How many roots of p lie on the imaginary axis, exactly: real roots of gcd(Re p(i w), Im p(i w))."""
+    c = [int(x) for x in p.coeffs()]
+    if c and c[0] == 0:
+        return 1 if p.degree() == 1 else 0  # p = lambda (irreducible factors only)
+    re = flint.fmpz_poly([x * (-1) ** (k // 2) if k % 2 == 0 else 0 for k, x in enumerate(c)])
+    im = flint.fmpz_poly([x * (-1) ** (k // 2) if k % 2 == 1 else 0 for k, x in enumerate(c)])
+    g = re.gcd(im) if not im.is_zero() else re
     if g.degree() <= 0:
-        return []
-    return [z.real for z in _roots(g) if z.imag == 0]
+        return 0
+    return sum(1 for r, _ in g.complex_roots() if isinstance(r, flint.arb))  # real w: one root i w each
+
+
+def _factor_roots(p: flint.fmpz_poly) -> list[tuple[complex, bool]]:
+    """The roots of an irreducible integer polynomial, each with whether it lies exactly on the imaginary axis.
+
+    Certified balls (arb/acb) at 30 digits, then at twice the digits while the sign of a real part that is not
+    zero is still unknown: a weakly coupled mode can have Re ~ 1e-31 |root|.
+    """
+    if p.degree() == 1 and int(p.coeffs()[0]) == 0:
+        return [(0j, True)]
+    on_axis = _axis_count(p)
+    old = flint.ctx.dps
+    digits = _DIGITS
+    try:
+        while True:
+            flint.ctx.dps = digits
+            found = [r for r, _ in p.complex_roots()]
+            unknown = [k for k, r in enumerate(found) if isinstance(r, flint.acb) and 0 in r.real]
+            if len(unknown) == on_axis or digits >= _MAX_DIGITS:
+                break
+            digits *= 2
+    finally:
+        flint.ctx.dps = old
+    axis = set(sorted(unknown, key=lambda k: abs(float(found[k].real.mid())))[:on_axis])
+    out = []
+    for k, r in enumerate(found):
+        if isinstance(r, flint.arb):
+            out.append((complex(float(r.mid()), 0.0), False))
+        elif k in axis:
+            out.append((complex(0.0, float(r.imag.mid())), True))
+        else:
+            out.append((complex(float(r.real.mid()), float(r.imag.mid())), False))
+    return out

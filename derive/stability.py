@@ -97,7 +97,11 @@ def hurwitz_matrix(a: Sequence[sp.Expr]) -> sp.Matrix:
 
 
 def hurwitz_minors(a: Sequence[sp.Expr]) -> tuple[sp.Expr, ...]:
-    """Leading principal minors H_1..H_n of the Hurwitz matrix."""
+    """Leading principal minors H_1..H_n of the Hurwitz matrix (exact numbers: one integer Bareiss pass)."""
+    if all(isinstance(x, sp.Rational) for x in a):
+        from .exact import leading_minors
+
+        return tuple(sp.Rational(m.numerator, m.denominator) for m in leading_minors(a))
     H = hurwitz_matrix(a)
     return tuple(H[:k, :k].det(method="bareiss") for k in range(1, H.shape[0] + 1))
 
@@ -111,7 +115,9 @@ def _all(values: Sequence[sp.Expr | None], test) -> bool:
 
 
 def _f(v):
-    return None if v is None else float(v)
+    from .formatting import json_number
+
+    return json_number(v)
 
 
 def indices(a: Sequence[sp.Expr]) -> tuple[tuple, tuple, tuple, tuple]:

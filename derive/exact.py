@@ -1,0 +1,165 @@
+"""Exact arithmetic for the numeric stages, in FLINT (python-flint): nothing here builds a SymPy expression.
+
+A network's numbers are rationals; its characteristic polynomial, steady states, Hurwitz minors, roots and
+the ranks that decide marginal stability are computed over QQ (and QQ(i), number fields) in C, so they
+cost milliseconds where SymPy's generic objects cost minutes at N = 8 and never finish at N = 20.
+
+>>> charpoly_coeffs([[2]], [[3]], [[1]])          # 2 l^2 + 3 l + 1, made monic
+(Fraction(1, 2), Fraction(3, 2), Fraction(1, 1))
+>>> leading_minors([1, 3, 3, 1])                  # (l + 1)^3: H_1 = 3, H_2 = 8, H_3 = 8
+(Fraction(3, 1), Fraction(8, 1), Fraction(8, 1))
+"""
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Sequence
+
+import flint
+
+__all__ = ["fmpq", "to_fraction", "charpoly_coeffs", "leading_minors", "complex_solve", "integer_poly",
+           "rank_mod", "poly_eval_i"]
+
+
+def fmpq(x) -> flint.fmpq:
+    """A FLINT rational from an int, Fraction or SymPy Rational."""
+    if isinstance(x, int):
+        return flint.fmpq(x)
+    p, q = (x.numerator, x.denominator) if isinstance(x, Fraction) else (int(x.p), int(x.q))
+    return flint.fmpq(int(p), int(q))
+
+
+def to_fraction(x: flint.fmpq) -> Fraction:
+    return Fraction(int(x.p), int(x.q))
+
+
+def charpoly_coeffs(M, B, C) -> tuple[Fraction, ...]:
+    """Coefficients (lowest power first) of det(l^2 M + l B + C) / det M for diagonal positive M.
+
+    It is the characteristic polynomial of the first-order matrix [[0, I], [-M^-1 C, -M^-1 B]].
+    """
+    n = len(M)
+    A = flint.fmpq_mat(2 * n, 2 * n)
+    for i in range(n):
+        A[i, n + i] = 1
+        mi = fmpq(M[i][i])
+        for j in range(n):
+            if C[i][j]:
+                A[n + i, j] = -fmpq(C[i][j]) / mi
+            if B[i][j]:
+                A[n + i, n + j] = -fmpq(B[i][j]) / mi
+    return tuple(to_fraction(c) for c in A.charpoly().coeffs())
+
+
+def integer_poly(a: Sequence) -> flint.fmpz_poly:
+    """The primitive integer polynomial with the roots of ``a`` (rationals, lowest power first)."""
+    p = flint.fmpq_poly([fmpq(x) for x in a])
+    num = flint.fmpz_poly([int(c * p.denom()) for c in p.coeffs()])
+    return num
+
+
+def leading_minors(a: Sequence) -> tuple[Fraction, ...]:
+    """Leading principal minors H_1..H_n of the Hurwitz matrix of ``a`` (lowest power first).
+
+    From the Routh array (O(n^2) exact operations): for a_n > 0 its first column is a_n, H_1, H_2/H_1, ...,
+    H_n/H_{n-1}, so H_k is a running product. Where an entry of the first column vanishes the Routh array
+    stops, and the remaining minors are exact determinants (FLINT).
+    """
+    n = len(a) - 1
+    q = [fmpq(x) for x in a]
+    rows = [[q[n - k] for k in range(0, n + 1, 2)], [q[n - k] for k in range(1, n + 1, 2)]]
+    width = len(rows[0])
+    rows = [r + [flint.fmpq(0)] * (width - len(r)) for r in rows]
+    minors: list = []
+    h = flint.fmpq(1)
+    for k in range(1, n + 1):
+        top, cur = rows[-2], rows[-1]
+        if cur[0] == 0:
+            break
+        h = h * cur[0]
+        minors.append(h)
+        nxt = [(cur[0] * top[j + 1] - top[0] * cur[j + 1]) / cur[0] for j in range(width - 1)] + [flint.fmpq(0)]
+        rows = [cur, nxt]
+    if len(minors) < n:
+        def coef(k: int):
+            return q[k] if 0 <= k <= n else flint.fmpq(0)
+
+        H = [[coef(n - 2 * (j + 1) + (i + 1)) for j in range(n)] for i in range(n)]
+        for k in range(len(minors), n):
+            minors.append(flint.fmpq_mat([row[: k + 1] for row in H[: k + 1]]).det())
+    return tuple(to_fraction(m) for m in minors)
+
+
+def _gcd(a: int, b: int) -> int:
+    while b:
+        a, b = b, a % b
+    return a
+
+
+def complex_solve(K_re, K_im, rhs_re, rhs_im) -> list[tuple[Fraction, Fraction]] | None:
+    """Exact solution of (K_re + i K_im) X = rhs over QQ(i) as (Re X_i, Im X_i); None when singular."""
+    n = len(K_re)
+    A = flint.fmpq_mat(2 * n, 2 * n)
+    b = flint.fmpq_mat(2 * n, 1)
+    for i in range(n):
+        for j in range(n):
+            r, m = K_re[i][j], K_im[i][j]
+            if r:
+                A[i, j] = A[n + i, n + j] = fmpq(r)
+            if m:
+                A[i, n + j] = -fmpq(m)
+                A[n + i, j] = fmpq(m)
+        b[i, 0] = fmpq(rhs_re[i])
+        b[n + i, 0] = fmpq(rhs_im[i])
+    try:
+        x = A.solve(b)
+    except ZeroDivisionError:
+        return None
+    return [(to_fraction(x[i, 0]), to_fraction(x[n + i, 0])) for i in range(n)]
+
+
+def poly_eval_i(a: Sequence, w) -> tuple[Fraction, Fraction]:
+    """(Re p(i w), Im p(i w)) exactly, for rational coefficients ``a`` (lowest first) and rational ``w``."""
+    re, im = Fraction(0), Fraction(0)
+    wk = Fraction(1)
+    w = Fraction(w)
+    for k, c in enumerate(a):
+        c = Fraction(c)
+        if c:
+            t = c * wk
+            if k % 4 == 0:
+                re += t
+            elif k % 4 == 1:
+                im += t
+            elif k % 4 == 2:
+                re -= t
+            else:
+                im -= t
+        wk *= w
+    return re, im
+
+
+def rank_mod(K: Sequence[Sequence[Sequence]], p: flint.fmpz_poly) -> int:
+    """Rank of the polynomial matrix K(l) over the field QQ[l]/(p), p irreducible.
+
+    ``K[i][j]`` lists the coefficients (lowest first) of entry (i, j). Gaussian elimination with
+    elements reduced mod p; inverses by the extended Euclidean algorithm.
+    """
+    P = flint.fmpq_poly([int(c) for c in p.coeffs()])
+    rows = [[flint.fmpq_poly([fmpq(c) for c in e]) % P for e in row] for row in K]
+    n, m = len(rows), len(rows[0]) if rows else 0
+    rank = 0
+    for col in range(m):
+        piv = next((r for r in range(rank, n) if not rows[r][col].is_zero()), None)
+        if piv is None:
+            continue
+        rows[rank], rows[piv] = rows[piv], rows[rank]
+        g, s, _ = rows[rank][col].xgcd(P)  # s * e = g (a nonzero constant: P is irreducible) mod P
+        inv = s / g.coeffs()[0]
+        for r in range(rank + 1, n):
+            f = rows[r][col]
+            if f.is_zero():
+                continue
+            f = (f * inv) % P
+            rows[r] = [(x - f * y) % P for x, y in zip(rows[r], rows[rank])]
+        rank += 1
+    return rank
