@@ -248,7 +248,36 @@ def _derive_topology(topology: tuple) -> Derivation:
               tuple(Element(nm, k, nodes, sp.S.One) for nm, k, nodes in elements), (), Impedance(mass_names[-1], sp.S.One))
     syms = symbols_of(stub)
     net = assemble(stub, syms)
-    return Derivation(syms, tuple(syms[m] for m in mass_names), net, coefficients(net), characteristic(net))
+    return Derivation(syms, tuple(syms[m] for m in mass_names), net, coefficients(net),
+                      _tree_characteristic(mass_names, elements, syms))
+
+
+def _tree_characteristic(mass_names: tuple, elements: tuple, syms: Mapping[str, sp.Symbol]) -> Characteristic:
+    """Q and adj Z of a topology by the matrix-tree theorem (:mod:`derive.trees`), each converted on first use."""
+    from .trees import to_expr, tree_sums
+
+    n = len(mass_names)
+    node = {m: i + 1 for i, m in enumerate(mass_names)} | {"base": 0}
+    edges = [(node[a], node[b], name, {"spring": 0, "damper": 1}[kind]) for name, kind, (a, b) in elements]
+    gens = [syms[m] for m in mass_names] + [syms[e[2]] for e in edges]
+    sums: list = []
+
+    def tree() -> tuple:
+        if not sums:
+            sums.append(tree_sums(n, edges, list(mass_names)))
+        return sums[0]
+
+    def delta() -> tuple[sp.Expr, ...]:
+        _, det, _ = tree()
+        return tuple(to_expr(det, gens, k, [-1] * n) for k in range(2 * n + 1))
+
+    def adj() -> tuple:
+        _, _, A = tree()
+        # adj Z = adj(K) M / prod(m): entry (i, j) gains m_j and loses every mass once
+        return tuple(tuple(tuple(to_expr(A[i][j], gens, k, [0 if q == j else -1 for q in range(n)])
+                                 for k in range(2 * n - 1)) for j in range(n)) for i in range(n))
+
+    return Characteristic(delta, adj)
 
 
 def derive(model: Model) -> Derivation:

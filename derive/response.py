@@ -115,16 +115,20 @@ def _finish(blk: np.ndarray, w: np.ndarray, n: int, motion: np.ndarray) -> None:
     """The base channel of a block: keep X_i / X_0 (per unit displacement), then rescale to unit acceleration."""
     base = slice(n * (n + 1), (n + 1) * (n + 1))
     motion[:] = blk[base.start: base.start + n]
-    blk[base] *= -1.0 / (w * w)  # x0 = -a / w^2
+    scale = -1.0 / (w * w)  # x0 = -a / w^2; real and imaginary parts apart, so that inf * 0 makes no nan
+    part = blk[base]
+    np.multiply(part.real, scale, out=part.real)
+    np.multiply(part.imag, scale, out=part.imag)
 
 
 def _by_polynomials(tab: _Table, w_all: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """(rows, frequencies) complex responses from the table, and the motion transmissibility (n, frequencies)."""
     rows, deg = tab.num.shape
     # reciprocity: receptance (i, j) and (j, i) are one polynomial; evaluate each distinct row once
-    uniq, first, where = np.unique(tab.num, axis=0, return_index=True, return_inverse=True)
+    keyed = np.hstack([tab.num, tab.den_of[:, None].astype(float)])  # same numerator over another denominator
+    _, first, where = np.unique(keyed, axis=0, return_index=True, return_inverse=True)
     where = where.reshape(-1)
-    den_of = tab.den_of[first]
+    uniq, den_of = tab.num[first], tab.den_of[first]
     nu, nd = uniq.shape[0], tab.den.shape[0]
     R = _parts_matrix(np.vstack([uniq, tab.den]))
     tot = nu + nd

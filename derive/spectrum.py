@@ -151,7 +151,12 @@ def _axis_count(p: flint.fmpz_poly) -> int:
     g = re.gcd(im) if not im.is_zero() else re
     if g.degree() <= 0:
         return 0
-    return sum(1 for r, _ in g.complex_roots() if isinstance(r, flint.arb))  # real w: one root i w each
+    return sum(1 for r, _ in g.complex_roots() if _is_real(r))  # real w: one root i w each
+
+
+def _is_real(r: flint.acb) -> bool:
+    """FLINT isolates an integer polynomial's real roots with an exactly zero imaginary part: certified real."""
+    return r.imag.is_exact() and r.imag == 0
 
 
 def _factor_roots(p: flint.fmpz_poly) -> list[tuple[complex, bool]]:
@@ -169,7 +174,7 @@ def _factor_roots(p: flint.fmpz_poly) -> list[tuple[complex, bool]]:
         while True:
             flint.ctx.dps = digits
             found = [r for r, _ in p.complex_roots()]
-            unknown = [k for k, r in enumerate(found) if isinstance(r, flint.acb) and 0 in r.real]
+            unknown = [k for k, r in enumerate(found) if not _is_real(r) and 0 in r.real]
             if len(unknown) == on_axis or digits >= _MAX_DIGITS:
                 break
             digits *= 2
@@ -178,8 +183,8 @@ def _factor_roots(p: flint.fmpz_poly) -> list[tuple[complex, bool]]:
     axis = set(sorted(unknown, key=lambda k: abs(float(found[k].real.mid())))[:on_axis])
     out = []
     for k, r in enumerate(found):
-        if isinstance(r, flint.arb):
-            out.append((complex(float(r.mid()), 0.0), False))
+        if _is_real(r):
+            out.append((complex(float(r.real.mid()), 0.0), False))
         elif k in axis:
             out.append((complex(0.0, float(r.imag.mid())), True))
         else:
