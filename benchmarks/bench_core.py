@@ -41,7 +41,7 @@ def main() -> None:
     derive.analyze(paper)  # warm: imports, SymPy caches, the topology cache
 
     t_warm, med = best(lambda: derive.analyze(derive.preset("paper")))
-    print(f"warm analysis of the paper preset (load + symbolic + numeric): best {t_warm*1e3:.1f} ms, median {med*1e3:.1f} ms"
+    print(f"warm analysis of the paper preset (load + numeric; symbols on demand): best {t_warm*1e3:.1f} ms, median {med*1e3:.1f} ms"
           f"  [goal < 500 ms]")
 
     four = derive.loads(chain(4))
@@ -49,7 +49,8 @@ def main() -> None:
     def sym4():
         dv._derive_topology.cache_clear()
         sp.core.cache.clear_cache()
-        dv.derive(four)
+        d = dv.derive(four)
+        d.char.delta, d.char.adj  # computed on first use: ask for both
 
     t4, med4 = best(sym4, repeat=3)
     print(f"fully symbolic Q and adjugate of a 4-mass chain (cold SymPy cache): best {t4*1e3:.0f} ms, "

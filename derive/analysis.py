@@ -23,6 +23,7 @@ from . import solution as sol
 from .errors import ResonanceError
 from .formatting import json_number
 from .model import Model
+from .progress import NO_PROGRESS, Progress
 from .spectrum import Spectrum, spectrum
 from .stability import Stability, assess
 
@@ -73,22 +74,30 @@ class Analysis:
         return _document(self)
 
 
-def analyze(model: Model) -> Analysis:
-    """Derive and evaluate everything for ``model`` (symbolic parts are cached per topology)."""
-    num = dv.numeric(model)
-    stab = assess(num.char.delta)
-    net = num.network
-    K = [[[net.C[i, j], net.B[i, j], net.M[i, j]] for j in range(model.n)] for i in range(model.n)]
-    spec = spectrum(num.char.delta, K)
+def analyze(model: Model, progress: Progress = NO_PROGRESS) -> Analysis:
+    """Evaluate everything for ``model`` exactly; the symbolic derivation waits until it is asked for.
+
+    ``progress`` names the stages that take long (the CLI passes one that writes to a terminal).
+    """
+    with progress.stage("characteristic polynomial"):
+        num = dv.numeric(model)
+    with progress.stage("stability tests"):
+        stab = assess(num.char.delta)
+    with progress.stage("roots"):
+        net = num.network
+        K = [[[net.C[i, j], net.B[i, j], net.M[i, j]] for j in range(model.n)] for i in range(model.n)]
+        spec = spectrum(num.char.delta, K)
     steady: dict[str, sol.SteadyState | None] = {}
     resonance: dict[str, str] = {}
-    for v in model.variants:
-        try:
-            steady[v.name] = sol.steady_state(model, num.network, num.char, v)
-        except ResonanceError as exc:
-            steady[v.name] = None
-            resonance[v.name] = str(exc)
-    red = imp.reduction(model, num.network)
+    with progress.stage("steady states"):
+        for v in model.variants:
+            try:
+                steady[v.name] = sol.steady_state(model, num.network, num.char, v)
+            except ResonanceError as exc:
+                steady[v.name] = None
+                resonance[v.name] = str(exc)
+    with progress.stage("single-mass reduction"):
+        red = imp.reduction(model, num.network)
     return Analysis(model, num, stab, spec, steady, resonance, red)
 
 

@@ -17,7 +17,7 @@ EXIT_CODES = """exit codes:
   4  rendering failed (template, figure, TeX, notebook)
   5  the output location cannot be written
   70 internal error (a bug in derive; --debug shows the traceback)
-  130, 143  stopped by Ctrl-C or SIGTERM (nothing half-written is left)
+  129, 130, 143  stopped by SIGHUP, Ctrl-C or SIGTERM (nothing half-written is left)
 """
 
 
@@ -29,9 +29,10 @@ def _model(path: str | None):
 
 def _analyze(args: argparse.Namespace) -> int:
     from .analysis import analyze, to_json
+    from .progress import Progress
     from .summary import summary
 
-    a = analyze(_model(args.params))
+    a = analyze(_model(args.params), Progress())
     sys.stdout.write(to_json(a) if args.json else summary(a))
     return 0
 
@@ -53,9 +54,14 @@ def _report_with(args: argparse.Namespace, painter, t0: float) -> int:
 
     from .analysis import analyze
     from .guard import check_report_folder
+    from .progress import Progress
     from .report import write_report
 
     model = _model(args.params)
+    if args.title is not None:
+        from .model import check_title
+
+        check_title(args.title)
 
     if args.format is None:  # the default: the PDF too when TeX is there (asked explicitly, a missing TeX is an error)
         formats = ("md", "tex", "pdf") if shutil.which("latexmk") else ("md", "tex")
@@ -70,7 +76,7 @@ def _report_with(args: argparse.Namespace, painter, t0: float) -> int:
     log = (lambda msg: print(f"  {msg}", file=sys.stderr)) if args.verbose or sys.stderr.isatty() else None
     if args.verbose:
         print(f"derive: analysing {model.source}", file=sys.stderr)
-    a = analyze(model)
+    a = analyze(model, Progress())
     if log:
         log(f"SymPy loaded, model read and analysed: {time.perf_counter() - t0:.2f} s")
     files = write_report(a, out, formats, title=args.title, force=args.force, log=log, painter=painter)
@@ -197,10 +203,13 @@ def run() -> None:  # pragma: no cover - the console script; exercised by the su
     def stop(signum, _frame):
         if signum == signal.SIGTERM:
             print("derive: terminated", file=sys.stderr)
+        elif signum == signal.SIGHUP:  # the terminal went away (ssh dropped): stop as cleanly, exit 129
+            print("derive: hung up", file=sys.stderr)
         ask_to_stop(signum)
 
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGHUP, stop)
     shown = sys.unraisablehook
 
     def unraisable(u):  # our stop, raised inside a finaliser and dropped: no traceback, the checkpoint raises it

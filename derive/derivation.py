@@ -45,6 +45,7 @@ __all__ = [
     "symbols_of",
     "generic_characteristic",
     "paper_determinant_forms",
+    "term_counts",
 ]
 
 LAMBDA = sp.Symbol("lambda")
@@ -278,6 +279,36 @@ def _tree_characteristic(mass_names: tuple, elements: tuple, syms: Mapping[str, 
                                  for k in range(2 * n - 1)) for j in range(n)) for i in range(n))
 
     return Characteristic(delta, adj)
+
+
+def term_counts(model: Model) -> tuple[int, ...]:
+    """How many terms each Delta_k has in the physical symbols, without deriving them.
+
+    Every monomial of det K is one spanning tree with one element chosen per edge (:mod:`derive.trees`), so
+    the same determinant with every element and mass weighing 1 counts them: the charpoly of the state matrix
+    with M = I and B, C the Laplacians of the damper and spring counts.
+
+    >>> from derive.model import preset
+    >>> term_counts(preset())          # the paper: Delta_0 .. Delta_4
+    (1, 3, 4, 3, 1)
+    """
+    from .exact import charpoly_coeffs
+
+    n = model.n
+    idx = {name: i for i, name in enumerate(model.mass_names)}
+    B = [[0] * n for _ in range(n)]
+    C = [[0] * n for _ in range(n)]
+    for e in model.elements:
+        mat = C if e.kind == "spring" else B
+        ia, ib = idx.get(e.nodes[0]), idx.get(e.nodes[1])
+        for i in (ia, ib):
+            if i is not None:
+                mat[i][i] += 1
+        if ia is not None and ib is not None:
+            mat[ia][ib] -= 1
+            mat[ib][ia] -= 1
+    eye = [[int(i == j) for j in range(n)] for i in range(n)]
+    return tuple(int(c) for c in charpoly_coeffs(eye, B, C))
 
 
 def derive(model: Model) -> Derivation:

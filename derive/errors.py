@@ -30,8 +30,20 @@ class ParameterError(DeriveError, ValueError):
 
     def __init__(self, source: str, key: str, rule: str):
         self.source, self.key, self.rule = source, key, rule
-        where = f"{source}: {key}: " if key else f"{source}: "
+        where = f"{_visible(source)}: {_visible(key)}: " if key else f"{_visible(source)}: "
         super().__init__(where + rule)
+
+
+def _visible(text: str) -> str:
+    """``text`` with invisible and line-breaking characters written as \\uXXXX: a message stays one line.
+
+    >>> _visible("masses.m\\n1")
+    'masses.m\\\\u000a1'
+    """
+    import unicodedata
+
+    return "".join(f"\\u{ord(c):04x}" if unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp") else c
+                   for c in str(text))
 
 
 class ModelError(DeriveError, ValueError):

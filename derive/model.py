@@ -22,6 +22,7 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
+import unicodedata
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -45,6 +46,7 @@ __all__ = [
     "preset_path",
     "PRESETS",
     "MAX_FILE_BYTES",
+    "check_title",
 ]
 
 MAX_FILE_BYTES = 1_000_000
@@ -53,6 +55,9 @@ MAX_MASSES = 40
 #: Magnitudes outside this window would overflow or underflow the double-precision stages.
 MAX_MAGNITUDE, MIN_MAGNITUDE = 1e15, 1e-15
 RESERVED = frozenset({"base", "t", "lambda", "D", "omega"})
+#: Unicode categories refused in every text: controls (Cc: newline, U+0085), format characters (Cf: bidi
+#: overrides, zero-width, BOM) and line/paragraph separators (Zl, Zp): they restructure or hide text.
+_INVISIBLE = frozenset({"Cc", "Cf", "Zl", "Zp"})
 ELEMENT_KINDS = ("spring", "damper")
 LOAD_KINDS = ("force", "specific_force", "base_acceleration")
 SHAPES = ("sin", "cos")
@@ -198,6 +203,8 @@ def with_values(model: Model, overrides: dict[str, Any], *, source: str = "overr
     30000
     """
     r = _Reader(source)
+    if not isinstance(overrides, dict):
+        r.fail("overrides", f"must be a table of name = value (a dict or its JSON text), not {_kind(overrides)}")
     known = dict(model.values())
     for k, v in overrides.items():
         if k not in known:
@@ -209,6 +216,15 @@ def with_values(model: Model, overrides: dict[str, Any], *, source: str = "overr
                      if e.name in overrides else e for e in model.elements)
     return Model(model.title, model.name, model.source, masses, elements, model.variants, model.impedance,
                  model.settings)
+
+
+def check_title(title: str) -> str:
+    """A title given on the command line, validated by the rules of the file's ``title`` (ParameterError).
+
+    >>> check_title("Гидроопора")
+    'Гидроопора'
+    """
+    return _Reader("--title").text(title, "", limit=200)
 
 
 # --------------------------------------------------------------------------- reading
@@ -292,8 +308,10 @@ class _Reader:
             self.fail(key, "must not be empty")
         if len(value) > limit:
             self.fail(key, f"must be at most {limit} characters")
-        if any(ord(ch) < 32 or ord(ch) == 127 for ch in value):
-            self.fail(key, "must not contain control characters")
+        bad = next((ch for ch in value if unicodedata.category(ch) in _INVISIBLE), None)
+        if bad is not None:
+            self.fail(key, f"must not contain U+{ord(bad):04X} ({unicodedata.name(bad, 'a control character')}): "
+                           "control, format (bidirectional, zero-width, BOM) and line-separator characters are refused")
         return value
 
     def number(self, value: Any, key: str, *, rule: str = "any") -> sp.Rational:

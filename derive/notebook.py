@@ -49,6 +49,8 @@ def build(model: Model) -> nbformat.NotebookNode:
         _code("import json\n\nimport matplotlib.pyplot as plt\nimport sympy as sp\n\nimport derive\n"
               "from derive import figures\nfrom derive.model import with_values\n\n"
               "model = derive.preset(\"paper\") if params == \"paper\" else derive.load(params)\n"
+              "if isinstance(overrides, str):  # papermill -p passes values as text\n"
+              "    overrides = json.loads(overrides)\n"
               "model = with_values(model, overrides)\n"
               "a = derive.analyze(model)\n"
               "d, num = a.derivation, a.numeric\n"

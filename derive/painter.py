@@ -52,6 +52,7 @@ def _drawer(job: tuple, share: list[str], w: int) -> None:
         # nothing of its own to clean up (the folder is the caller's): SIGTERM ends it on the spot; Ctrl-C is
         # the caller's to handle (it then stops the drawers)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         data, frame, folder, formats = job
         try:
@@ -167,6 +168,7 @@ def _serve(conn, other_end, workers: int) -> None:
     # Ctrl-C is the parent's to handle: it then terminates this process, which stops its drawers (_end_now)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _end_now)
+    signal.signal(signal.SIGHUP, _end_now)
     try:
         _warm_up()
         gc.freeze()  # matplotlib's modules: never garbage, and not to be scanned (or copied) by the drawers

@@ -13,6 +13,7 @@ import subprocess
 import tempfile
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any, Callable
 
 import jinja2
@@ -20,7 +21,7 @@ import sympy as sp
 
 from . import __version__
 from .analysis import Analysis, to_json
-from .derivation import LAMBDA, paper_determinant_forms
+from .derivation import LAMBDA, paper_determinant_forms, term_counts
 from .errors import OutputError, RenderError, writing
 from .guard import MARKER, check_report_folder, foreign_entries, is_derive_notebook, umask
 from .formatting import Latexer, md_escape, num_tex, tex_escape
@@ -33,6 +34,11 @@ __all__ = ["context", "render", "write_report", "templates_dir", "FORMATS", "MAR
 
 FORMATS = ("md", "tex", "pdf")
 SIG = 7
+#: Q(lambda) is printed in the physical symbols (with the decoupled equations) up to this many terms in all;
+#: above it the report shows the term counts next to the exact numbers and says where the expressions are.
+TERM_BUDGET = 600
+#: The matrices M, B, C are printed in full up to this many masses.
+MATRIX_BUDGET = 6
 
 
 def templates_dir() -> Path:
@@ -110,7 +116,10 @@ def _trig_terms(L: Latexer, terms, value: Callable[[Any], sp.Expr], freq: Callab
 def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], Latexer]:
     """Everything the templates show, as plain data (maths still holding name placeholders)."""
     m = a.model
-    d, num = a.derivation, a.numeric
+    num = a.numeric
+    counts = term_counts(m)
+    full = sum(counts) <= TERM_BUDGET  # only then is the symbolic derivation needed (and derived)
+    d = a.derivation if full else _light_derivation(m)
     syms = list(m.values()) + [ld.symbol for v in m.variants for ld in v.loads]
     L = Latexer(syms)
     n = m.n
@@ -130,7 +139,8 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
         for p, dk in (("b", 1), ("c", 0)):
             for j in range(n):
                 sgn = "-" if i == j else "+"
-                terms.append(rf"{sgn} {p}_{{{i + 1}{j + 1}}} {_deriv(coords[j], dk)}")
+                if n <= MATRIX_BUDGET or d.coefficients[f"{p}{i + 1}{j + 1}"] != 0:  # large: no zero terms
+                    terms.append(rf"{sgn} {p}_{{{i + 1}{j + 1}}} {_deriv(coords[j], dk)}")
                 val = num.coefficients[f"{p}{i + 1}{j + 1}"] * (-1 if i == j else 1)
                 if val != 0:
                     nterms.append(rf"{'-' if val < 0 else '+'} {num_tex(abs(val), SIG)} {_deriv(coords[j], dk)}")
@@ -146,12 +156,16 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
         eom.append(_lines(_deriv(coords[i], 2), terms, per_line=4))
         eom_num.append(_lines(_deriv(coords[i], 2), nterms, per_line=4))
     ctx["eom"], ctx["eom_numbers"] = eom, eom_num
-    ctx["matrices"] = {k: L(getattr(d.network, k)) for k in ("M", "B", "C", "b0", "c0")}
+    ctx["full"], ctx["term_total"], ctx["source_file"] = full, sum(counts), str(m.source)
+    ctx["matrices"] = ({k: L(getattr(d.network, k)) for k in ("M", "B", "C", "b0", "c0")}
+                       if n <= MATRIX_BUDGET else None)
     ctx["coefficients"] = [{"tex": f"{k[0]}_{{{k[1:]}}}", "name": k, "formula": L(v), "value": float(num.coefficients[k])}
-                           for k, v in d.coefficients.items()]
+                           for k, v in d.coefficients.items() if n <= MATRIX_BUDGET or v != 0]
+    ctx["coefficients_note"] = n > MATRIX_BUDGET
     # determinants and the characteristic equation
-    ctx["delta"] = [{"k": k, "lines": _lines(rf"\Delta_{{{k}}}", _terms(L, expr), per_line=4),
-                     "value": float(num.char.delta[k])} for k, expr in enumerate(d.char.delta)]
+    ctx["delta"] = [{"k": k, "terms": counts[k], "value": num.char.delta[k],
+                     "lines": _lines(rf"\Delta_{{{k}}}", _terms(L, d.char.delta[k]), per_line=4) if full else None}
+                    for k in range(len(counts))]
     if n == 2:
         forms = paper_determinant_forms()
         ctx["paper_forms"] = [{"k": k, "tex": " + ".join(sp.latex(M, mat_delim="", mat_str="vmatrix") for M in mats)}
@@ -167,7 +181,7 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
     # decoupled equations: general, and per variant with numbers (frequencies kept as symbols, paper (7), (9))
     D = sp.Symbol("D")
     dec = []
-    for i in range(n):
+    for i in range(n if full else 0):
         rhs = []
         for j in range(n):
             op = d.char.adj_entry(i, j, D)
@@ -201,11 +215,12 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
                                      rf"{num_tex(ld.omega, SIG)}\ \mathrm{{rad/s}}")
         ss = a.steady.get(v.name)
         if ss is not None:
-            sym = steady_state(m, num.network, num.char, v, symbolic_frequency=True)
+            sym = steady_state(m, num.network, num.char, v, symbolic_frequency=True) if full else None
             for c in coords:
-                rterms = _trig_terms(L, [t for t in sym.rhs if t.coordinate == c], lambda e: _n(sp.expand(e)),
-                                     lambda t: L.name(t.symbol), split=n > 2)
-                entry["decoupled"].append(_lines(Qlhs(c), rterms, per_line=2 if n <= 2 else 3))
+                if sym is not None:
+                    rterms = _trig_terms(L, [t for t in sym.rhs if t.coordinate == c], lambda e: _n(sp.expand(e)),
+                                         lambda t: L.name(t.symbol), split=n > 2)
+                    entry["decoupled"].append(_lines(Qlhs(c), rterms, per_line=2 if n <= 2 else 3))
                 xterms = _trig_terms(L, ss.for_coordinate(c), lambda e: _n(e, 10),
                                      lambda t: num_tex(t.omega, SIG))
                 entry["solution"].append(_lines(rf"{_deriv(c, 0)}(t)", xterms, per_line=2))
@@ -236,6 +251,15 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
     ctx["conclusions"] = conclusions(a)
     ctx["errata"] = _errata(a)
     return ctx, L
+
+
+def _light_derivation(model) -> SimpleNamespace:
+    """What the report shows of the symbolic derivation when Q is too long to print: the network matrices and
+    the per-mass coefficients in the symbols (no determinant, no adjugate)."""
+    from .derivation import assemble, coefficients, symbols_of
+
+    net = assemble(model, symbols_of(model))
+    return SimpleNamespace(network=net, coefficients=coefficients(net))
 
 
 def _errata(a: Analysis) -> dict | None:

@@ -18,7 +18,7 @@ import threading
 __all__ = ["ask_to_stop", "stop_asked", "checkpoint", "deferred"]
 
 _STOPPED_BY: int | None = None  # the signal that asked this process to stop, once one has
-_STOPS = (signal.SIGINT, signal.SIGTERM)
+_STOPS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _exception(signum: int) -> BaseException:

@@ -208,10 +208,11 @@ def test_mutations_of_the_paper_preset_never_crash(data):
         assert str(exc) and "\n" not in str(exc)
 
 
-@pytest.mark.parametrize("sig,code", [("SIGINT", 130), ("SIGTERM", 143)])
+@pytest.mark.parametrize("sig,code", [("SIGINT", 130), ("SIGTERM", 143), ("SIGHUP", 129)])
 @pytest.mark.parametrize("delay", [0.3, 0.75])
 def test_a_stopped_report_leaves_nothing_behind(tmp_path, sig, code, delay):
-    """Ctrl-C or SIGTERM at any stage: the exit code says so, no half-built folder, no figure process left."""
+    """Ctrl-C, SIGTERM or SIGHUP (before: a .derive-* folder left every time) at any stage: the exit code says so,
+    no half-built folder, no figure process left."""
     import os
     import signal
     import subprocess
@@ -229,7 +230,7 @@ def test_a_stopped_report_leaves_nothing_behind(tmp_path, sig, code, delay):
     if p.returncode == 0:  # it was faster than the signal: then the report is whole
         assert (out / "report.md").exists() and len(list((out / "figures").iterdir())) == 20
     else:
-        assert ("interrupted" if sig == "SIGINT" else "terminated") in err
+        assert {"SIGINT": "interrupted", "SIGTERM": "terminated", "SIGHUP": "hung up"}[sig] in err
         assert not out.exists()
     assert not [x for x in tmp_path.iterdir() if x.name.startswith(".derive-")]
     for _ in range(50):  # every process of the group (the figure process, its drawers) has ended

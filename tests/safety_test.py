@@ -261,3 +261,42 @@ def test_no_live_html_or_broken_tables_from_names(tmp_path):
     nb = build(model)
     first = nb.cells[0].source
     assert "<script" not in first and "&lt;script&gt;" in first and not live_link.search(first)
+
+
+@pytest.mark.parametrize("ch", ["\u200b", "\u202e", "\u2028", "\u0085", "\ufeff", "\n", "\u2029"])
+@pytest.mark.parametrize("where", ["title", "mass"])
+def test_invisible_and_bidirectional_characters_are_refused_when_read(tmp_path, ch, where, capsys):
+    """Before: U+200B, U+202E, U+2028, U+0085 passed validation; U+FEFF in a name crashed matplotlib."""
+    text = PRESET.read_text(encoding="utf-8")
+    esc = f"\\u{ord(ch):04X}"  # as TOML writes it (a raw newline would be a TOML syntax error)
+    text = (text.replace('title = "', 'title = "x' + esc, 1) if where == "title"
+            else text.replace("m1 = ", f'"m{esc}1" = ', 1))
+    f = tmp_path / "p.toml"
+    f.write_text(text, encoding="utf-8")
+    assert main(["analyze", str(f)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"U+{ord(ch):04X}" in err and err.count("\n") == 0 and err.startswith(f"derive: error: {f}: ")
+
+
+@pytest.mark.parametrize("title,rule", [("a\nb", "U+000A"), ("x" * 201, "at most 200"), ("\u202eevil", "U+202E")])
+def test_the_title_option_follows_the_files_rules(tmp_path, title, rule, capsys):
+    """Before: --title skipped validation (newlines restructured the Markdown, 100,000 characters went in)."""
+    assert main(["report", "--title", title, "--out", str(tmp_path / "r"), "--format", "md"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("derive: error: --title: ") and rule in err and "\n" not in err
+    assert not (tmp_path / "r").exists()
+
+
+def test_papermill_style_text_overrides_are_read_as_json(three_mass):
+    """Before: papermill -p passes values as strings, and the notebook failed with AttributeError."""
+    import nbformat
+
+    from derive.notebook import build, execute
+
+    nb = build(three_mass)
+    k = next(i for i, c in enumerate(nb.cells) if "parameters" in c.metadata.get("tags", []))
+    nb.cells.insert(k + 1, nbformat.v4.new_code_cell("overrides = '{\"k0\": 150000.0}'"))
+    nb.cells = nb.cells[: k + 3]  # the parameters, the injected cell and the cell that reads them
+    nb = execute(nb)
+    out = "".join(o.get("text", "") for o in nb.cells[k + 2].outputs if o.get("output_type") == "stream")
+    assert "'k0': 150000.0" in out

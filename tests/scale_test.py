@@ -173,3 +173,24 @@ def test_the_two_frequency_response_routes_agree(n):
     P, mp = _by_polynomials(polynomial_table(char, net, a.model.mass_names), w, n)
     S, ms = _by_solves(net, w, None)
     assert np.allclose(P, S, rtol=1e-11, atol=0) and np.allclose(mp, ms, rtol=1e-11, atol=0)
+
+
+def test_a_twelve_mass_chain_report_is_readable(tmp_path):
+    """The whole pipeline at N = 12: Q (over 10^6 terms in the symbols) is summarised, never derived."""
+    import re
+    import shutil
+
+    from derive.derivation import term_counts
+    from derive.report import write_report
+
+    model = derive.loads(chain(12), source=str(tmp_path / "chain12.toml"))
+    a = derive.analyze(model)
+    formats = ("md", "tex", "pdf") if shutil.which("latexmk") else ("md", "tex")
+    write_report(a, tmp_path / "r", formats)
+    md = (tmp_path / "r" / "report.md").read_text()
+    counts = term_counts(model)
+    assert f"$Q$ has {sum(counts)} terms in all" in md and "derivation.char.delta[k]" in md
+    for k in (0, 12, 24):  # each Delta_k with its term count and its exact value
+        assert re.search(rf"^\| {k} \| {counts[k]} \| \$", md, flags=re.M), k
+    assert "derivation" not in a.__dict__  # the report did not derive the symbols
+    assert "inf" not in md.replace("infinite", "")  # minors beyond the double range keep their exponent
