@@ -5,6 +5,7 @@ The CLI catches exactly these, prints the one-line message and exits with the cl
 from __future__ import annotations
 
 import contextlib
+import errno
 
 __all__ = [
     "DeriveError",
@@ -85,9 +86,13 @@ def writing(out, what: str):
     except DeriveError:
         raise
     except OSError as exc:
-        if exc.filename is None:  # not about a file (a broken pipe to the figure process, ...)
+        if exc.filename is None and exc.errno not in _STORAGE:  # not about a file (a broken pipe, ...)
             raise
         raise _cannot_write(out, what, exc) from None
+
+
+# the file system refused to store (a write reports these without a file name)
+_STORAGE = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG, errno.EIO}
 
 
 def _cannot_write(out, what: str, exc: OSError) -> OutputError:
@@ -96,5 +101,5 @@ def _cannot_write(out, what: str, exc: OSError) -> OutputError:
     up = next((q for q in Path(out).parents if q.exists()), None)  # the nearest existing folder above
     if up is not None and not up.is_dir():
         return OutputError(f"{out}: cannot write {what}: {up} is not a folder")
-    where = f" ({exc.filename})" if str(exc.filename) != str(out) else ""
+    where = f" ({exc.filename})" if exc.filename is not None and str(exc.filename) != str(out) else ""
     return OutputError(f"{out}: cannot write {what}: {exc.strerror or exc}{where}")

@@ -52,12 +52,18 @@ __all__ = [
 MAX_FILE_BYTES = 1_000_000
 #: The numeric stages are exact and take seconds at this size (benchmarks/bench_scale.py).
 MAX_MASSES = 40
+#: The report's element table must fit TeX's dimensions (2000 elements: "Dimension too large"); 500 compile.
+MAX_ELEMENTS = 500
 #: Magnitudes outside this window would overflow or underflow the double-precision stages.
 MAX_MAGNITUDE, MIN_MAGNITUDE = 1e15, 1e-15
 RESERVED = frozenset({"base", "t", "lambda", "D", "omega"})
 #: Unicode categories refused in every text: controls (Cc: newline, U+0085), format characters (Cf: bidi
 #: overrides, zero-width, BOM) and line/paragraph separators (Zl, Zp): they restructure or hide text.
 _INVISIBLE = frozenset({"Cc", "Cf", "Zl", "Zp"})
+#: What every output can typeset (CMU fonts in the PDF, DejaVu in the figures): Latin with its extensions,
+#: Greek, Cyrillic, general punctuation, currency and letterlike symbols. Anything else is refused when read.
+COVERED = ((0x20, 0x7E), (0xA0, 0x24F), (0x370, 0x3FF), (0x400, 0x4FF), (0x2010, 0x205E), (0x20A0, 0x20BF),
+           (0x2100, 0x214F))
 ELEMENT_KINDS = ("spring", "damper")
 LOAD_KINDS = ("force", "specific_force", "base_acceleration")
 SHAPES = ("sin", "cos")
@@ -312,6 +318,10 @@ class _Reader:
         if bad is not None:
             self.fail(key, f"must not contain U+{ord(bad):04X} ({unicodedata.name(bad, 'a control character')}): "
                            "control, format (bidirectional, zero-width, BOM) and line-separator characters are refused")
+        bad = next((ch for ch in value if not any(lo <= ord(ch) <= hi for lo, hi in COVERED)), None)
+        if bad is not None:
+            self.fail(key, f"U+{ord(bad):04X} ({unicodedata.name(bad, 'unnamed')}) is not in the report's fonts, "
+                           "which cover Latin, Greek and Cyrillic")
         return value
 
     def number(self, value: Any, key: str, *, rule: str = "any") -> sp.Rational:
@@ -378,6 +388,9 @@ class _Reader:
 
     def elements(self, items: Any, mass_names: list[str]) -> list[Element]:
         items = self.array(items, "elements")
+        if len(items) > MAX_ELEMENTS:
+            self.fail("elements", f"{len(items)} elements; derive handles at most {MAX_ELEMENTS} (the report's "
+                                  "tables must fit a page)")
         nodes = {"base", *mass_names}
         seen = set(mass_names)
         out = []

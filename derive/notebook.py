@@ -58,22 +58,26 @@ def build(model: Model) -> nbformat.NotebookNode:
               "print(model.title)\nprint({k: float(v) for k, v in model.values().items()})"),
         _md("## Equations of motion\n\nForce form $M\\ddot x + B\\dot x + Cx = b_0\\dot x_0 + c_0 x_0 + F$, "
             "then per mass (the paper's (1)-(2)) with the coefficients $b_{ij}$, $c_{ij}$."),
-        _code("display(d.network.M, d.network.B, d.network.C)\n"
+        _code("if model.n <= 6:\n    display(d.network.M, d.network.B, d.network.C)\n"
               "for k, expr in d.coefficients.items():\n    print(f\"{k} = {expr} = {float(num.coefficients[k]):.10g}\")"),
         _md("## Determinants and the characteristic polynomial\n\n$Q(\\lambda) = \\det(\\lambda^2 I + \\lambda\\tilde B + "
             "\\tilde C) = \\sum_k \\Delta_k \\lambda^k$ (the paper's (5))."),
-        _code("for k, (expr, val) in enumerate(zip(d.char.delta, num.char.delta)):\n"
+        _code("from derive.derivation import term_counts\n"
+              "counts = term_counts(model)  # terms of each Delta_k in the symbols, counted without deriving them\n"
+              "full = sum(counts) <= 600  # as the report: print the expressions only when they are readable\n"
+              "for k, val in enumerate(num.char.delta):\n"
+              "    expr = d.char.delta[k] if full else f\"({counts[k]} terms: d.char.delta[{k}])\"\n"
               "    print(f\"Delta_{k} = {expr} = {float(val):.16g}\")\n"
-              "Q = sp.Symbol('lambda')\nsp.Eq(d.char.Q(), 0)"),
+              "sp.Eq(d.char.Q(), 0) if full else None"),
         _md("## Decoupled equations\n\nEach coordinate obeys $Q(D)\\,x_i = \\sum_j \\operatorname{adj}Z(D)_{ij}\\,g_j$ "
             "(the paper's (3)-(4)); for each variant, with the numbers and the load frequencies as symbols "
             "((7), (9))."),
         _code("from derive.solution import steady_state\n"
               "D = sp.Symbol('D')\n"
-              "for i, c in enumerate(model.coordinates):\n"
+              "for i, c in enumerate(model.coordinates if full else ()):\n"
               "    print(c, ':', [sp.factor(d.char.adj_entry(i, j, D)) for j in range(model.n)])\n"
               "for v in model.variants:\n"
-              "    if a.steady[v.name] is None:\n        continue\n"
+              "    if a.steady[v.name] is None or not full:\n        continue\n"
               "    ss = steady_state(model, num.network, num.char, v, symbolic_frequency=True)\n"
               "    for t in ss.rhs:\n"
               "        print(v.name, t.coordinate, t.symbol, 'sin:', sp.N(sp.expand(t.sin), 10), 'cos:', sp.N(sp.expand(t.cos), 10))"),
@@ -125,7 +129,27 @@ def execute(nb: nbformat.NotebookNode, timeout: int = 600) -> nbformat.NotebookN
         client = NotebookClient(nb, timeout=timeout, kernel_name="python3", record_timing=False,
                                 resources={"metadata": {"path": cwd}})
         _run(client, nb, CellExecutionError)
+    for k, cell in enumerate(nb.cells):
+        if cell.cell_type != "code":
+            continue
+        err = next((o for o in cell.get("outputs", []) if o.get("output_type") == "error"), None)
+        if err is not None:  # an error shown without raising (a figure that failed to render): still a failure
+            raise RenderError(f"notebook cell [{k}] failed: {err.get('ename', 'error')}: {err.get('evalue', '')}")
+        cell["outputs"] = _merged(cell.get("outputs", []))
     return nb
+
+
+def _merged(outputs: list) -> list:
+    """Consecutive stream outputs of one stream as one (the kernel splits them where its buffer flushed, which
+    varies run to run): the executed notebook is the same bytes every time."""
+    out: list = []
+    for o in outputs:
+        if (o.get("output_type") == "stream" and out and out[-1].get("output_type") == "stream"
+                and out[-1].get("name") == o.get("name")):
+            out[-1]["text"] = out[-1]["text"] + o["text"]
+        else:
+            out.append(o)
+    return out
 
 
 def _run(client, nb: nbformat.NotebookNode, CellExecutionError) -> None:

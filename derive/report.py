@@ -242,7 +242,7 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
     red = {"output": r.output, "output_tex": L.name(r.output), "omega": float(r.omega), "c": float(r.c),
            "b": float(r.b), "m": float(r.m), "modulus": r.modulus, "loss": r.loss_angle_deg, "bound": r.bound,
            "holds": r.holds, "ratio": r.damping_ratio}
-    if n <= 2:
+    if n <= 2 and full:  # the closed forms grow with the product of the terms: only when Q is printed
         cs, bs = reduction_symbolic(m)
         red["c_tex"], red["b_tex"] = L(cs), L(bs)
     else:
@@ -298,6 +298,7 @@ def render(a: Analysis, fmt: str, *, title: str | None = None, ctx: tuple | None
     """The report text in ``md`` or ``tex``."""
     c, L = ctx if ctx is not None else context(a, title=title)
     data = L.finish_all(c, fmt)
+    data["unicode"] = needs_unicode_engine(a, data.get("title"))
     name = {"md": "report.md.j2", "tex": "report.tex.j2"}[fmt]
     try:
         return _env(fmt).get_template(name).render(**data)
@@ -306,13 +307,27 @@ def render(a: Analysis, fmt: str, *, title: str | None = None, ctx: tuple | None
         raise RenderError(f"template {name}{where}: {exc}") from None
 
 
+def needs_unicode_engine(a: Analysis, title: str | None = None) -> bool:
+    """Does the report's text go beyond Latin-1? Then LuaLaTeX with Unicode fonts (CMU: Latin, Greek,
+    Cyrillic) typesets it; otherwise pdfLaTeX, five times faster to start."""
+    m = a.model
+    texts = [title or m.title, *m.values(), *(v.name for v in m.variants),
+             *(ld.symbol for v in m.variants for ld in v.loads), Path(m.source).name]
+    return any(ord(ch) > 0xFF for t in texts for ch in str(t))
+
+
 def _latexmk(folder: Path) -> None:
     exe = shutil.which("latexmk")
     if exe is None:
         raise RenderError("PDF asked for but latexmk is not installed (install TeX Live: latexmk, "
                           "texlive-latex-recommended, texlive-latex-extra)")
     env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1"}
-    cmd = [exe, "-pdf", "-interaction=nonstopmode", "-halt-on-error", "-no-shell-escape", "report.tex"]
+    unicode = "fontspec" in (folder / "report.tex").read_text(encoding="utf-8").split(r"\begin{document}")[0]
+    if unicode and shutil.which("lualatex") is None:
+        raise RenderError("the report's text needs LuaLaTeX (Greek, Cyrillic, ...), which is not installed "
+                          "(Debian: texlive-luatex fonts-cmu)")
+    cmd = [exe, "-lualatex" if unicode else "-pdf", "-interaction=nonstopmode", "-halt-on-error",
+           "-no-shell-escape", "report.tex"]
     res = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, env=env, timeout=600)
     if res.returncode != 0:
         log = folder / "report.log"

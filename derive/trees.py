@@ -36,7 +36,10 @@ def tree_sums(n: int, elements: Sequence[tuple[int, int, str, int]], masses: Seq
     ``lambda``, the masses, then the element names.
     """
     names = ["lambda", *masses, *(e[2] for e in elements)]
-    ctx = flint.fmpz_mpoly_ctx.get(tuple(names), "lex")
+    # FLINT takes ASCII generator names only; they are labels (SymPy gets the real symbols in to_expr)
+    labels = names if all(n.isascii() and n.isidentifier() for n in names) else \
+        ["lambda"] + [f"v{k}" for k in range(1, len(names))]
+    ctx = flint.fmpz_mpoly_ctx.get(tuple(labels), "lex")
     gens = dict(zip(names, ctx.gens()))
     lam = gens["lambda"]
     pairs: dict[tuple[int, int], object] = {}

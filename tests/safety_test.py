@@ -300,3 +300,126 @@ def test_papermill_style_text_overrides_are_read_as_json(three_mass):
     nb = execute(nb)
     out = "".join(o.get("text", "") for o in nb.cells[k + 2].outputs if o.get("output_type") == "stream")
     assert "'k0': 150000.0" in out
+
+
+RUSSIAN = """
+title = "Гидроопора двигателя трактора — Ελληνικά, café"
+[masses]
+"жидкость" = 0.08
+"двигатель" = 70.0
+[[elements]]
+name = "β"
+kind = "damper"
+between = ["base", "жидкость"]
+value = 2.0e4
+[[elements]]
+name = "c0"
+kind = "spring"
+between = ["base", "двигатель"]
+value = 5.0e5
+[[elements]]
+name = "c1"
+kind = "spring"
+between = ["жидкость", "двигатель"]
+value = 1.0e5
+[[variants]]
+name = "нагрузка"
+loads = [ { kind = "force", on = "двигатель", amplitude = 10.0, omega = 15.7, symbol = "η" } ]
+"""
+
+
+@pytest.mark.slow
+def test_cyrillic_and_greek_reach_every_output(tmp_path):
+    """Before: a Russian title failed the whole report after all the work (LaTeX: Unicode character Г)."""
+    import subprocess
+
+    from derive.notebook import build
+
+    model = derive.loads(RUSSIAN, source=str(tmp_path / "гидроопора.toml"))
+    a = derive.analyze(model)
+    tex = shutil.which("latexmk") and shutil.which("lualatex") and shutil.which("pdftotext")
+    if not tex and not os.environ.get("CI"):
+        pytest.skip("TeX Live with LuaLaTeX not installed")
+    write_report(a, tmp_path / "r", ("md", "tex", "pdf"))
+    md = (tmp_path / "r" / "report.md").read_text(encoding="utf-8")
+    assert md.startswith("# Гидроопора двигателя трактора — Ελληνικά, café")
+    pdf = subprocess.run(["pdftotext", str(tmp_path / "r" / "report.pdf"), "-"], capture_output=True,
+                         text=True).stdout
+    for word in ("Гидроопора двигателя трактора", "Ελληνικά", "café", "жидкость", "двигатель", "нагрузка"):
+        assert word in pdf, word
+    assert "Гидроопора" in build(model).cells[0].source
+
+
+@pytest.mark.parametrize("ch", ["中", "😀", "\u0e01"])
+def test_characters_no_font_covers_are_refused_when_read(ch, capsys, tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text(RUSSIAN.replace("нагрузка", "нагрузка" + ch), encoding="utf-8")
+    assert main(["analyze", str(f)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"variants[0].name: U+{ord(ch):04X}" in err and "Latin, Greek and Cyrillic" in err and "\n" not in err
+
+
+@pytest.mark.parametrize("target", ["report.md", "results.json", ".derive-report", "notebook"])
+def test_a_full_disk_is_one_line_and_exit_5(tmp_path, monkeypatch, capsys, target):
+    """Before: a full disk gave exit 4 (report) or 70 "internal error" (notebook); the README promises 5."""
+    import errno
+
+    import nbformat
+
+    def full(*_a, **_k):
+        raise OSError(errno.ENOSPC, "No space left on device")  # as a write reports it: no file name
+
+    if target == "notebook":
+        monkeypatch.setattr(nbformat, "write", full)
+        code = main(["notebook", "--out", str(tmp_path / "n.ipynb")])
+    else:
+        real = Path.write_text
+
+        def write_text(self, *a, **k):
+            return full() if self.name == target else real(self, *a, **k)
+
+        monkeypatch.setattr(Path, "write_text", write_text)
+        code = main(["report", "--out", str(tmp_path / "r"), "--format", "md"])
+    err = capsys.readouterr().err.strip()
+    assert code == 5 and "No space left on device" in err and "\n" not in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # nothing half-written, no temporary left
+
+
+def test_an_error_output_in_the_notebook_is_a_failure(paper):
+    """Before: an error shown as an output without raising (a figure that failed) still exited 0."""
+    import nbformat
+
+    from derive.notebook import build, execute
+
+    nb = build(paper)
+    nb.cells = nb.cells[:2] + [nbformat.v4.new_code_cell(
+        "from IPython.display import display\n"
+        "from IPython.core.interactiveshell import InteractiveShell\n"
+        "InteractiveShell.instance().showtraceback((ValueError, ValueError('bad label $$'), None))")]
+    with pytest.raises(derive.RenderError, match=r"cell \[2\] failed: ValueError: bad label"):
+        execute(nb)
+
+
+def test_stream_outputs_are_merged():
+    from derive.notebook import _merged
+
+    outs = [{"output_type": "stream", "name": "stdout", "text": "a"}, {"output_type": "stream", "name": "stdout",
+            "text": "b\n"}, {"output_type": "stream", "name": "stderr", "text": "w"}, {"output_type": "display_data"},
+            {"output_type": "stream", "name": "stdout", "text": "c"}]
+    assert [(o.get("name"), o.get("text")) for o in _merged(outs)] == [("stdout", "ab\n"), ("stderr", "w"),
+                                                                       (None, None), ("stdout", "c")]
+
+
+def test_an_element_count_that_would_break_the_pdf_is_refused_when_read(capsys, tmp_path):
+    """Before: 2000 parallel elements (a valid 164 kB file) failed in LaTeX ("Dimension too large")."""
+    from derive.model import MAX_ELEMENTS
+
+    lines = ["[masses]", "m1 = 1.0"]
+    for k in range(MAX_ELEMENTS + 1):
+        lines += ["[[elements]]", f'name = "e{k}"', 'kind = "spring"', 'between = ["base", "m1"]', "value = 10.0"]
+    f = tmp_path / "many.toml"
+    f.write_text("\n".join(lines))
+    assert main(["analyze", str(f)]) == 2
+    assert f"elements: {MAX_ELEMENTS + 1} elements; derive handles at most {MAX_ELEMENTS}" in capsys.readouterr().err
+    f.write_text("\n".join(lines[: -5]))  # one fewer: read, analysed
+    assert main(["analyze", str(f), "--json"]) == 0
