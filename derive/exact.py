@@ -51,7 +51,8 @@ def charpoly_coeffs(M, B, C) -> tuple[Fraction, ...]:
 
 
 def integer_poly(a: Sequence) -> flint.fmpz_poly:
-    """The primitive integer polynomial with the roots of ``a`` (rationals, lowest power first)."""
+    """An integer polynomial with the roots of ``a`` (rationals, lowest power first): ``a`` times a common
+    denominator."""
     p = flint.fmpq_poly([fmpq(x) for x in a])
     num = flint.fmpz_poly([int(c * p.denom()) for c in p.coeffs()])
     return num
@@ -87,12 +88,6 @@ def leading_minors(a: Sequence) -> tuple[Fraction, ...]:
         for k in range(len(minors), n):
             minors.append(flint.fmpq_mat([row[: k + 1] for row in H[: k + 1]]).det())
     return tuple(to_fraction(m) for m in minors)
-
-
-def _gcd(a: int, b: int) -> int:
-    while b:
-        a, b = b, a % b
-    return a
 
 
 def complex_solve(K_re, K_im, rhs_re, rhs_im) -> list[tuple[Fraction, Fraction]] | None:

@@ -81,7 +81,7 @@ def _forests(n: int, edges, merged: frozenset, anchor: int | None, ctx):
             x = parent[x]
         return x
 
-    def connected_with(start: int, upto: int) -> bool:
+    def connected_with(start: int) -> bool:
         """Can the chosen edges plus edges[start:] still connect every class?"""
         p = {v: v for v in nodes}
 
@@ -145,7 +145,7 @@ def _forests(n: int, edges, merged: frozenset, anchor: int | None, ctx):
             walk(k + 1, prod * y)
             chosen.pop()
             parent[ra] = ra
-        if connected_with(k + 1, len(es)):  # leave it out, if a spanning tree is still possible
+        if connected_with(k + 1):  # leave it out, if a spanning tree is still possible
             walk(k + 1, prod)
 
     walk(0, ctx.from_dict({(0,) * ctx.nvars(): 1}))
