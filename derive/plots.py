@@ -188,12 +188,12 @@ def plot_schematic(data: Schematic, plt):
             piston = np.array([c + 0.05 * u - 0.12 * nrm, c + 0.05 * u + 0.12 * nrm])
             ax.plot(piston[:, 0], piston[:, 1], color="C3", lw=2.5)
         tx, ty = c + 0.3 * nrm
-        ax.text(tx, ty, name, fontsize=8, va="center", ha="left" if nrm[0] > 0.5 else "center")
+        ax.text(tx, ty, _plain(name), fontsize=8, va="center", ha="left" if nrm[0] > 0.5 else "center")
     for n, (x, y) in data.nodes.items():
         if n == "base":
             continue
         ax.add_patch(plt.Rectangle((x - 0.8, y - 0.35), 1.6, 0.7, color="0.85", ec="0.2"))
-        ax.text(x, y, n, ha="center", va="center", fontsize=9)
+        ax.text(x, y, _plain(n), ha="center", va="center", fontsize=9)
     span = (min(xs) - 1.5, max(xs) + 1.5)
     ax.fill_between(span, -0.25, 0, hatch="///", facecolor="none", edgecolor="0.4", lw=0)
     ax.plot(span, [0, 0], color="0.2")
@@ -233,9 +233,14 @@ def _null():
     return NullFormatter()
 
 
+def _plain(text: str) -> str:
+    """User text for matplotlib: a ``$`` is literal, never the start of mathtext (``m$$1``, ``k$^x$``)."""
+    return text.replace("$", r"\$")
+
+
 def _title(ax, text: str, top: bool = False):
     """A title at a fixed height (automatic placement costs a layout pass per axes)."""
-    ax.set_title(text, y=1.0, pad=30 if top else 3)  # pad in points: above the Hz axis of a top panel
+    ax.set_title(_plain(text), y=1.0, pad=30 if top else 3)  # pad in points: above the Hz axis of a top panel
 
 
 def _lean(ax):
@@ -282,7 +287,7 @@ def plot_transmissibility(fr: FrequencyResponse, f: Frame, plt):
     tr = fr.transmissibility
     for k, ch in enumerate(fr.channels):
         if ch.kind == "force":
-            ax1.loglog(fr.omega, tr[k], label=f"{ch.label}")
+            ax1.loglog(fr.omega, tr[k], label=_plain(ch.label))
     ax1.axhline(1.0, color="0.3", lw=0.8, ls="--")
     ax1.set_ylabel("|Fₜ / F|")  # transmitted over applied force
     _title(ax1, "force transmissibility to the base", True)

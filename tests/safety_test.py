@@ -423,3 +423,14 @@ def test_an_element_count_that_would_break_the_pdf_is_refused_when_read(capsys, 
     assert f"elements: {MAX_ELEMENTS + 1} elements; derive handles at most {MAX_ELEMENTS}" in capsys.readouterr().err
     f.write_text("\n".join(lines[: -5]))  # one fewer: read, analysed
     assert main(["analyze", str(f), "--json"]) == 0
+
+
+@pytest.mark.parametrize("name", ["m$$1", "k$^{x}$", "$", "a$b$c$"])
+def test_dollars_in_names_are_literal_in_figures(name):
+    """Before: a name with $...$ was read as mathtext (k$^{x}$ drawn as k to the x; $$ broke the notebook's figures)."""
+    from matplotlib.text import Text
+
+    from derive.plots import _plain
+
+    shown, is_math = Text(text=_plain(name))._preprocess_math(_plain(name))
+    assert is_math is False and shown == name
