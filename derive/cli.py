@@ -186,6 +186,43 @@ def main(argv: list[str] | None = None) -> int:
         return 70
 
 
+def _matplotlib_config() -> str | None:
+    """A private MPLCONFIGDIR when matplotlib's own cannot be made (an unusable HOME): matplotlib would make a
+    new ``/tmp/matplotlib-*`` on every run, warn on stderr, and leave it behind (derive exits without atexit).
+    Returns a folder to remove at exit, or None."""
+    import os
+    import tempfile
+
+    if os.environ.get("MPLCONFIGDIR"):
+        return None
+    base = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
+    path = os.path.join(base, "matplotlib")
+    try:
+        os.makedirs(path, exist_ok=True)
+        if os.access(path, os.W_OK):
+            return None
+    except OSError:
+        pass
+    # one folder per user, kept (matplotlib's font cache takes seconds to build), if it is safely ours
+    import stat
+
+    keep = os.path.join(tempfile.gettempdir(), f"derive-matplotlib-{os.getuid()}")
+    try:
+        os.mkdir(keep, 0o700)
+    except FileExistsError:
+        pass
+    except OSError:
+        keep = None
+    if keep is not None:
+        st = os.lstat(keep)
+        if stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid() and not st.st_mode & 0o077:
+            os.environ["MPLCONFIGDIR"] = keep  # inherited by the figure process and the notebook kernel
+            return None
+    own = tempfile.mkdtemp(prefix="derive-mpl-")  # someone else's folder there: a private one, removed after
+    os.environ["MPLCONFIGDIR"] = own
+    return own
+
+
 def run() -> None:  # pragma: no cover - the console script; exercised by the subprocess tests
     """``derive`` as a command: main(), then exit without tearing the interpreter down.
 
@@ -217,7 +254,14 @@ def run() -> None:  # pragma: no cover - the console script; exercised by the su
             shown(u)
 
     sys.unraisablehook = unraisable
-    code = main()
+    own = _matplotlib_config()
+    try:
+        code = main()
+    finally:
+        if own is not None:
+            import shutil
+
+            shutil.rmtree(own, ignore_errors=True)
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)

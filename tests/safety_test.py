@@ -434,3 +434,25 @@ def test_dollars_in_names_are_literal_in_figures(name):
 
     shown, is_math = Text(text=_plain(name))._preprocess_math(_plain(name))
     assert is_math is False and shown == name
+
+
+def test_an_unusable_home_leaves_no_matplotlib_folder(tmp_path):
+    """Before: with HOME unusable, every run left a /tmp/matplotlib-* folder (and a warning on stderr)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    env = {**os.environ, "HOME": "/dev/null/home", "TMPDIR": str(tmpdir)}
+    env.pop("MPLCONFIGDIR", None)
+    env.pop("XDG_CONFIG_HOME", None)
+    for run in range(2):
+        res = subprocess.run([sys.executable, "-m", "derive.cli", "report", "--out", str(tmp_path / "r"),
+                              "--format", "md"], capture_output=True, text=True, env=env)
+        assert res.returncode == 0, res.stderr
+        assert "temporary cache directory" not in res.stderr, res.stderr
+        # one folder of derive's, reused (the font cache is built once), not one more per run
+        assert [p.name for p in tmpdir.iterdir()] == [f"derive-matplotlib-{os.getuid()}"]
+    assert "matplotlib" not in res.stderr.lower(), res.stderr  # the second run: no font cache to build
+    assert (tmp_path / "r" / "report.md").is_file() and tempfile.gettempdir()
