@@ -188,12 +188,12 @@ def plot_schematic(data: Schematic, plt):
             piston = np.array([c + 0.05 * u - 0.12 * nrm, c + 0.05 * u + 0.12 * nrm])
             ax.plot(piston[:, 0], piston[:, 1], color="C3", lw=2.5)
         tx, ty = c + 0.3 * nrm
-        ax.text(tx, ty, _plain(name), fontsize=8, va="center", ha="left" if nrm[0] > 0.5 else "center")
+        ax.text(tx, ty, name, fontsize=8, va="center", ha="left" if nrm[0] > 0.5 else "center", parse_math=False)
     for n, (x, y) in data.nodes.items():
         if n == "base":
             continue
         ax.add_patch(plt.Rectangle((x - 0.8, y - 0.35), 1.6, 0.7, color="0.85", ec="0.2"))
-        ax.text(x, y, _plain(n), ha="center", va="center", fontsize=9)
+        ax.text(x, y, n, ha="center", va="center", fontsize=9, parse_math=False)
     span = (min(xs) - 1.5, max(xs) + 1.5)
     ax.fill_between(span, -0.25, 0, hatch="///", facecolor="none", edgecolor="0.4", lw=0)
     ax.plot(span, [0, 0], color="0.2")
@@ -233,14 +233,19 @@ def _null():
     return NullFormatter()
 
 
-def _plain(text: str) -> str:
-    """User text for matplotlib: a ``$`` is literal, never the start of mathtext (``m$$1``, ``k$^x$``)."""
-    return text.replace("$", r"\$")
+def _legend(ax, **kw):
+    """A legend whose labels (user names among them) are literal text, never mathtext: derive's style says so,
+    but a notebook draws with the user's rcParams (``m$$1`` failed there)."""
+    leg = ax.legend(**kw)
+    for t in leg.get_texts():
+        t.set_parse_math(False)
+    return leg
 
 
 def _title(ax, text: str, top: bool = False):
     """A title at a fixed height (automatic placement costs a layout pass per axes)."""
-    ax.set_title(_plain(text), y=1.0, pad=30 if top else 3)  # pad in points: above the Hz axis of a top panel
+    # pad in points: above the Hz axis of a top panel; user names in titles are literal, never mathtext
+    ax.set_title(text, y=1.0, pad=30 if top else 3, parse_math=False)
 
 
 def _lean(ax):
@@ -265,7 +270,7 @@ def _per_channel(fr: FrequencyResponse, f: Frame, plt, values, ylabel, title, la
         _lean(ax)
         _marks(ax, f)
         if k == 0:  # the same lines in every panel: one legend (each one costs a layout per format)
-            ax.legend(loc="best")
+            _legend(ax, loc="best")
             _hz_axis(ax)
     axes[-1, 0].set_xlabel("angular frequency ω (rad/s)")
     _fit(fig)
@@ -287,11 +292,11 @@ def plot_transmissibility(fr: FrequencyResponse, f: Frame, plt):
     tr = fr.transmissibility
     for k, ch in enumerate(fr.channels):
         if ch.kind == "force":
-            ax1.loglog(fr.omega, tr[k], label=_plain(ch.label))
+            ax1.loglog(fr.omega, tr[k], label=f"{ch.label}")
     ax1.axhline(1.0, color="0.3", lw=0.8, ls="--")
     ax1.set_ylabel("|Fₜ / F|")  # transmitted over applied force
     _title(ax1, "force transmissibility to the base", True)
-    ax1.legend(loc="best")
+    _legend(ax1, loc="best")
     _hz_axis(ax1)
     for i, c in enumerate(f.coordinates):
         ax2.loglog(fr.omega, np.abs(fr.base_motion[i]), label=f"|{_sub(c)} / x₀|")
@@ -299,7 +304,7 @@ def plot_transmissibility(fr: FrequencyResponse, f: Frame, plt):
     ax2.set_ylabel("motion transmissibility")
     _title(ax2, "response to base motion")
     ax2.set_xlabel("angular frequency ω (rad/s)")
-    ax2.legend(loc="best")
+    _legend(ax2, loc="best")
     for ax in (ax1, ax2):
         _marks(ax, f)
         _lean(ax)
@@ -313,11 +318,11 @@ def plot_reduction(cur: ReductionCurve, f: Frame, plt):
     axes[0].loglog(cur.omega, np.abs(cur.c), label="|c(ω)| (N/m)")
     axes[0].loglog(cur.omega, cur.modulus, label="|K*(ω)| (N/m)")
     _title(axes[0], f"single-mass equivalent on {f.output}", True)
-    axes[0].legend(loc="best")
+    _legend(axes[0], loc="best")
     _hz_axis(axes[0])
     damped = bool(np.any(np.abs(cur.b) > 0))  # an undamped network has b = 0: no log axis for it
     (axes[1].loglog if damped else axes[1].semilogx)(cur.omega, np.abs(cur.b), color="C2", label="b(ω) (N s/m)")
-    axes[1].legend(loc="best")
+    _legend(axes[1], loc="best")
     axes[2].semilogx(cur.omega, cur.loss_angle_deg, color="C3")
     axes[2].set_ylabel("loss angle (deg)")
     axes[2].set_xlabel("angular frequency ω (rad/s)")
@@ -341,7 +346,7 @@ def plot_criterion(cur: ReductionCurve, f: Frame, plt):
     ax.set_ylabel("N s/m")
     _title(ax, "criterion (11): b > 2√(c m)", True)
     _lean(ax)
-    ax.legend(loc="best")
+    _legend(ax, loc="best")
     _hz_axis(ax)
     _fit(fig, top=0.8)
     return fig
@@ -354,7 +359,7 @@ def plot_time(gs: GeneralSolution, f: Frame, plt):
         ax.plot(gs.t, gs.x[i], label="from the initial state", lw=0.9)
         ax.plot(gs.t, gs.x_steady[i], label="steady state", lw=0.8, ls="--")
         ax.set_ylabel(f"{_sub(c)} (m)")
-    axes[0, 0].legend(loc="upper right")  # the same two lines in every panel
+    _legend(axes[0, 0], loc="upper right")  # the same two lines in every panel
     axes[-1, 0].set_xlabel("time t (s)")
     _fit(fig, top=0.2, hspace=0.25)
     return fig
@@ -370,7 +375,7 @@ def plot_phase_plane(gs: GeneralSolution, f: Frame, plt):
         ax.set_xlabel(f"{_sub(c)} (m)")
         ax.set_ylabel(f"{_sub('v' + c[1:])} (m/s)")
         ax.ticklabel_format(style="sci", scilimits=(-2, 3))
-    axes[0, 0].legend(loc="best")
+    _legend(axes[0, 0], loc="best")
     _fit(fig, top=0.2, left=0.9)
     return fig
 

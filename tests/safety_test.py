@@ -425,15 +425,28 @@ def test_an_element_count_that_would_break_the_pdf_is_refused_when_read(capsys, 
     assert main(["analyze", str(f), "--json"]) == 0
 
 
-@pytest.mark.parametrize("name", ["m$$1", "k$^{x}$", "$", "a$b$c$"])
-def test_dollars_in_names_are_literal_in_figures(name):
-    """Before: a name with $...$ was read as mathtext (k$^{x}$ drawn as k to the x; $$ broke the notebook's figures)."""
+def test_dollars_in_names_are_literal_in_notebook_figures():
+    """Before: drawn with a notebook's rcParams (mathtext on), m$$1 broke the figures and k$^{x}$ was typeset."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
     from matplotlib.text import Text
 
-    from derive.plots import _plain
+    from derive import figures
 
-    shown, is_math = Text(text=_plain(name))._preprocess_math(_plain(name))
-    assert is_math is False and shown == name
+    text = (PRESET.read_text(encoding="utf-8").replace('m1 = ', '"m$$1" = ', 1).replace('"m1"', '"m$$1"')
+            .replace('name = "b1"', 'name = "k$^{x}$"'))
+    a = derive.analyze(derive.loads(text))
+    frame = figures.frame(a)
+    with matplotlib.rc_context({"text.parse_math": True}):
+        for fig in (figures.plot_schematic(figures.schematic_data(a.model), plt),
+                    figures.plot_transmissibility(a.frequency_response(), frame, plt),
+                    figures.plot_afc(a.frequency_response(), frame, plt)):
+            fig.canvas.draw()  # before: ValueError from the mathtext parser
+            dollars = [t for t in fig.findobj(Text) if "m$$1" in t.get_text() or "k$^{x}$" in t.get_text()]
+            assert dollars and all(not t.get_parse_math() for t in dollars)
+            plt.close(fig)
 
 
 def test_an_unusable_home_leaves_no_matplotlib_folder(tmp_path):
