@@ -5,7 +5,11 @@ The parameters cell is tagged ``parameters`` (papermill-compatible): a cell inje
 """
 from __future__ import annotations
 
+import asyncio
 import os
+import signal
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -17,7 +21,7 @@ from .errors import RenderError, writing
 from .formatting import md_escape
 from .guard import check_notebook_file, umask
 from .model import Model, preset_path
-from .stopping import checkpoint
+from .stopping import checkpoint, note_stop, stop_asked
 
 __all__ = ["build", "execute", "write_notebook"]
 
@@ -128,7 +132,12 @@ def execute(nb: nbformat.NotebookNode, timeout: int = 600) -> nbformat.NotebookN
     with tempfile.TemporaryDirectory(prefix="derive-kernel-") as cwd:
         client = NotebookClient(nb, timeout=timeout, kernel_name="python3", record_timing=False,
                                 resources={"metadata": {"path": cwd}})
-        _run(client, nb, CellExecutionError)
+        policy = asyncio.get_event_loop_policy()
+        asyncio.set_event_loop_policy(_StopAwarePolicy())  # the loop nbclient makes (jupyter_core) is ours
+        try:
+            _run(client, nb, CellExecutionError)
+        finally:
+            asyncio.set_event_loop_policy(policy)
     for k, cell in enumerate(nb.cells):
         if cell.cell_type != "code":
             continue
@@ -152,16 +161,69 @@ def _merged(outputs: list) -> list:
     return out
 
 
+class _StopAwareLoop(asyncio.SelectorEventLoop):
+    """nbclient puts its own SIGINT/SIGTERM handlers on the event loop (they shut the kernel down) and, when done,
+    resets them to the default, dropping derive's. This loop records the stop for :func:`checkpoint` too, and
+    gives derive's handlers back afterwards."""
+
+    def __init__(self):
+        super().__init__()
+        self._before: dict[int, object] = {}
+
+    def add_signal_handler(self, sig, callback, *args):
+        self._before.setdefault(sig, signal.getsignal(sig))
+
+        def both(*a):
+            note_stop(sig)
+            callback(*a)
+
+        super().add_signal_handler(sig, both, *args)
+
+    def remove_signal_handler(self, sig):
+        done = super().remove_signal_handler(sig)
+        before = self._before.pop(sig, None)
+        if before is not None:
+            signal.signal(sig, before)
+        return done
+
+
+class _StopAwarePolicy(asyncio.DefaultEventLoopPolicy):
+    def new_event_loop(self):
+        return _StopAwareLoop()
+
+
 def _run(client, nb: nbformat.NotebookNode, CellExecutionError) -> None:
+    import logging
+
+    quiet = logging.getLogger("traitlets")  # nbclient's and jupyter_client's log: a stop makes it print tracebacks
+    level = quiet.level
     try:
-        client.execute()
-    except CellExecutionError as exc:
+        client.execute(stderr=subprocess.DEVNULL)  # the kernel's own log (TCP warnings, tracebacks of a stop)
+    except BaseException as exc:
+        # Ctrl-C or SIGTERM reaches us through nbclient's event loop and comes out as whatever it was doing
+        # (AssertionError, DeadKernelError, CancelledError): stop as asked. nbclient has shut the kernel down.
+        if stop_asked() is not None:
+            quiet.setLevel(logging.CRITICAL)
+            words = {signal.SIGTERM: "terminated", signal.SIGHUP: "hung up"}.get(stop_asked())
+            if words and not isinstance(exc, (KeyboardInterrupt, SystemExit)):  # derive's handler did not run
+                print(f"derive: {words}", file=sys.stderr)
+            checkpoint()
+        if not isinstance(exc, Exception):
+            raise
+        _failed(exc, nb, CellExecutionError)
+    finally:
+        quiet.setLevel(level)
+
+
+def _failed(exc: Exception, nb: nbformat.NotebookNode, CellExecutionError) -> None:
+    """Raise a RenderError naming the cell that failed, or what went wrong with the kernel."""
+    if isinstance(exc, CellExecutionError):
         idx = next((k for k, c in enumerate(nb.cells) if c.cell_type == "code" and any(
             o.get("output_type") == "error" for o in c.get("outputs", []))), None)
         first = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
         raise RenderError(f"notebook cell [{idx}] failed: {first}") from None
-    except Exception as exc:  # kernel could not start, timeout
-        raise RenderError(f"notebook execution failed: {type(exc).__name__}: {exc}") from None
+    # the kernel could not start, a timeout
+    raise RenderError(f"notebook execution failed: {type(exc).__name__}: {exc}") from None
 
 
 def write_notebook(model: Model, out: Path, *, run: bool = False) -> Path:

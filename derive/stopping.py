@@ -15,7 +15,7 @@ import os
 import signal
 import threading
 
-__all__ = ["ask_to_stop", "stop_asked", "checkpoint", "deferred"]
+__all__ = ["ask_to_stop", "note_stop", "stop_asked", "checkpoint", "deferred"]
 
 _STOPPED_BY: int | None = None  # the signal that asked this process to stop, once one has
 _STOPS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -30,6 +30,13 @@ def ask_to_stop(signum: int) -> None:
     global _STOPPED_BY
     _STOPPED_BY = signum
     raise _exception(signum)
+
+
+def note_stop(signum: int) -> None:
+    """Record that ``signum`` asked this process to stop, without raising (a handler someone else installed,
+    e.g. nbclient's on the event loop, runs meanwhile); :func:`checkpoint` raises it."""
+    global _STOPPED_BY
+    _STOPPED_BY = signum
 
 
 def stop_asked() -> int | None:

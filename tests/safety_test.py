@@ -469,3 +469,34 @@ def test_an_unusable_home_leaves_no_matplotlib_folder(tmp_path):
         assert [p.name for p in tmpdir.iterdir()] == [f"derive-matplotlib-{os.getuid()}"]
     assert "matplotlib" not in res.stderr.lower(), res.stderr  # the second run: no font cache to build
     assert (tmp_path / "r" / "report.md").is_file() and tempfile.gettempdir()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig,code,words", [("SIGTERM", 143, "terminated"), ("SIGINT", 130, "interrupted")])
+def test_a_stopped_notebook_execution_is_clean(tmp_path, sig, code, words):
+    """Before: exit 4 'notebook execution failed: AssertionError' with a zmq traceback (nbclient's own signal
+    handlers replaced derive's, and the kernel wrote its tracebacks to our stderr)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "n.ipynb"
+    p = subprocess.Popen([sys.executable, "-m", "derive.cli", "notebook", "--out", str(out), "--execute"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    time.sleep(4.0)  # the kernel has started and runs the cells (about 9 s in all)
+    p.send_signal(getattr(signal, sig))
+    _, err = p.communicate(timeout=60)
+    if p.returncode == 0:  # faster than the signal: then the notebook is whole
+        assert out.is_file()
+        return
+    assert p.returncode == code and err.strip() == f"derive: {words}", err
+    assert sorted(x.name for x in tmp_path.iterdir()) == []
+    for _ in range(50):  # the kernel (same session) has ended
+        try:
+            os.killpg(p.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        raise AssertionError("the kernel is still running")
