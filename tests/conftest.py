@@ -27,3 +27,23 @@ def three_mass():
 @pytest.fixture(scope="session")
 def three_analysis(three_mass):
     return derive.analyze(three_mass)
+
+
+@pytest.fixture
+def group_ended():
+    """``group_ended(pgid)``: has every process of that process group ended within a few seconds?"""
+    return _group_ended
+
+
+def _group_ended(pgid: int, seconds: float = 5.0) -> bool:
+    import os
+    import time
+
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False

@@ -210,7 +210,7 @@ def test_mutations_of_the_paper_preset_never_crash(data):
 
 @pytest.mark.parametrize("sig,code", [("SIGINT", 130), ("SIGTERM", 143), ("SIGHUP", 129)])
 @pytest.mark.parametrize("delay", [0.3, 0.75])
-def test_a_stopped_report_leaves_nothing_behind(tmp_path, sig, code, delay):
+def test_a_stopped_report_leaves_nothing_behind(tmp_path, sig, code, delay, group_ended):
     """Ctrl-C, SIGTERM or SIGHUP (before: a .derive-* folder left every time) at any stage: the exit code says so,
     no half-built folder, no figure process left."""
     import os
@@ -233,14 +233,7 @@ def test_a_stopped_report_leaves_nothing_behind(tmp_path, sig, code, delay):
         assert {"SIGINT": "interrupted", "SIGTERM": "terminated", "SIGHUP": "hung up"}[sig] in err
         assert not out.exists()
     assert not [x for x in tmp_path.iterdir() if x.name.startswith(".derive-")]
-    for _ in range(50):  # every process of the group (the figure process, its drawers) has ended
-        try:
-            os.killpg(p.pid, 0)
-        except ProcessLookupError:
-            break
-        time.sleep(0.1)
-    else:
-        raise AssertionError("a process of the report is still running")
+    assert group_ended(p.pid), "a process of the report is still running"  # the figure process, its drawers
 
 
 def test_a_stop_whose_exception_was_dropped_still_stops_the_report(tmp_path):

@@ -473,7 +473,7 @@ def test_an_unusable_home_leaves_no_matplotlib_folder(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("sig,code,words", [("SIGTERM", 143, "terminated"), ("SIGINT", 130, "interrupted")])
-def test_a_stopped_notebook_execution_is_clean(tmp_path, sig, code, words):
+def test_a_stopped_notebook_execution_is_clean(tmp_path, sig, code, words, group_ended):
     """Before: exit 4 'notebook execution failed: AssertionError' with a zmq traceback (nbclient's own signal
     handlers replaced derive's, and the kernel wrote its tracebacks to our stderr)."""
     import signal
@@ -492,11 +492,4 @@ def test_a_stopped_notebook_execution_is_clean(tmp_path, sig, code, words):
         return
     assert p.returncode == code and err.strip() == f"derive: {words}", err
     assert sorted(x.name for x in tmp_path.iterdir()) == []
-    for _ in range(50):  # the kernel (same session) has ended
-        try:
-            os.killpg(p.pid, 0)
-        except ProcessLookupError:
-            break
-        time.sleep(0.1)
-    else:
-        raise AssertionError("the kernel is still running")
+    assert group_ended(p.pid), "the kernel is still running"
