@@ -67,6 +67,11 @@ class Network:
     def n(self) -> int:
         return self.M.shape[0]
 
+    @property
+    def is_numeric(self) -> bool:
+        """Exact numbers throughout (no symbols): the FLINT routes of :mod:`derive.exact` apply."""
+        return not (self.M.free_symbols or self.B.free_symbols or self.C.free_symbols)
+
 
 class Characteristic:
     """Q(lambda) = det Z(lambda) and adj Z(lambda), as coefficient lists (lowest power first).
@@ -180,7 +185,7 @@ def characteristic(net: Network) -> Characteristic:
     over QQ[lambda], only when first used.
     """
     n = net.n
-    if not (net.M.free_symbols or net.B.free_symbols or net.C.free_symbols):
+    if net.is_numeric:
         from .exact import charpoly_coeffs
 
         mats = [[[net.M[i, j] if i == j else 0 for j in range(n)] for i in range(n)]]

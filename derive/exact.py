@@ -16,8 +16,8 @@ from typing import Sequence
 
 import flint
 
-__all__ = ["fmpq", "to_fraction", "charpoly_coeffs", "leading_minors", "complex_solve", "integer_poly",
-           "rank_mod", "poly_eval_i"]
+__all__ = ["fmpq", "frac", "rational", "stiffness_parts", "charpoly_coeffs", "leading_minors",
+           "complex_solve", "integer_poly", "rank_mod", "poly_eval_i"]
 
 
 def fmpq(x) -> flint.fmpq:
@@ -28,8 +28,24 @@ def fmpq(x) -> flint.fmpq:
     return flint.fmpq(int(p), int(q))
 
 
-def to_fraction(x: flint.fmpq) -> Fraction:
-    return Fraction(int(x.p), int(x.q))
+def frac(x) -> Fraction:
+    """A FLINT or SymPy rational (anything with ``p`` and ``q``), or an int, as a Fraction."""
+    return Fraction(int(x.p), int(x.q)) if hasattr(x, "p") else Fraction(x)
+
+
+def rational(x: Fraction):
+    """A Fraction as a SymPy Rational."""
+    import sympy as sp
+
+    return sp.Rational(x.numerator, x.denominator)
+
+
+def stiffness_parts(net, w: Fraction) -> tuple[list[list[Fraction]], list[list[Fraction]]]:
+    """Real and imaginary parts of the dynamic stiffness K(w) = C - w^2 M + i w B of an exact numeric network."""
+    n = net.n
+    Kr = [[frac(net.C[i, j]) - w * w * frac(net.M[i, j]) for j in range(n)] for i in range(n)]
+    Ki = [[w * frac(net.B[i, j]) for j in range(n)] for i in range(n)]
+    return Kr, Ki
 
 
 def charpoly_coeffs(M, B, C) -> tuple[Fraction, ...]:
@@ -47,7 +63,7 @@ def charpoly_coeffs(M, B, C) -> tuple[Fraction, ...]:
                 A[n + i, j] = -fmpq(C[i][j]) / mi
             if B[i][j]:
                 A[n + i, n + j] = -fmpq(B[i][j]) / mi
-    return tuple(to_fraction(c) for c in A.charpoly().coeffs())
+    return tuple(frac(c) for c in A.charpoly().coeffs())
 
 
 def integer_poly(a: Sequence) -> flint.fmpz_poly:
@@ -87,7 +103,7 @@ def leading_minors(a: Sequence) -> tuple[Fraction, ...]:
         H = [[coef(n - 2 * (j + 1) + (i + 1)) for j in range(n)] for i in range(n)]
         for k in range(len(minors), n):
             minors.append(flint.fmpq_mat([row[: k + 1] for row in H[: k + 1]]).det())
-    return tuple(to_fraction(m) for m in minors)
+    return tuple(frac(m) for m in minors)
 
 
 def complex_solve(K_re, K_im, rhs_re, rhs_im) -> list[tuple[Fraction, Fraction]] | None:
@@ -109,7 +125,7 @@ def complex_solve(K_re, K_im, rhs_re, rhs_im) -> list[tuple[Fraction, Fraction]]
         x = A.solve(b)
     except ZeroDivisionError:
         return None
-    return [(to_fraction(x[i, 0]), to_fraction(x[n + i, 0])) for i in range(n)]
+    return [(frac(x[i, 0]), frac(x[n + i, 0])) for i in range(n)]
 
 
 def poly_eval_i(a: Sequence, w) -> tuple[Fraction, Fraction]:

@@ -104,7 +104,7 @@ def reduction(model: Model, net: Network | None = None) -> Reduction:
     o = model.mass_names.index(imp.output)
     w = imp.omega
     m = net.M[o, o]
-    if net.M.free_symbols or net.B.free_symbols or net.C.free_symbols:
+    if not net.is_numeric:
         Kstar = sp.expand_complex(condense(dynamic_stiffness(net, w), o) + w**2 * m)
         re, im = Kstar.as_real_imag()
         return Reduction(imp.output, w, m, sp.sympify(re), sp.sympify(im / w))
@@ -114,15 +114,10 @@ def reduction(model: Model, net: Network | None = None) -> Reduction:
 
 def _condensed_exact(net: Network, o: int, w: sp.Rational) -> tuple[sp.Rational, sp.Rational]:
     """(Re, Im) of the Schur complement of K(w) onto ``o``, exactly over QQ(i) by one solve (FLINT)."""
-    from fractions import Fraction
+    from .exact import complex_solve, frac, rational, stiffness_parts
 
-    from .exact import complex_solve
-
-    fr = lambda x: Fraction(int(x.p), int(x.q))  # noqa: E731
-    W = fr(w)
     n = net.n
-    Kr = [[fr(net.C[i, j]) - W * W * fr(net.M[i, j]) for j in range(n)] for i in range(n)]
-    Ki = [[W * fr(net.B[i, j]) for j in range(n)] for i in range(n)]
+    Kr, Ki = stiffness_parts(net, frac(w))
     rest = [i for i in range(n) if i != o]
     re, im = Kr[o][o], Ki[o][o]
     if rest:
@@ -136,7 +131,7 @@ def _condensed_exact(net: Network, o: int, w: sp.Rational) -> tuple[sp.Rational,
             yr, yi = Y[k]
             re -= Kr[o][i] * yr - Ki[o][i] * yi
             im -= Kr[o][i] * yi + Ki[o][i] * yr
-    return sp.Rational(re.numerator, re.denominator), sp.Rational(im.numerator, im.denominator)
+    return rational(re), rational(im)
 
 
 @lru_cache(maxsize=32)

@@ -79,10 +79,14 @@ def _cancel(num, den) -> tuple:
     return num / lead, den / lead
 
 
+def _channels(names: tuple[str, ...]) -> tuple[Channel, ...]:
+    """A unit force on each mass, then a unit base acceleration."""
+    return tuple([Channel("force", nm) for nm in names] + [Channel("base_acceleration", None)])
+
+
 def polynomial_table(char: Characteristic, net: Network, names: tuple[str, ...]) -> _Table:
     """The exact, cancelled response polynomials of a network, rounded to floats once."""
-    n = net.n
-    chans = tuple([Channel("force", names[j]) for j in range(n)] + [Channel("base_acceleration", None)])
+    chans = _channels(names)
     rows = _exact_rows(char, net)
     dens: dict[tuple, int] = {}
     den_of = []
@@ -223,7 +227,7 @@ def frequency_response(char: Characteristic, net: Network, names: tuple[str, ...
     """Receptances, transmitted base force and motion transmissibility on the grid ``omega`` (rad/s)."""
     w_all = np.ascontiguousarray(omega, dtype=float)
     n = net.n
-    chans = tuple([Channel("force", names[j]) for j in range(n)] + [Channel("base_acceleration", None)])
+    chans = _channels(tuple(names))
     table = lambda: _cached_table(char, net, tuple(names))  # noqa: E731
     if n <= POLY_MAX_N:
         out, motion = _by_polynomials(table(), w_all, n)

@@ -138,24 +138,19 @@ def forced_response(char: Characteristic, Gr: Sequence[sp.Expr], Gi: Sequence[sp
 
 def _solved_response(net: Network, char: Characteristic, Gr, Gi, w: sp.Rational) -> tuple[list, list]:
     """:func:`forced_response` for exact numbers: X solves K(i w) X = M G over QQ(i), and r_i = Q(i w) X_i."""
-    from fractions import Fraction
-
-    from .exact import complex_solve, poly_eval_i
+    from .exact import complex_solve, frac, poly_eval_i, rational, stiffness_parts
 
     n = net.n
-    fr = lambda x: Fraction(int(x.p), int(x.q))  # noqa: E731
-    W = fr(w)
-    qr, qi = poly_eval_i([fr(c) for c in char.delta], W)
+    W = frac(w)
+    qr, qi = poly_eval_i([frac(c) for c in char.delta], W)
     if qr == 0 and qi == 0:
         raise ResonanceError(f"Q(i*{w}) = 0: the load frequency {float(w):g} rad/s is an undamped natural "
                              "frequency; the response grows without bound (no steady state)")
-    Kr = [[fr(net.C[i, j]) - W * W * fr(net.M[i, j]) for j in range(n)] for i in range(n)]
-    Ki = [[W * fr(net.B[i, j]) for j in range(n)] for i in range(n)]
-    m = [fr(net.M[i, i]) for i in range(n)]
-    X = complex_solve(Kr, Ki, [m[i] * fr(Gr[i]) for i in range(n)], [m[i] * fr(Gi[i]) for i in range(n)])
-    R = lambda x: sp.Rational(x.numerator, x.denominator)  # noqa: E731
-    rhs = [(R(xr * qr - xi * qi), R(xr * qi + xi * qr)) for xr, xi in X]
-    return rhs, [(R(xr), R(xi)) for xr, xi in X]
+    Kr, Ki = stiffness_parts(net, W)
+    m = [frac(net.M[i, i]) for i in range(n)]
+    X = complex_solve(Kr, Ki, [m[i] * frac(Gr[i]) for i in range(n)], [m[i] * frac(Gi[i]) for i in range(n)])
+    rhs = [(rational(xr * qr - xi * qi), rational(xr * qi + xi * qr)) for xr, xi in X]
+    return rhs, [(rational(xr), rational(xi)) for xr, xi in X]
 
 
 def steady_state(model: Model, net: Network, char: Characteristic, variant: Variant, *,
@@ -168,7 +163,7 @@ def steady_state(model: Model, net: Network, char: Characteristic, variant: Vari
     paper's decoupled equations (7) and (9).
     """
     terms, rhs = [], []
-    numeric = not symbolic_frequency and not (net.M.free_symbols or net.B.free_symbols or net.C.free_symbols)
+    numeric = not symbolic_frequency and net.is_numeric
     for w, sym, lds in _groups(variant):
         W = sp.Symbol(sym, positive=True) if symbolic_frequency else w
         Gr, Gi = per_mass_amplitudes(model, net, lds, W)

@@ -453,7 +453,6 @@ def test_an_unusable_home_leaves_no_matplotlib_folder(tmp_path):
     """Before: with HOME unusable, every run left a /tmp/matplotlib-* folder (and a warning on stderr)."""
     import subprocess
     import sys
-    import tempfile
 
     tmpdir = tmp_path / "tmp"
     tmpdir.mkdir()
@@ -468,7 +467,7 @@ def test_an_unusable_home_leaves_no_matplotlib_folder(tmp_path):
         # one folder of derive's, reused (the font cache is built once), not one more per run
         assert [p.name for p in tmpdir.iterdir()] == [f"derive-matplotlib-{os.getuid()}"]
     assert "matplotlib" not in res.stderr.lower(), res.stderr  # the second run: no font cache to build
-    assert (tmp_path / "r" / "report.md").is_file() and tempfile.gettempdir()
+    assert (tmp_path / "r" / "report.md").is_file()
 
 
 @pytest.mark.slow
