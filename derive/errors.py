@@ -15,6 +15,7 @@ __all__ = [
     "RenderError",
     "OutputError",
     "writing",
+    "STORAGE",
 ]
 
 
@@ -86,13 +87,13 @@ def writing(out, what: str):
     except DeriveError:
         raise
     except OSError as exc:
-        if exc.filename is None and exc.errno not in _STORAGE:  # not about a file (a broken pipe, ...)
+        if exc.filename is None and exc.errno not in STORAGE:  # not about a file (a broken pipe, ...)
             raise
         raise _cannot_write(out, what, exc) from None
 
 
 # the file system refused to store (a write reports these without a file name)
-_STORAGE = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG, errno.EIO}
+STORAGE = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG, errno.EIO}
 
 
 def _cannot_write(out, what: str, exc: OSError) -> OutputError:

@@ -11,7 +11,7 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import RenderError
+from .errors import STORAGE, DeriveError, RenderError
 from .plots import Frame, _finish, _kind, _mpl, draw
 from .stopping import deferred
 
@@ -39,8 +39,16 @@ def _shares(names, n: int) -> list[list[str]]:
     return [s for s in shares if s]
 
 
-def _message(exc: BaseException) -> str:
+def _message(exc: BaseException) -> str | tuple:
+    """``exc`` as plain data for the pipe: a file system's refusal keeps its errno and file (exit 5, not 4)."""
+    if isinstance(exc, OSError) and not isinstance(exc, DeriveError) and exc.errno in STORAGE:
+        return (exc.errno, exc.strerror, exc.filename)
     return str(exc) if isinstance(exc, RenderError) else f"{type(exc).__name__}: {exc}"
+
+
+def _failure(message: str | tuple) -> Exception:
+    """The exception a drawer's :func:`_message` stands for, raised again in the caller."""
+    return OSError(*message) if isinstance(message, tuple) else RenderError(message)
 
 
 def _drawer(job: tuple, share: list[str], w: int) -> None:
@@ -130,7 +138,7 @@ def _draw_all(job: tuple, workers: int) -> list[str]:
         _stop_drawers()
     failed = [value for status, value in results if status != "ok"]
     if failed:
-        raise RenderError(failed[0])
+        raise _failure(failed[0])
     drawn = {k for _, names in results for k in names}
     return [k for k in data if k in drawn]
 
@@ -252,7 +260,7 @@ class Painter:
         finally:
             self.close()
         if status != "ok":
-            raise RenderError(value)
+            raise _failure(value)
         return list(value)
 
     def close(self, kill: bool = False) -> None:

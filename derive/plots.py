@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 
 from .curves import FrequencyResponse, GeneralSolution, ReductionCurve
-from .errors import RenderError
+from .errors import STORAGE, RenderError
 
 __all__ = ["Frame", "Schematic", "figure", "draw", "plot_schematic", "plot_afc", "plot_phase_response",
            "plot_transmissibility", "plot_reduction", "plot_criterion", "plot_time", "plot_phase_plane"]
@@ -498,7 +498,11 @@ def draw(name: str, data: object, frame: Frame, folder: Path, formats: tuple[str
     plt = _mpl()
     try:
         _save(figure(name, data, frame, plt), Path(folder), name, tuple(formats))
-    except (ValueError, OverflowError, OSError, RuntimeError) as exc:  # matplotlib on data it cannot draw
+    except OSError as exc:
+        if exc.errno in STORAGE:  # the disk refused the file: an output error (exit 5), not a drawing one
+            raise
+        raise RenderError(f"figure {name}: {type(exc).__name__}: {exc}") from None
+    except (ValueError, OverflowError, RuntimeError) as exc:  # matplotlib on data it cannot draw
         raise RenderError(f"figure {name}: {type(exc).__name__}: {exc}") from None
     finally:
         plt.close("all")

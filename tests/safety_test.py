@@ -359,7 +359,7 @@ def test_characters_no_font_covers_are_refused_when_read(ch, capsys, tmp_path):
     assert f"variants[0].name: U+{ord(ch):04X}" in err and "Latin, Greek and Cyrillic" in err and "\n" not in err
 
 
-@pytest.mark.parametrize("target", ["report.md", "results.json", ".derive-report", "notebook"])
+@pytest.mark.parametrize("target", ["report.md", "results.json", ".derive-report", "notebook", "figure"])
 def test_a_full_disk_is_one_line_and_exit_5(tmp_path, monkeypatch, capsys, target):
     """Before: a full disk gave exit 4 (report) or 70 "internal error" (notebook); the README promises 5."""
     import errno
@@ -372,6 +372,16 @@ def test_a_full_disk_is_one_line_and_exit_5(tmp_path, monkeypatch, capsys, targe
     if target == "notebook":
         monkeypatch.setattr(nbformat, "write", full)
         code = main(["notebook", "--out", str(tmp_path / "n.ipynb")])
+    elif target == "figure":  # inside a forked figure drawer: before, exit 4 "figure afc: OSError: ..."
+        import derive.plots
+
+        real_save = derive.plots._save
+
+        def save(fig, folder, name, formats):
+            return full() if name == "afc" else real_save(fig, folder, name, formats)
+
+        monkeypatch.setattr(derive.plots, "_save", save)
+        code = main(["report", "--out", str(tmp_path / "r"), "--format", "md"])
     else:
         real = Path.write_text
 
