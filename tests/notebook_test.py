@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import nbformat
@@ -65,3 +66,27 @@ def test_committed_paper_notebook_is_current(paper, paper_analysis):
     fresh = build(paper)
     assert [c.source for c in nb.cells] == [c.source for c in fresh.cells], "regenerate: derive notebook --execute"
     assert _results(nb) == json.loads(derive.to_json(paper_analysis))
+
+
+def test_executed_notebooks_are_the_same_bytes_whatever_the_environment(tmp_path):
+    """Issue 13: run to run, across PYTHONHASHSEED, umask, a fresh matplotlib config, time zone and locale
+    (before: the kernel's stdout arrived split into a varying number of stream outputs)."""
+    import subprocess
+    import sys
+
+    params = ROOT / "tests" / "data" / "three_mass.toml"
+    runs = [{"PYTHONHASHSEED": "0", "TZ": "UTC", "LC_ALL": "C.UTF-8", "umask": 0o022},
+            {"PYTHONHASHSEED": "4242", "TZ": "Asia/Tokyo", "LC_ALL": "C", "umask": 0o077}]
+    made = []
+    for k, run in enumerate(runs):
+        env = {**os.environ, **{key: v for key, v in run.items() if key != "umask"},
+               "MPLCONFIGDIR": str(tmp_path / f"mpl{k}")}  # a new, empty config: the font cache is built anew
+        out = tmp_path / f"n{k}.ipynb"
+        subprocess.run([sys.executable, "-m", "derive.cli", "notebook", str(params), "--execute", "--out", str(out)],
+                       env=env, cwd=tmp_path, check=True, capture_output=True, timeout=300,
+                       preexec_fn=lambda mask=run["umask"]: os.umask(mask))
+        made.append(out.read_bytes())
+    assert made[0] == made[1]
+    nb = nbformat.reads(made[0].decode(), as_version=4)
+    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
+    assert any(o.get("output_type") == "display_data" for o in outputs)  # figures are part of what is compared
