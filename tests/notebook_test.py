@@ -40,13 +40,26 @@ def test_paper_notebook_executes_and_matches_results(paper, paper_analysis):
 
 
 @pytest.mark.slow
-def test_three_mass_notebook_with_a_papermill_override(three_mass):
-    nb = build(three_mass)
-    k = next(i for i, c in enumerate(nb.cells) if "parameters" in c.metadata.get("tags", []))
-    injected = nbformat.v4.new_code_cell('overrides = {"k0": 150000.0}')
-    injected.metadata["tags"] = ["injected-parameters"]
-    nb.cells.insert(k + 1, injected)
-    nb = execute(nb)
+@pytest.mark.parametrize("how", ["api-dict", "cli-text"])
+def test_papermill_overrides_as_a_dict_or_as_json_text(three_mass, tmp_path, how):
+    """papermill itself (issue 13): ``-p overrides '{...}'`` arrives as a string, the API's dict as a dict;
+    both must give the analysis of the overridden file (before: AttributeError: 'str' object has no 'items')."""
+    import subprocess
+    import sys
+
+    papermill = pytest.importorskip("papermill")
+    src, out = tmp_path / "in.ipynb", tmp_path / "out.ipynb"
+    nbformat.write(build(three_mass), str(src))
+    if how == "api-dict":
+        papermill.execute_notebook(str(src), str(out), parameters={"overrides": {"k0": 150000.0}},
+                                   cwd=str(tmp_path), progress_bar=False, kernel_name="python3")
+    else:
+        subprocess.run([sys.executable, "-m", "papermill", str(src), str(out), "-p", "overrides",
+                        '{"k0": 150000.0}', "--cwd", str(tmp_path), "-k", "python3", "--no-progress-bar"],
+                       check=True, capture_output=True, timeout=300)
+    nb = nbformat.read(str(out), as_version=4)
+    injected = next(c for c in nb.cells if "injected-parameters" in c.metadata.get("tags", []))
+    assert ('overrides = "' in injected.source) == (how == "cli-text")  # the text form really was text
     want = derive.analyze(with_values(three_mass, {"k0": 150000.0}))
     assert _results(nb) == json.loads(derive.to_json(want))
     assert _results(nb)["characteristic"]["Delta"] != json.loads(derive.to_json(derive.analyze(three_mass)))[

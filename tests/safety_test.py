@@ -287,21 +287,6 @@ def test_the_title_option_follows_the_files_rules(tmp_path, title, rule, capsys)
     assert not (tmp_path / "r").exists()
 
 
-def test_papermill_style_text_overrides_are_read_as_json(three_mass):
-    """Before: papermill -p passes values as strings, and the notebook failed with AttributeError."""
-    import nbformat
-
-    from derive.notebook import build, execute
-
-    nb = build(three_mass)
-    k = next(i for i, c in enumerate(nb.cells) if "parameters" in c.metadata.get("tags", []))
-    nb.cells.insert(k + 1, nbformat.v4.new_code_cell("overrides = '{\"k0\": 150000.0}'"))
-    nb.cells = nb.cells[: k + 3]  # the parameters, the injected cell and the cell that reads them
-    nb = execute(nb)
-    out = "".join(o.get("text", "") for o in nb.cells[k + 2].outputs if o.get("output_type") == "stream")
-    assert "'k0': 150000.0" in out
-
-
 RUSSIAN = """
 title = "Гидроопора двигателя трактора — Ελληνικά, café"
 [masses]
