@@ -26,7 +26,9 @@ import sympy as sp
 
 from . import derivation as dv
 from .impedance import paper_printed_reduction, reduction, reduction_symbolic
+from .formatting import latex_name, num_tex
 from .model import Load, Model, preset
+from .notation import plain, quote
 from .solution import steady_state
 
 __all__ = ["Item", "Check", "load_items", "check_paper", "evaluate", "typos"]
@@ -71,11 +73,58 @@ class Check:
     explanation: str | None
     explains_also: tuple[str, ...] = ()
 
-    def as_dict(self) -> dict:
-        return {"where": self.item.where, "quantity": self.item.quantity, "printed": self.item.printed,
-                "printed_value": self.item.value, "derived": self.derived, "rel_error": self.rel_error,
-                "digits": self.digits, "verdict": self.verdict, "explanation": self.explanation,
-                "explains_also": list(self.explains_also)}
+    def as_dict(self, notation: bool = False) -> dict:
+        """Plain data: ``quantity`` the machine key, ``label`` what it is in words; the texts with their maths in
+        Unicode, or as :mod:`derive.notation` strings with ``notation`` (for the report's own typesetting)."""
+        text = (lambda x: x) if notation else (lambda x: None if x is None else plain(x))
+        return {"where": self.item.where, "quantity": self.item.quantity, "label": text(label(self.item.quantity)),
+                "printed": self.item.printed, "printed_value": self.item.value, "derived": self.derived,
+                "rel_error": self.rel_error, "digits": self.digits, "verdict": self.verdict,
+                "explanation": text(self.explanation), "explains_also": list(self.explains_also)}
+
+
+def _sym(name: str) -> str:
+    """A name of the paper's data as maths (``x1`` -> ``$x_{1}$``), or quoted text if it has no safe form."""
+    tex = latex_name(name)
+    return f"${tex}$" if tex else quote(name)
+
+
+def label(quantity: str) -> str:
+    """What a machine key of the paper's data stands for, in words and maths (a notation string).
+
+    >>> print(label("x:I:x1:mu:sin"), label("index:W:0"), label("eq6:1:2:1"), sep="; ")
+    variant I, $x_{1}$: amplitude of $\\sin \\mu t$; $W_{1}$; $\\dot x_{2}$ in the $x_{1}$ equation (6)
+    """
+    kind, *a = quantity.split(":")
+    if kind == "coef":
+        return f"coefficient ${latex_name(a[0]) or quote(a[0])}$"
+    if kind == "eq6":
+        x = ("\\dot " if a[2] == "1" else "") + latex_name(f"x{a[1]}")
+        return f"${x}$ in the ${latex_name(f'x{a[0]}')}$ equation (6)"
+    if kind == "force":
+        base = "\\dot x_0" if a[2] == "dx0" else "x_0"
+        return f"variant {quote(a[0])}, ${base}$ term of the ${latex_name(f'x{a[1]}')}$ equation"
+    if kind == "delta":
+        return f"$\\Delta_{{{a[0]}}}$"
+    if kind == "index":
+        return f"${latex_name(a[0])}_{{{int(a[1]) + 1}}}$"
+    if kind == "rhs":
+        variant, coord, sym, trig, power = a
+        w = latex_name(sym) or "w"
+        return (f"variant {quote(variant)}, {_sym(coord)}: ${w}^{{{power}}}$ in the $\\{trig} {w} t$ term of the "
+                "right side")
+    if kind == "x":
+        variant, coord, sym, trig = a
+        return f"variant {quote(variant)}, {_sym(coord)}: amplitude of $\\{trig} {latex_name(sym) or 'w'} t$"
+    return quote(quantity)
+
+
+def _load(ld: Load) -> str:
+    """A load in words and maths, e.g. ``specific force on m1: $10 \\sin(15.7\\,t)$``."""
+    what = {"force": "force", "specific_force": "specific force", "base_acceleration": "base acceleration"}
+    where = f" on {quote(ld.on)}" if ld.on else ""
+    ph = f" + {float(ld.phase):g}" if ld.phase else ""
+    return f"{what[ld.kind]}{where}: ${float(ld.amplitude):g} \\{ld.shape}({float(ld.omega):g}\\,t{ph})$"
 
 
 @lru_cache(maxsize=1)
@@ -250,18 +299,19 @@ def _inputs(model: Model) -> Iterator[tuple[str, sp.Rational, Callable[[Model, s
             ms = list(m.masses)
             ms[k] = (n, x)
             return replace(m, masses=tuple(ms))
-        yield f"mass {n}", v, put
+        yield f"mass {quote(n)}", v, put
     for k, e in enumerate(model.elements):
         def put(m, x, k=k):
             es = list(m.elements)
             es[k] = replace(es[k], value=x)
             return replace(m, elements=tuple(es))
-        yield f"element {e.name}", e.value, put
+        yield f"element {quote(e.name)}", e.value, put
     for ld, where in _load_groups(model):
         for attr in ("amplitude", "omega"):
             def put(m, x, where=where, attr=attr):
                 return _edit_loads(m, where, lambda l: replace(l, **{attr: x}))
-            yield f"{attr} of the load {ld.describe()}", getattr(ld, attr), put
+            what = "$\\omega$" if attr == "omega" else attr
+            yield f"{what} of the load {_load(ld)}", getattr(ld, attr), put
 
 
 def _load_groups(model: Model) -> list[tuple[Load, list[tuple[int, int]]]]:
@@ -292,17 +342,17 @@ def _hypotheses(model: Model, items: list[Item]) -> Iterator[tuple[int, str, _Ev
         b0 = sp.Matrix([sp.Rational(printed[f"b{i + 1}0"].printed) for i in range(n)])
         c0 = sp.Matrix([sp.Rational(printed[f"c{i + 1}0"].printed) for i in range(n)])
         net = dv.Network(*(sp.ImmutableMatrix(x) for x in (M, B, C, b0, c0)))
-        yield 1, "computed from the paper's printed (rounded) coefficients b_ij, c_ij", _Eval(model, net)
+        yield 1, "computed from the paper's printed (rounded) coefficients $b_{ij}$, $c_{ij}$", _Eval(model, net)
     for ld, where in _load_groups(model):
         other = "cos" if ld.shape == "sin" else "sin"
-        yield 2, f"the load {ld.describe()} taken as {other} instead of {ld.shape}", _Eval(
+        yield 2, f"the load {_load(ld)} taken as {other} instead of {ld.shape}", _Eval(
             _edit_loads(model, where, lambda l, o=other: replace(l, shape=o)))
-        yield 2, f"the load {ld.describe()} taken with the opposite sign", _Eval(
+        yield 2, f"the load {_load(ld)} taken with the opposite sign", _Eval(
             _edit_loads(model, where, lambda l: replace(l, amplitude=-l.amplitude)))
         for vi, li in where:  # the swap in one variant only
             if len(where) > 1:
                 v = model.variants[vi]
-                yield 3, f"in variant {v.name} only, the load {ld.describe()} taken as {other}", _Eval(
+                yield 3, f"in variant {quote(v.name)} only, the load {_load(ld)} taken as {other}", _Eval(
                     _edit_loads(model, [(vi, li)], lambda l, o=other: replace(l, shape=o)))
     for k, (desc, value, put) in enumerate(_inputs(model)):
         text = _dec(value)
@@ -599,36 +649,40 @@ def claims(analysis=None) -> list[dict]:
         chk = c["check"]
         if chk == "W_sufficient":
             holds = st.verdict("paper_W_necessary")
-            verdict = ("partly true: W_i > 1 holds, but it is only a necessary condition, not sufficient "
-                       "(l^4 + l^3 + 1.5 l^2 + l + 1 has W = 1.5, 1.5 and is unstable); stability itself is true "
+            verdict = ("partly true: $W_i > 1$ holds, but it is only a necessary condition, not sufficient "
+                       "($\\lambda^4 + \\lambda^3 + 1.5\\lambda^2 + \\lambda + 1$ has $W = 1.5, 1.5$ and is unstable); "
+                       "stability itself is true "
                        f"by the Hurwitz test ({'holds' if st.hurwitz else 'fails'})")
             ok = holds and st.hurwitz
         elif chk == "no_resonance":
             pk = [p for p in peaks(a) if p["peaks"]]
             ok = not pk and a.spectrum.all_real
             verdict = ("true: all roots are real (no oscillatory mode) and no receptance has a peak on the analysed "
-                       "range" if ok else f"false: peaks at {pk}")
+                       "range" if ok else f"false: peaks at {quote(pk)}")
         elif chk == "criterion_11_printed":
             cf = cf or closed_form_check(a.model)
             ok = cf["derived"]["holds"]
-            verdict = (f"with the exact condensation (11) {'holds' if ok else 'fails'}: b = {cf['derived']['b']:.6g} vs "
-                       f"2 sqrt(c m) = {cf['derived']['bound']:.6g}; with the paper's printed closed forms it "
-                       f"{'holds' if cf['printed']['holds'] else 'fails'}: b = {cf['printed']['b']:.4g} vs "
-                       f"2 sqrt(c m) = {cf['printed']['bound']:.6g}")
+            verdict = (f"with the exact condensation (11) {'holds' if ok else 'fails'}: $b = {cf['derived']['b']:.6g}$ "
+                       f"against $2\\sqrt{{c m}} = {cf['derived']['bound']:.6g}$; with the paper's printed closed forms "
+                       f"it {'holds' if cf['printed']['holds'] else 'fails'}: $b = {cf['printed']['b']:.4g}$ against "
+                       f"$2\\sqrt{{c m}} = {cf['printed']['bound']:.6g}$")
         else:
             crit = st.criterion(chk)
             ok = crit.holds
             verdict = f"{'true' if ok else 'false'} ({crit.logic} for {crit.property}; values " + ", ".join(
-                f"{float(x):.6g}" for x in crit.values if x is not None) + ")"
-        out.append({"where": c["where"], "claim": c["text"], "holds": bool(ok), "verdict": verdict})
+                f"${num_tex(x)}$" for x in crit.values if x is not None) + ")"
+        out.append({"where": c["where"], "claim": quote(c["text"]), "holds": bool(ok), "verdict": verdict})
     return out
 
 
-def report_data(analysis=None) -> dict[str, Any]:
-    """Everything check-paper says, as plain data (the JSON document and the report section)."""
+def report_data(analysis=None, notation: bool = False) -> dict[str, Any]:
+    """Everything check-paper says, as plain data (the JSON document and the report section); the texts in
+    Unicode, or as :mod:`derive.notation` strings with ``notation``."""
     checks = check_paper()
-    return {"schema": "derive.check-paper/1", "items": [c.as_dict() for c in checks],
-            "closed_form": closed_form_check(), "claims": claims(analysis),
+    text = (lambda x: x) if notation else plain
+    cls = [{**c, "claim": text(c["claim"]), "verdict": text(c["verdict"])} for c in claims(analysis)]
+    return {"schema": "derive.check-paper/1", "items": [c.as_dict(notation) for c in checks],
+            "closed_form": closed_form_check(), "claims": cls,
             "summary": {v: sum(1 for c in checks if c.verdict == v) for v in ("match", "rounding", "mismatch")}}
 
 

@@ -7,6 +7,7 @@ into place only when complete, so a failure leaves the previous report untouched
 from __future__ import annotations
 
 import json
+import re
 import os
 import shutil
 import subprocess
@@ -19,7 +20,7 @@ from typing import Any, Callable
 import jinja2
 import sympy as sp
 
-from . import __version__
+from . import __version__, notation
 from .analysis import Analysis, to_json
 from .derivation import LAMBDA, paper_determinant_forms, term_counts
 from .errors import OutputError, RenderError, writing
@@ -126,7 +127,10 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
     coords = m.coordinates
     unit = {"spring": "N/m", "damper": "N s/m"}
     ctx: dict[str, Any] = {"title": title or m.title, "source": Path(m.source).name, "version": __version__,
-                           "n": n, "degree": 2 * n, "coordinates": [_deriv(c, 0) for c in coords]}
+                           "n": n, "degree": 2 * n, "coordinates": [_deriv(c, 0) for c in coords],
+                           "subject": f"Vibration analysis of a {n}-mass isolator network on a moving base: equations "
+                                      "of motion, characteristic polynomial, stability, steady state, impedance "
+                                      "reduction"}
     ctx["masses"] = [{"name": nm, "tex": L.name(nm), "value": float(v), "coordinate": _deriv(coords[i], 0)}
                      for i, (nm, v) in enumerate(m.masses)]
     ctx["elements"] = [{"name": e.name, "tex": L.name(e.name), "kind": e.kind, "a": e.nodes[0], "b": e.nodes[1],
@@ -233,7 +237,8 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
                     for md in a.spectrum.modes]
     ctx["classification"] = a.spectrum.classification
     # exact values: a Hurwitz minor of a 12-mass network is beyond the double range, and num_tex prints it
-    ctx["criteria"] = [{**c.as_dict(), "values": list(c.values)} for c in a.stability.criteria]
+    ctx["criteria"] = [{**c.as_dict(), "name": c.name, "quantity": c.quantity, "threshold": c.threshold,
+                        "note": c.note, "values": list(c.values)} for c in a.stability.criteria]  # notation
     ctx["indices"] = {k: list(getattr(a.stability, k)) for k in ("s", "W", "Omega", "alpha")}
     # frequency responses
     ctx["peaks"] = peaks(a)
@@ -269,11 +274,25 @@ def _errata(a: Analysis) -> dict | None:
 
     if Path(a.model.source).resolve() != preset_path("paper").resolve():
         return None
-    data = report_data(a)
+    data = report_data(a, notation=True)
     for it in data["items"]:
         it["derived_str"] = f"{it['derived']:.10g}"
+        it["derived_tex"] = num_tex(it["derived"], 10)
+        it["printed_tex"] = _printed_tex(it["printed"])
         it["digits_str"] = f"{it['digits']:.1f}"
     return data
+
+
+def _printed_tex(printed: str) -> str:
+    """A number as the paper printed it (its digits kept), as maths: ``0.71e-4`` -> ``0.71 \\cdot 10^{-4}``.
+
+    >>> print(_printed_tex("0.7146466721e-4"), _printed_tex("-2.5"))
+    0.7146466721 \\cdot 10^{-4} -2.5
+    """
+    mant, _, exp = printed.lower().partition("e")
+    if not re.fullmatch(r"[-+]?\d*\.?\d*", mant) or (exp and not re.fullmatch(r"[-+]?\d+", exp)):
+        return r"\text{" + tex_escape(printed) + "}"
+    return mant + (rf" \cdot 10^{{{int(exp)}}}" if exp else "")
 
 
 # --------------------------------------------------------------------------- rendering
@@ -286,9 +305,11 @@ def _env(fmt: str) -> jinja2.Environment:
                                  variable_end_string="}", comment_start_string=r"\#{", comment_end_string="}",
                                  line_comment_prefix="%#", **common)
         env.filters["text"] = tex_escape
+        env.filters["fmla"] = notation.tex
     else:
         env = jinja2.Environment(**common)
         env.filters["text"] = md_escape
+        env.filters["fmla"] = notation.md
     env.filters["num"] = lambda x, digits=6: num_tex(x, digits)
     env.filters["verdict"] = lambda ok: "holds" if ok else "fails"
     return env

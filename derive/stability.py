@@ -22,6 +22,8 @@ from typing import Sequence
 
 import sympy as sp
 
+from .notation import plain
+
 __all__ = ["Criterion", "Stability", "assess", "indices", "hurwitz_matrix", "hurwitz_minors", "XIE_NIE_BOUND"]
 
 XIE_NIE_BOUND = sp.Rational(4655, 10000)  # 1/2.1479, rounded down: conservative
@@ -32,7 +34,7 @@ STAB, APER = "asymptotic stability", "aperiodicity (all roots real, simple, nega
 
 @dataclass(frozen=True)
 class Criterion:
-    """One test: its values, threshold, outcome and what the outcome proves."""
+    """One test: its values, threshold, outcome and what the outcome proves (texts in :mod:`derive.notation`)."""
 
     key: str
     name: str
@@ -49,10 +51,13 @@ class Criterion:
         object.__setattr__(self, "holds", bool(self.holds))  # never a SymPy boolean
 
     def as_dict(self) -> dict:
+        """Plain data; the texts with their maths in Unicode (``name``, ``threshold``, ... hold notation
+        strings, see :mod:`derive.notation`)."""
         return {
-            "key": self.key, "name": self.name, "property": self.property, "logic": self.logic,
-            "quantity": self.quantity, "values": [_f(v) for v in self.values], "threshold": self.threshold,
-            "holds": self.holds, "source": self.source, "note": self.note,
+            "key": self.key, "name": plain(self.name), "property": self.property, "logic": self.logic,
+            "quantity": plain(self.quantity), "values": [_f(v) for v in self.values],
+            "threshold": plain(self.threshold), "holds": self.holds, "source": plain(self.source),
+            "note": plain(self.note),
         }
 
 
@@ -149,32 +154,33 @@ def assess(a: Sequence[sp.Expr]) -> Stability:
     def add(*args, **kw):
         crit.append(Criterion(*args, **kw))
 
-    add("hurwitz", "Hurwitz minors", STAB, NS, "H_1 .. H_n", minors, "all > 0",
+    add("hurwitz", "Hurwitz minors", STAB, NS, "$H_1, \\ldots, H_n$", minors, "all $> 0$",
         positive and all(m > 0 for m in minors), "Routh-Hurwitz")
     lc = [minors[k - 1] for k in range(n - 1, 0, -2)]
-    add("lienard_chipart", "Lienard-Chipart", STAB, NS, "a_0..a_n and H_{n-1}, H_{n-3}, ...",
-        (*a, *lc), "all > 0", positive and all(m > 0 for m in lc), "Lienard-Chipart (1914)")
-    add("coefficients_positive", "All coefficients positive", STAB, NEC if n > 2 else NS, "a_0 .. a_n", a,
-        "all > 0", positive, "Stodola")
+    add("lienard_chipart", "Liénard-Chipart", STAB, NS, "$a_0, \\ldots, a_n$ and $H_{n-1}, H_{n-3}, \\ldots$",
+        (*a, *lc), "all $> 0$", positive and all(m > 0 for m in lc), "Lienard-Chipart (1914)")
+    add("coefficients_positive", "All coefficients positive", STAB, NEC if n > 2 else NS, "$a_0, \\ldots, a_n$", a,
+        "all $> 0$", positive, "Stodola")
     if n == 4:
         val = None if any(w in (None, 0) for w in W) else 1 / W[0] + 1 / W[1]
-        add("quartic_exact", "Quartic condition 1/W_1 + 1/W_2 < 1", STAB, NS, "1/W_1 + 1/W_2", (val,),
-            "< 1 (with all a_k > 0)", positive and val is not None and val < 1, "Hurwitz H_3 > 0 for n = 4")
+        add("quartic_exact", "Quartic condition $1/W_1 + 1/W_2 < 1$", STAB, NS, "$1/W_1 + 1/W_2$", (val,),
+            "$< 1$ (with all $a_k > 0$)", positive and val is not None and val < 1, "Hurwitz $H_3 > 0$ for $n = 4$")
     if n >= 3:
         chain = positive and None not in s and all(s[i] < s[i + 1] for i in range(len(s) - 1))
-        add("paper_s_chain", "Paper: s_1 < s_2 < ... (the paper's 'necessary' conditions)", STAB, NEC,
-            "s_1 .. s_{n-1}", s, "increasing", chain, "equivalent to W_i > 1 and to alpha_i < 1")
-        add("paper_W_necessary", "Paper: W_i > 1 (the paper calls it sufficient: it is only necessary)", STAB, NEC,
-            "W_1 .. W_{n-2}", W, "all > 1", positive and _all(W, lambda v: v > 1),
-            "a_i a_{i+1} > a_{i-1} a_{i+2} holds for every Hurwitz polynomial",
-            note="counter-example: l^4 + l^3 + 1.5 l^2 + l + 1 has W = 1.5, 1.5 and roots 0.183 +- 0.983i")
-        add("xie_nie", "Xie-Nie / Lipatov-Sokolov alpha_i < 0.4655", STAB, SUF, "alpha_1 .. alpha_{n-2}", alpha,
-            "all < 0.4655 (with all a_k > 0)", positive and _all(alpha, lambda v: v < XIE_NIE_BOUND),
+        add("paper_s_chain", "Paper: $s_1 < s_2 < \\ldots$ (the paper's 'necessary' conditions)", STAB, NEC,
+            "$s_1, \\ldots, s_{n-1}$", s, "increasing", chain, "equivalent to $W_i > 1$ and to $\\alpha_i < 1$")
+        add("paper_W_necessary", "Paper: $W_i > 1$ (the paper calls it sufficient: it is only necessary)", STAB, NEC,
+            "$W_1, \\ldots, W_{n-2}$", W, "all $> 1$", positive and _all(W, lambda v: v > 1),
+            "$a_i a_{i+1} > a_{i-1} a_{i+2}$ holds for every Hurwitz polynomial",
+            note="counter-example: $\\lambda^4 + \\lambda^3 + 1.5\\lambda^2 + \\lambda + 1$ has $W = 1.5, 1.5$ and roots "
+                 "$0.183 \\pm 0.983i$")
+        add("xie_nie", "Xie-Nie / Lipatov-Sokolov $\\alpha_i < 0.4655$", STAB, SUF, "$\\alpha_1, \\ldots, \\alpha_{n-2}$",
+            alpha, "all $< 0.4655$ (with all $a_k > 0$)", positive and _all(alpha, lambda v: v < XIE_NIE_BOUND),
             "Lipatov & Sokolov 1978; Xie & Nie")
-        add("paper_W_margin", "Paper: W_i > 3 ('stability and quality margin')", STAB, HEUR, "W_1 .. W_{n-2}", W,
-            "all > 3", positive and _all(W, lambda v: v > 3), "no source found; the paper's heuristic",
-            note="min W > 2 is already sufficient for n = 4")
-    add("hutchinson_kurtz", "Hutchinson-Kurtz Omega_i > 4", APER, SUF, "Omega_1 .. Omega_{n-1}", Om, "all > 4",
-        positive and _all(Om, lambda v: v > 4), "Hutchinson (1926), Kurtz (1992)",
-        note="the converse fails: (l+1)^4 has Omega = 2.67, 2.25, 2.67")
+        add("paper_W_margin", "Paper: $W_i > 3$ ('stability and quality margin')", STAB, HEUR,
+            "$W_1, \\ldots, W_{n-2}$", W, "all $> 3$", positive and _all(W, lambda v: v > 3),
+            "no source found; the paper's heuristic", note="$\\min W > 2$ is already sufficient for $n = 4$")
+    add("hutchinson_kurtz", "Hutchinson-Kurtz $\\Omega_i > 4$", APER, SUF, "$\\Omega_1, \\ldots, \\Omega_{n-1}$", Om,
+        "all $> 4$", positive and _all(Om, lambda v: v > 4), "Hutchinson (1926), Kurtz (1992)",
+        note="the converse fails: $(\\lambda+1)^4$ has $\\Omega = 2.67, 2.25, 2.67$")
     return Stability(a, minors, s, W, Om, alpha, tuple(crit))

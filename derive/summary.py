@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from .analysis import Analysis
+from .notation import plain
 
 __all__ = ["summary"]
 
@@ -35,7 +36,7 @@ def summary(a: Analysis) -> str:
     out += ["", "Stability and aperiodicity tests:"]
     for c in a.stability.criteria:
         vals = ", ".join(_g(v, 6) for v in c.values)
-        out.append(f"  [{'holds' if c.holds else 'FAILS'}] {c.name} ({c.logic} for {c.property}): {vals}")
+        out.append(f"  [{'holds' if c.holds else 'FAILS'}] {plain(c.name)} ({c.logic} for {c.property}): {vals}")
     for v in m.variants:
         out += ["", f"Variant {v.name}: " + "; ".join(ld.describe() for ld in v.loads)]
         ss = a.steady[v.name]

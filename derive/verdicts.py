@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from .analysis import Analysis
+from .notation import quote
 
 __all__ = ["peaks", "conclusions"]
 
@@ -33,19 +34,20 @@ def peaks(a: Analysis) -> list[dict]:
 
 
 def conclusions(a: Analysis) -> list[str]:
-    """Sentences that state what the numbers support, including where the paper's reasoning does not hold."""
+    """Sentences that state what the numbers support, including where the paper's reasoning does not hold
+    (notation strings: :mod:`derive.notation` renders them per format)."""
     st, spc = a.stability, a.spectrum
     out = []
     if spc.stable:
-        out.append("All roots of Q(lambda) lie in the left half-plane: the network is asymptotically stable "
-                   "(Hurwitz and Lienard-Chipart, each necessary and sufficient, agree).")
+        out.append("All roots of $Q(\\lambda)$ lie in the left half-plane: the network is asymptotically stable "
+                   "(Hurwitz and Liénard-Chipart, each necessary and sufficient, agree).")
     elif spc.marginal:
-        out.append("Q(lambda) has simple roots on the imaginary axis and none to the right: the network is only "
+        out.append("$Q(\\lambda)$ has simple roots on the imaginary axis and none to the right: the network is only "
                    "marginally stable (undamped free vibration persists).")
     else:
-        out.append("Q(lambda) has roots in the right half-plane or repeated roots on the axis: the network is unstable.")
+        out.append("$Q(\\lambda)$ has roots in the right half-plane or repeated roots on the axis: the network is unstable.")
     if spc.stable and spc.all_real:
-        kurtz = "the Hutchinson-Kurtz test (Omega_i > 4, sufficient) proves it" if st.aperiodic_sufficient else \
+        kurtz = "the Hutchinson-Kurtz test ($\\Omega_i > 4$, sufficient) proves it" if st.aperiodic_sufficient else \
             "the Hutchinson-Kurtz test (sufficient only) does not show it, but the roots do"
         out.append(f"Every root is real and negative: the free motion is aperiodic, without oscillation; {kurtz}.")
     elif spc.oscillatory():
@@ -55,37 +57,38 @@ def conclusions(a: Analysis) -> list[str]:
     try:
         wnec = st.criterion("paper_W_necessary")
         if wnec.holds and spc.stable:
-            out.append("The paper's conditions s_1 < s_2 < ... (equivalently W_i > 1) hold, but they are only "
+            out.append("The paper's conditions $s_1 < s_2 < \\ldots$ (equivalently $W_i > 1$) hold, but they are only "
                        "necessary; stability follows from the Hurwitz test, not from them.")
         elif wnec.holds:
-            out.append("W_i > 1 holds and yet the network is not stable: the paper's claim that W_i > 1 is "
+            out.append("$W_i > 1$ holds and yet the network is not stable: the paper's claim that $W_i > 1$ is "
                        "sufficient is false here as in general.")
         else:
-            out.append("W_i > 1 fails: since it is necessary, this alone proves the network is not stable.")
+            out.append("$W_i > 1$ fails: since it is necessary, this alone proves the network is not stable.")
         if st.criterion("paper_W_margin").holds:
-            out.append("The paper's margin W_i > 3 holds; it is a heuristic without a known source.")
+            out.append("The paper's margin $W_i > 3$ holds; it is a heuristic without a known source.")
     except KeyError:
         pass
     pk = [p for p in peaks(a) if p["peaks"]]
     if not pk:
         out.append("No receptance has an interior peak on the analysed frequency range: no resonance there.")
     else:
-        desc = "; ".join(f"{p['coordinate']} under a {p['channel']} at {', '.join(f'{w:.4g}' for w in p['peaks'])} rad/s"
+        desc = "; ".join(f"{quote(p['coordinate'])} under a {quote(p['channel'])} at "
+                         f"{', '.join(f'{w:.4g}' for w in p['peaks'])} rad/s"
                          for p in pk)
         out.append(f"Resonance peaks: {desc}.")
     r = a.reduction
     if r.bound is None:
-        out.append(f"At {float(r.omega):g} rad/s the reduced stiffness c is not positive: criterion (11) has no meaning there.")
+        out.append(f"At {float(r.omega):g} rad/s the reduced stiffness $c$ is not positive: criterion (11) has no meaning there.")
     else:
         verb = "holds" if r.holds else "does not hold"
-        out.append(f"Criterion (11) b > 2 sqrt(c m) {verb} at {float(r.omega):g} rad/s: b = {float(r.b):.5g} N s/m "
-                   f"against 2 sqrt(c m) = {r.bound:.5g} N s/m (ratio {r.damping_ratio:.3g}); it is exact only for a "
-                   "true single-mass system, here c and b depend on frequency.")
+        out.append(f"Criterion (11) $b > 2\\sqrt{{c m}}$ {verb} at {float(r.omega):g} rad/s: $b = {float(r.b):.5g}$ N s/m "
+                   f"against $2\\sqrt{{c m}} = {r.bound:.5g}$ N s/m (ratio {r.damping_ratio:.3g}); it is exact only "
+                   "for a true single-mass system, here $c$ and $b$ depend on frequency.")
         cur = a.reduction_curve()
         frac = float(np.mean(cur.holds))
         out.append(f"Over {cur.omega[0]:.3g} to {cur.omega[-1]:.3g} rad/s the criterion holds on {100 * frac:.0f}% of "
                    "the (logarithmic) frequency grid.")
     for v in a.model.variants:
         if a.resonance.get(v.name):
-            out.append(f"Variant {v.name}: {a.resonance[v.name]}.")
+            out.append(f"Variant {quote(v.name)}: {quote(a.resonance[v.name])}.")
     return out

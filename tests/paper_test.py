@@ -25,7 +25,7 @@ def _printed(model, quantities, where="synthetic"):
 
 
 def _explained(checks):
-    return {c.item.quantity: c.explanation for c in checks if c.verdict == "mismatch"}
+    return {c.item.quantity: c.as_dict()["explanation"] for c in checks if c.verdict == "mismatch"}  # in Unicode
 
 
 def test_items_are_transcribed_data():
@@ -55,7 +55,7 @@ def test_recovers_a_typo_in_a_load_frequency():
         replace(v, loads=tuple(replace(ld, omega=sp.Rational("15.2")) if ld.symbol == "eta" else ld
                                for ld in v.loads)) for v in paper.variants))
     ex = _explained(check_paper(paper, _printed(wrong, ["x:I:x1:eta:sin", "x:I:x2:eta:cos"])))
-    assert ex and all("omega of the load" in e and "15.2 instead of 15.7" in e for e in ex.values()), ex
+    assert ex and all("ω of the load" in e and "15.2 instead of 15.7" in e for e in ex.values()), ex
 
 
 @pytest.mark.parametrize("edit,expect", [("shape", "taken as sin instead of cos"), ("sign", "opposite sign")])
