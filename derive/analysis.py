@@ -53,7 +53,7 @@ class Analysis:
     # -- on-demand numeric products (figures, notebooks)
     def frequency_response(self, omega: np.ndarray | None = None) -> rsp.FrequencyResponse:
         w = frequency_grid(self) if omega is None else omega
-        return rsp.frequency_response(self.numeric.char, self.numeric.network, self.model.mass_names, w)
+        return rsp.frequency_response(self.numeric.char, self.numeric.network, self.model.dofs, w)
 
     def reduction_curve(self, omega: np.ndarray | None = None) -> imp.ReductionCurve:
         w = frequency_grid(self) if omega is None else omega
@@ -85,7 +85,7 @@ def analyze(model: Model, progress: Progress = NO_PROGRESS) -> Analysis:
         stab = assess(num.char.delta)
     with progress.stage("roots"):
         net = num.network
-        K = [[[net.C[i, j], net.B[i, j], net.M[i, j]] for j in range(model.n)] for i in range(model.n)]
+        K = [[[net.C[i, j], net.B[i, j], net.M[i, j]] for j in range(net.n)] for i in range(net.n)]
         spec = spectrum(num.char.delta, K)
     steady: dict[str, sol.SteadyState | None] = {}
     resonance: dict[str, str] = {}

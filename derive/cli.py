@@ -22,9 +22,15 @@ EXIT_CODES = """exit codes:
 
 
 def _model(path: str | None):
-    from .model import load, preset
+    from pathlib import Path
 
-    return preset("paper") if path in (None, "paper") else load(path)
+    from .model import PRESETS, load, preset
+
+    if path is None:
+        return preset("paper")
+    if path in PRESETS and not Path(path).exists():  # a preset by name; a file of that name wins
+        return preset(path)
+    return load(path)
 
 
 def _analyze(args: argparse.Namespace) -> int:
@@ -126,7 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     p.add_argument("--debug", action="store_true", help="show a traceback on errors")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    params_help = "TOML parameter file (default: the paper's parameter set)"
+    params_help = "TOML parameter file, or a preset's name: paper, hydromount (default: paper)"
 
     def command(name: str, text: str) -> argparse.ArgumentParser:
         return sub.add_parser(name, help=text, description=text, epilog=EXIT_CODES,

@@ -55,17 +55,50 @@ T = sp.Symbol("t", real=True)
 
 @dataclass(frozen=True)
 class Network:
-    """Force-form matrices of a network: M, B, C (N x N) and base couplings b0, c0 (N x 1)."""
+    """Force-form matrices of a network: M, B, C (N x N) and base couplings b0, c0 (N x 1)::
+
+        M x'' + B x' + C x = m0 x0'' + b0 x0' + c0 x0 + F
+
+    For a network with inerters, massless nodes or ratios (``plain`` False) the coordinates are the masses'
+    and then the nodes', M holds the masses and the inerters (singular for a massless node), ``m0`` couples
+    the base acceleration, and ``z00 = c00 + l b00 + l^2 m00`` is the base's own stiffness: the force the
+    network puts on the base is ``z0 . X - z00 X0``. For a plain network m0 = 0 and z00 = sum(z0).
+    ``masses`` is each coordinate's own mass (0 for a node).
+    """
 
     M: sp.ImmutableMatrix
     B: sp.ImmutableMatrix
     C: sp.ImmutableMatrix
     b0: sp.ImmutableMatrix
     c0: sp.ImmutableMatrix
+    m0: sp.ImmutableMatrix | None = None
+    base: tuple = (None, None, None)  # (c00, b00, m00); None: the plain network's sums of c0, b0 and 0
+    masses: tuple | None = None
+    plain: bool = True
 
     @property
     def n(self) -> int:
         return self.M.shape[0]
+
+    @property
+    def base_inertance(self) -> sp.ImmutableMatrix:
+        return self.m0 if self.m0 is not None else sp.ImmutableMatrix(sp.zeros(self.n, 1))
+
+    @property
+    def base_stiffness(self) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+        """(c00, b00, m00): the base's own terms (see the class)."""
+        c, b, m = self.base
+        return (sum(self.c0, sp.S.Zero) if c is None else c, sum(self.b0, sp.S.Zero) if b is None else b,
+                sp.S.Zero if m is None else m)
+
+    def mass(self, i: int) -> sp.Expr:
+        """Coordinate ``i``'s own mass (0 for a massless node)."""
+        return self.M[i, i] if self.masses is None else self.masses[i]
+
+    def load_scale(self, i: int) -> sp.Expr:
+        """What a force on coordinate ``i`` is divided by in the per-mass right-hand sides g: its mass for a
+        plain network (the paper's specific forces), 1 in the force form of the others."""
+        return self.M[i, i] if self.plain else sp.S.One
 
     @property
     def is_numeric(self) -> bool:
@@ -140,6 +173,8 @@ def symbols_of(model: Model) -> dict[str, sp.Symbol]:
 def assemble(model: Model, values: Mapping[str, sp.Expr] | None = None) -> Network:
     """Build M, B, C, b0, c0 from the elements; ``values`` maps names to numbers or symbols."""
     vals = symbols_of(model) if values is None else values
+    if not model.is_plain:
+        return _assemble_general(model, vals)
     idx = {name: i for i, name in enumerate(model.mass_names)}
     n = model.n
     M = sp.diag(*[vals[nm] for nm in model.mass_names]) if n > 1 else sp.Matrix([[vals[model.mass_names[0]]]])
@@ -159,6 +194,42 @@ def assemble(model: Model, values: Mapping[str, sp.Expr] | None = None) -> Netwo
         else:
             base[ia if ia is not None else ib] += v
     return Network(*(sp.ImmutableMatrix(x) for x in (M, B, C, b0, c0)))
+
+
+def _assemble_general(model: Model, vals: Mapping[str, sp.Expr]) -> Network:
+    """Masses, then massless nodes; each element acts on ``d = x_b - r x_a`` through its incidence vector.
+
+    With ``d = g . x + h x0`` an element of value v adds ``v g g^T`` to its matrix, ``-v h g`` to the base
+    coupling and ``v h^2`` to the base's own term (the energy ``v/2 d^2`` differentiated).
+    """
+    idx = {name: i for i, name in enumerate(model.dofs)}
+    n = len(idx)
+    mats = {k: sp.zeros(n, n) for k in ("inerter", "damper", "spring")}
+    base = {k: sp.zeros(n, 1) for k in mats}
+    own = {k: sp.S.Zero for k in mats}
+    for i, nm in enumerate(model.mass_names):
+        mats["inerter"][i, i] += vals[nm]
+    for e in model.elements:
+        v, r = vals[e.name], e.ratio
+        g = [sp.S.Zero] * n
+        h = sp.S.Zero
+        a, b = e.nodes
+        for node, w in ((b, sp.S.One), (a, -r)):
+            if node == "base":
+                h += w
+            else:
+                g[idx[node]] += w
+        mat, vec = mats[e.kind], base[e.kind]
+        nz = [i for i in range(n) if g[i] != 0]
+        for i in nz:
+            for j in nz:
+                mat[i, j] += v * g[i] * g[j]
+            vec[i] -= v * h * g[i]
+        own[e.kind] += v * h * h
+    masses = tuple(vals[nm] for nm in model.mass_names) + (sp.S.Zero,) * len(model.nodes)
+    M, B, C = (sp.ImmutableMatrix(mats[k]) for k in ("inerter", "damper", "spring"))
+    b0, c0, m0 = (sp.ImmutableMatrix(base[k]) for k in ("damper", "spring", "inerter"))
+    return Network(M, B, C, b0, c0, m0, (own["spring"], own["damper"], own["inerter"]), masses, plain=False)
 
 
 def coefficient_names(n: int) -> list[str]:
@@ -185,6 +256,8 @@ def characteristic(net: Network) -> Characteristic:
     over QQ[lambda], only when first used.
     """
     n = net.n
+    if not net.plain:
+        return _general_characteristic(net)
     if net.is_numeric:
         from .exact import charpoly_coeffs
 
@@ -240,12 +313,77 @@ def _numeric_adjugate(net: Network) -> tuple:
 _QQ_LAMBDA = sp.QQ[LAMBDA]
 
 
+def _K_lists(net: Network) -> list[list[list]]:
+    return [[[net.C[i, j], net.B[i, j], net.M[i, j]] for j in range(net.n)] for i in range(net.n)]
+
+
+def _general_characteristic(net: Network) -> Characteristic:
+    """Q = det K / (its leading coefficient) of the true degree, and adj K / (the same): the force form.
+
+    With inerters, massless nodes or ratios there is no per-mass form (a node has no mass to divide by):
+    every coordinate obeys ``Q(D) x_i = sum_j adj_ij(D) F_j`` with the forces F_j themselves.
+    """
+    n = net.n
+    if net.is_numeric:
+        from .exact import poly_det, rational
+
+        det = poly_det(_K_lists(net))
+        if len(det) == 1:
+            raise _static(det[0])
+        lc = det[-1]
+        delta = tuple(rational(c / lc) for c in det)
+        return Characteristic(delta, lambda: _general_adjugate(net, sp.Rational(lc.numerator, lc.denominator)))
+    K = (net.M * LAMBDA**2 + net.B * LAMBDA + net.C).as_mutable()
+    dK = DomainMatrix.from_Matrix(K)
+    poly = sp.Poly(dK.domain.to_sympy(dK.det()), LAMBDA)
+    if poly.degree() < 1:
+        raise _static(poly.as_expr())
+    lc = poly.LC()
+    delta = tuple(sp.cancel(c / lc) for c in reversed(poly.all_coeffs()))
+    return Characteristic(delta, lambda: _general_adjugate(net, lc))
+
+
+def _static(det) -> Exception:
+    from .errors import ModelError
+
+    if det == 0:
+        return ModelError("det K(lambda) is identically zero: some coordinate's motion is not determined by the "
+                          "network (a node held by inerters alone, or elements that cancel)")
+    return ModelError("det K(lambda) does not depend on lambda: the network has no dynamics (every coordinate "
+                      "follows the loads at once)")
+
+
+def _general_adjugate(net: Network, lc: sp.Expr) -> tuple:
+    """adj K / lc (force form), as coefficient lists padded to one length."""
+    n = net.n
+    if n == 1:
+        return (((1 / lc,),),)
+    K = (net.M * LAMBDA**2 + net.B * LAMBDA + net.C).as_mutable()
+    dom = _QQ_LAMBDA if net.is_numeric else None
+    dK = DomainMatrix.from_Matrix(K) if dom is None else DomainMatrix(
+        [[dom.convert(K[i, j]) for j in range(n)] for i in range(n)], (n, n), dom)
+    adj = dK.adjugate().rep.to_ddm()
+    to = dK.domain.to_sympy
+    rows = [[sp.Poly(to(adj[i][j]), LAMBDA) if adj[i][j] else None for j in range(n)] for i in range(n)]
+    length = max([p.degree() + 1 for row in rows for p in row if p is not None] or [1])
+
+    def coeffs(p) -> tuple:
+        if p is None:
+            return (sp.S.Zero,) * length
+        cs = [sp.cancel(c / lc) if not net.is_numeric else c / lc for c in reversed(p.all_coeffs())]
+        return tuple(cs) + (sp.S.Zero,) * (length - len(cs))
+
+    return tuple(tuple(coeffs(rows[i][j]) for j in range(n)) for i in range(n))
+
+
 def _pad(cs: tuple[sp.Expr, ...], length: int) -> tuple[sp.Expr, ...]:
     return tuple(cs) + (sp.S.Zero,) * max(0, length - len(cs))
 
 
 @lru_cache(maxsize=64)
 def _derive_topology(topology: tuple) -> Derivation:
+    if len(topology) == 3:  # inerters, nodes or ratios: fraction-free determinants in the symbols
+        return _derive_general(topology)
     mass_names, elements = topology
     # A values-free stand-in model with the same topology.
     from .model import Element, Impedance, Model as _M
@@ -256,6 +394,20 @@ def _derive_topology(topology: tuple) -> Derivation:
     net = assemble(stub, syms)
     return Derivation(syms, tuple(syms[m] for m in mass_names), net, coefficients(net),
                       _tree_characteristic(mass_names, elements, syms))
+
+
+def _derive_general(topology: tuple) -> Derivation:
+    """The symbolic derivation of a network with inerters, massless nodes or ratios (ratios stay numbers:
+    they are geometry, not parameters to vary)."""
+    mass_names, elements, nodes = topology
+    from .model import Element, Impedance, Model as _M
+
+    stub = _M("", "", "", tuple((m, sp.S.One) for m in mass_names),
+              tuple(Element(nm, k, nd, sp.S.One, r) for nm, k, nd, r in elements), (),
+              Impedance(mass_names[-1], sp.S.One), nodes=nodes)
+    syms = symbols_of(stub)
+    net = assemble(stub, syms)
+    return Derivation(syms, tuple(syms[m] for m in mass_names), net, {}, _general_characteristic(net))
 
 
 def _tree_characteristic(mass_names: tuple, elements: tuple, syms: Mapping[str, sp.Symbol]) -> Characteristic:
@@ -333,7 +485,7 @@ class Numeric:
 def numeric(model: Model) -> Numeric:
     """Exact rational network, coefficients and characteristic data of a model."""
     net = assemble(model, model.values())
-    return Numeric(net, coefficients(net), characteristic(net))
+    return Numeric(net, coefficients(net) if net.plain else {}, characteristic(net))
 
 
 # --------------------------------------------------------------------------- the paper's N = 2 forms

@@ -16,7 +16,7 @@ from typing import Sequence
 
 import flint
 
-__all__ = ["fmpq", "frac", "rational", "stiffness_parts", "charpoly_coeffs", "leading_minors",
+__all__ = ["fmpq", "frac", "rational", "stiffness_parts", "charpoly_coeffs", "poly_det", "leading_minors",
            "complex_solve", "integer_poly", "rank_mod", "poly_eval_i"]
 
 
@@ -64,6 +64,32 @@ def charpoly_coeffs(M, B, C) -> tuple[Fraction, ...]:
             if B[i][j]:
                 A[n + i, n + j] = -fmpq(B[i][j]) / mi
     return tuple(frac(c) for c in A.charpoly().coeffs())
+
+
+def poly_det(K: Sequence[Sequence[Sequence]]) -> tuple[Fraction, ...]:
+    """det of a polynomial matrix (``K[i][j]`` its entry's coefficients, lowest first), lowest power first
+    and without trailing zeros: exact values at deg + 1 integer points, interpolated over QQ (FLINT).
+
+    For any M, singular ones included (a massless node): the degree is the true one.
+
+    >>> poly_det([[[1, 1], [0]], [[0], [2, 0, 1]]])     # (1 + l)(2 + l^2)
+    (Fraction(2, 1), Fraction(2, 1), Fraction(1, 1), Fraction(1, 1))
+    """
+    n = len(K)
+    deg = sum(max(len(e) for e in row) - 1 for row in K)  # a bound: the product of the row degrees
+    polys = [[flint.fmpq_poly([fmpq(c) for c in e]) for e in row] for row in K]
+    pts = list(range(deg + 1))
+    vals = [flint.fmpq_mat([[polys[i][j](flint.fmpq(x)) for j in range(n)] for i in range(n)]).det() for x in pts]
+    # Newton's divided differences, then the Newton form expanded
+    coef = list(vals)
+    for k in range(1, deg + 1):
+        for i in range(deg, k - 1, -1):
+            coef[i] = (coef[i] - coef[i - 1]) / (pts[i] - pts[i - k])
+    p = flint.fmpq_poly([coef[deg]])
+    for k in range(deg - 1, -1, -1):
+        p = p * flint.fmpq_poly([-pts[k], 1]) + coef[k]
+    cs = [frac(c) for c in p.coeffs()]
+    return tuple(cs) if cs else (Fraction(0),)
 
 
 def integer_poly(a: Sequence) -> flint.fmpz_poly:

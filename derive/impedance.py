@@ -103,7 +103,7 @@ def reduction(model: Model, net: Network | None = None) -> Reduction:
     imp = model.impedance
     o = model.mass_names.index(imp.output)
     w = imp.omega
-    m = net.M[o, o]
+    m = net.mass(o)  # the output's own mass: inerters touching it stay inside K*
     if not net.is_numeric:
         Kstar = sp.expand_complex(condense(dynamic_stiffness(net, w), o) + w**2 * m)
         re, im = Kstar.as_real_imag()
@@ -174,8 +174,9 @@ def reduction_curve(model: Model, net: Network, omega: np.ndarray) -> ReductionC
         Kro = K[:, rest, o][:, :, None]
         Kor = K[:, o, rest][:, None, :]
         Kred = K[:, o, o] - (Kor @ np.linalg.solve(Krr, Kro))[:, 0, 0]
-    Ks = Kred + w**2 * M[o, o]
-    return ReductionCurve(model.impedance.output, w, Ks.real, Ks.imag / w, float(M[o, o]))
+    m = float(net.mass(o))
+    Ks = Kred + w**2 * m
+    return ReductionCurve(model.impedance.output, w, Ks.real, Ks.imag / w, m)
 
 
 def paper_printed_reduction(m1, b, b1, c0, c1, w):

@@ -64,13 +64,16 @@ _INVISIBLE = frozenset({"Cc", "Cf", "Zl", "Zp"})
 #: Greek, Cyrillic, general punctuation, currency and letterlike symbols. Anything else is refused when read.
 COVERED = ((0x20, 0x7E), (0xA0, 0x24F), (0x370, 0x3FF), (0x400, 0x4FF), (0x2010, 0x205E), (0x20A0, 0x20BF),
            (0x2100, 0x214F))
-ELEMENT_KINDS = ("spring", "damper")
+ELEMENT_KINDS = ("spring", "damper", "inerter")
+#: what each kind's value is in, and which matrix it enters (K(lambda) = lambda^2 M + lambda B + C)
+UNITS = {"spring": "N/m", "damper": "N s/m", "inerter": "kg"}
 LOAD_KINDS = ("force", "specific_force", "base_acceleration")
 SHAPES = ("sin", "cos")
-PRESETS = ("paper",)
+PRESETS = ("paper", "hydromount")
 
-_TOP_KEYS = ("title", "masses", "elements", "variants", "impedance", "analysis")
-_ELEMENT_KEYS = ("name", "kind", "between", "value")
+_TOP_KEYS = ("title", "masses", "nodes", "elements", "variants", "impedance", "analysis")
+_ELEMENT_KEYS = ("name", "kind", "between", "value", "ratio")
+_ELEMENT_REQUIRED = ("name", "kind", "between", "value")
 _VARIANT_KEYS = ("name", "loads", "initial")
 _LOAD_KEYS = ("kind", "on", "amplitude", "omega", "shape", "phase", "symbol")
 _IMPEDANCE_KEYS = ("output", "omega")
@@ -79,12 +82,20 @@ _ANALYSIS_KEYS = ("t_end", "samples", "omega_min", "omega_max", "n_omega")
 
 @dataclass(frozen=True)
 class Element:
-    """A spring (N/m) or a viscous damper (N s/m) between two nodes (``"base"`` or mass names)."""
+    """A spring (N/m), a viscous damper (N s/m) or an inerter (kg = N s^2/m) between two nodes (``"base"``,
+    mass names or massless node names).
+
+    With ``nodes = (a, b)`` it acts on the deformation ``x_b - ratio * x_a`` (``x_base = x0``): a spring
+    stores ``value/2 (x_b - r x_a)^2``; a damper and an inerter act on the same combination of velocities
+    and accelerations. ``ratio = 1`` is the ordinary element; another ratio is an area-ratio transformer
+    (a lever) in series with it.
+    """
 
     name: str
     kind: str
     nodes: tuple[str, str]
     value: sp.Rational
+    ratio: sp.Rational = sp.S.One
 
 
 @dataclass(frozen=True)
@@ -153,6 +164,7 @@ class Model:
     variants: tuple[Variant, ...]
     impedance: Impedance
     settings: Settings = field(default_factory=Settings)
+    nodes: tuple[str, ...] = ()
 
     @property
     def mass_names(self) -> tuple[str, ...]:
@@ -160,16 +172,30 @@ class Model:
 
     @property
     def n(self) -> int:
+        """The number of masses (the massless nodes are counted by ``len(nodes)``)."""
         return len(self.masses)
 
     @property
+    def dofs(self) -> tuple[str, ...]:
+        """Every junction with a coordinate, in matrix order: the masses, then the massless nodes."""
+        return self.mass_names + self.nodes
+
+    @property
     def coordinates(self) -> tuple[str, ...]:
-        """x1, x2, ...: the displacement of each mass, in the order of ``masses``."""
-        return tuple(f"x{i + 1}" for i in range(self.n))
+        """x1, x2, ...: the displacement of each mass, in the order of ``masses``; then each massless node's,
+        under the node's name."""
+        return tuple(f"x{i + 1}" for i in range(self.n)) + self.nodes
+
+    @property
+    def is_plain(self) -> bool:
+        """Masses, springs and dampers only, every ratio 1: the paper's kind of network (per-mass forms apply)."""
+        return not self.nodes and all(e.kind != "inerter" and e.ratio == 1 for e in self.elements)
 
     def topology(self) -> tuple:
-        """What the symbolic derivation depends on: names, kinds and connections, not values."""
-        return (self.mass_names, tuple((e.name, e.kind, e.nodes) for e in self.elements))
+        """What the symbolic derivation depends on: names, kinds and connections (and ratios), not values."""
+        if self.is_plain:
+            return (self.mass_names, tuple((e.name, e.kind, e.nodes) for e in self.elements))
+        return (self.mass_names, tuple((e.name, e.kind, e.nodes, e.ratio) for e in self.elements), self.nodes)
 
     def values(self) -> dict[str, sp.Rational]:
         """Every physical parameter by name (masses and elements)."""
@@ -180,8 +206,10 @@ class Model:
         return {
             "title": self.title,
             "masses": {n: float(v) for n, v in self.masses},
+            **({"nodes": list(self.nodes)} if self.nodes else {}),
             "elements": [
-                {"name": e.name, "kind": e.kind, "between": list(e.nodes), "value": float(e.value)}
+                {"name": e.name, "kind": e.kind, "between": list(e.nodes), "value": float(e.value),
+                 **({"ratio": float(e.ratio)} if e.ratio != 1 else {})}
                 for e in self.elements
             ],
             "variants": [
@@ -218,10 +246,10 @@ def with_values(model: Model, overrides: dict[str, Any], *, source: str = "overr
             hint = f" (did you mean '{near[0]}'?)" if near else f" (known: {', '.join(known)})"
             r.fail(str(k), f"unknown parameter{hint}")
     masses = tuple((n, r.number(overrides[n], n, rule="positive") if n in overrides else v) for n, v in model.masses)
-    elements = tuple(Element(e.name, e.kind, e.nodes, r.number(overrides[e.name], e.name, rule="nonnegative"))
-                     if e.name in overrides else e for e in model.elements)
+    elements = tuple(Element(e.name, e.kind, e.nodes, r.number(overrides[e.name], e.name, rule="nonnegative"),
+                             e.ratio) if e.name in overrides else e for e in model.elements)
     return Model(model.title, model.name, model.source, masses, elements, model.variants, model.impedance,
-                 model.settings)
+                 model.settings, model.nodes)
 
 
 def check_title(title: str) -> str:
@@ -361,12 +389,30 @@ class _Reader:
         title = self.text(data.get("title", name), "title", limit=200)
         masses = self.masses(data.get("masses"))
         mass_names = [n for n, _ in masses]
-        elements = self.elements(data.get("elements", []), mass_names)
-        self.connectivity(mass_names, elements)
-        variants = self.variants(data.get("variants", []), mass_names, {e.name for e in elements})
+        nodes = self.nodes(data.get("nodes", []), mass_names)
+        elements = self.elements(data.get("elements", []), mass_names, nodes)
+        self.connectivity(mass_names, elements, nodes)
+        variants = self.variants(data.get("variants", []), mass_names, {e.name for e in elements}, nodes)
         impedance = self.impedance(data.get("impedance"), mass_names, variants)
         settings = self.settings(data.get("analysis", {}))
-        return Model(title, name, self.source, tuple(masses), tuple(elements), tuple(variants), impedance, settings)
+        return Model(title, name, self.source, tuple(masses), tuple(elements), tuple(variants), impedance, settings,
+                     tuple(nodes))
+
+    def nodes(self, items: Any, mass_names: list[str]) -> list[str]:
+        items = self.array(items, "nodes")
+        if len(items) + len(mass_names) > MAX_MASSES:
+            self.fail("nodes", f"{len(mass_names)} masses and {len(items)} nodes; derive handles at most "
+                               f"{MAX_MASSES} coordinates")
+        out: list[str] = []
+        for i, n in enumerate(items):
+            key = f"nodes[{i}]"
+            self.text(n, key, limit=40)
+            if n in RESERVED:
+                self.fail(key, f"'{n}' is reserved (reserved names: {', '.join(sorted(RESERVED))})")
+            if n in mass_names or n in out:
+                self.fail(key, f"duplicate name '{n}' (names of masses, nodes and elements must be unique)")
+            out.append(n)
+        return out
 
     def masses(self, table: Any) -> list[tuple[str, sp.Rational]]:
         if table is None:
@@ -386,48 +432,58 @@ class _Reader:
             out.append((n, self.number(v, key, rule="positive")))
         return out
 
-    def elements(self, items: Any, mass_names: list[str]) -> list[Element]:
+    def elements(self, items: Any, mass_names: list[str], node_names: list[str]) -> list[Element]:
         items = self.array(items, "elements")
         if len(items) > MAX_ELEMENTS:
             self.fail("elements", f"{len(items)} elements; derive handles at most {MAX_ELEMENTS} (the report's "
                                   "tables must fit a page)")
-        nodes = {"base", *mass_names}
-        seen = set(mass_names)
+        nodes = {"base", *mass_names, *node_names}
+        seen = set(mass_names) | set(node_names)
         out = []
         for i, it in enumerate(items):
             where = f"elements[{i}]"
             self.keys(it, _ELEMENT_KEYS, where)
-            for k in _ELEMENT_KEYS:
+            for k in _ELEMENT_REQUIRED:
                 if k not in it:
                     self.fail(where, f"missing key '{k}'")
             nm = self.text(it["name"], f"{where}.name", limit=40)
             if nm in RESERVED:
                 self.fail(f"{where}.name", f"'{nm}' is reserved (reserved names: {', '.join(sorted(RESERVED))})")
             if nm in seen:
-                self.fail(f"{where}.name", f"duplicate name '{nm}' (names of masses and elements must be unique)")
+                self.fail(f"{where}.name", f"duplicate name '{nm}' (names of masses, nodes and elements must be unique)")
             seen.add(nm)
             kind = it["kind"]
             if kind not in ELEMENT_KINDS:
-                self.fail(f"{where}.kind", f"unknown element kind {kind!r} (allowed: spring, damper)")
+                self.fail(f"{where}.kind", f"unknown element kind {kind!r} (allowed: {', '.join(ELEMENT_KINDS)})")
             btw = self.array(it["between"], f"{where}.between")
             if len(btw) != 2 or not all(isinstance(b, str) for b in btw):
                 self.fail(f"{where}.between", "must be two node names, e.g. [\"base\", \"m1\"]")
             for j, b in enumerate(btw):
                 if b not in nodes:
                     near = difflib.get_close_matches(b, sorted(nodes), n=1)
-                    hint = f" (did you mean '{near[0]}'?)" if near else f" (nodes: {', '.join(['base', *mass_names])})"
+                    hint = (f" (did you mean '{near[0]}'?)" if near
+                            else f" (nodes: {', '.join(['base', *mass_names, *node_names])})")
                     self.fail(f"{where}.between[{j}]", f"unknown node {b!r}{hint}")
             if btw[0] == btw[1]:
                 self.fail(f"{where}.between", f"connects {btw[0]!r} to itself")
             val = self.number(it["value"], f"{where}.value", rule="nonnegative")
-            out.append(Element(nm, kind, (btw[0], btw[1]), val))
+            ratio = self.number(it["ratio"], f"{where}.ratio", rule="positive") if "ratio" in it else sp.S.One
+            out.append(Element(nm, kind, (btw[0], btw[1]), val, ratio))
         return out
 
-    def connectivity(self, mass_names: list[str], elements: list[Element]) -> None:
+    def connectivity(self, mass_names: list[str], elements: list[Element], node_names: list[str] = ()) -> None:
         touched = {n for e in elements for n in e.nodes}
         for i, m in enumerate(mass_names):
             if m not in touched:
                 self.fail(f"masses.{m}", "is connected to nothing (add an element between it and a node)")
+        for i, m in enumerate(node_names):
+            if m not in touched:
+                self.fail(f"nodes[{i}]", f"node '{m}' is connected to nothing (add an element between it and "
+                                         "another node)")
+            kinds = {e.kind for e in elements if m in e.nodes and e.value != 0}
+            if kinds <= {"inerter"}:
+                self.fail(f"nodes[{i}]", f"massless node '{m}' has nothing but inerters: its motion is not "
+                                         "determined (add a spring or a damper to it, or make it a mass)")
         reach, frontier = {"base"}, ["base"]
         while frontier:
             a = frontier.pop()
@@ -437,14 +493,15 @@ class _Reader:
                     if b not in reach:
                         reach.add(b)
                         frontier.append(b)
-        lost = [m for m in mass_names if m not in reach]
+        lost = [m for m in [*mass_names, *node_names] if m not in reach]
         if lost:
             raise ModelError(
                 f"{self.source}: elements: no path from {', '.join(lost)} to the base: "
                 "the network has a rigid-body mode (connect it to the base)"
             )
 
-    def variants(self, items: Any, mass_names: list[str], element_names: set[str]) -> list[Variant]:
+    def variants(self, items: Any, mass_names: list[str], element_names: set[str], node_names: list[str] = ()
+                 ) -> list[Variant]:
         items = self.array(items, "variants")
         out, names = [], set()
         symbols: dict[str, sp.Rational] = {}
@@ -458,13 +515,14 @@ class _Reader:
             names.add(vname)
             loads = []
             for j, ld in enumerate(self.array(it.get("loads", []), f"{where}.loads")):
-                loads.append(self.load(ld, f"{where}.loads[{j}]", mass_names, element_names, symbols, auto))
+                loads.append(self.load(ld, f"{where}.loads[{j}]", mass_names, element_names, symbols, auto,
+                                       node_names))
             x0, v0 = self.initial(it.get("initial", {}), f"{where}.initial", len(mass_names))
             out.append(Variant(vname, tuple(loads), x0, v0))
         return out
 
     def load(self, ld: Any, where: str, mass_names: list[str], element_names: set[str],
-             symbols: dict[str, sp.Rational], auto: dict[sp.Rational, str]) -> Load:
+             symbols: dict[str, sp.Rational], auto: dict[sp.Rational, str], node_names=()) -> Load:
         self.keys(ld, _LOAD_KEYS, where)
         for k in ("kind", "amplitude", "omega"):
             if k not in ld:
@@ -479,8 +537,11 @@ class _Reader:
         else:
             if on is None:
                 self.fail(where, f"missing key 'on' (the mass a {kind} acts on)")
-            if on not in mass_names:
-                near = difflib.get_close_matches(str(on), mass_names, n=1)
+            if on in node_names and kind == "specific_force":
+                self.fail(f"{where}.on", f"'{on}' is a massless node: a specific force (N/kg) needs a mass; "
+                                         "use kind = \"force\"")
+            if on not in mass_names and on not in node_names:
+                near = difflib.get_close_matches(str(on), [*mass_names, *node_names], n=1)
                 hint = f" (did you mean '{near[0]}'?)" if near else f" (masses: {', '.join(mass_names)})"
                 self.fail(f"{where}.on", f"unknown mass {on!r}{hint}")
         amp = self.number(ld["amplitude"], f"{where}.amplitude")

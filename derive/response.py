@@ -57,15 +57,18 @@ def _exact_rows(char: Characteristic, net: Network) -> list[tuple]:
     P = lambda cs: flint.fmpq_poly([_fq(sp.Rational(c)) for c in cs])  # noqa: E731
     Q = P(char.delta)
     adj = [[P(char.adj[i][j]) for j in range(n)] for i in range(n)]
-    z0 = [flint.fmpq_poly([_fq(net.c0[i]), _fq(net.b0[i])]) for i in range(n)]
-    minv = [1 / _fq(net.M[j, j]) for j in range(n)]
+    m0 = net.base_inertance
+    z0 = [flint.fmpq_poly([_fq(net.c0[i]), _fq(net.b0[i]), _fq(m0[i])]) for i in range(n)]
+    c00, b00, m00 = net.base_stiffness
+    z00 = flint.fmpq_poly([_fq(c00), _fq(b00), _fq(m00)])
+    minv = [1 / _fq(net.load_scale(j)) for j in range(n)]
     rows = []
     for j in range(n):  # unit force on mass j: X_i = adj_ij / m_j / Q
         x = [adj[i][j] * minv[j] for i in range(n)]
         rows += x + [sum((z0[i] * x[i] for i in range(n)), flint.fmpq_poly([]))]
     # unit base displacement: X_i = sum_j adj_ij z0_j / m_j / Q, transmitted = sum z0_i X_i - sum z0_i
     x = [sum((adj[i][j] * z0[j] * minv[j] for j in range(n)), flint.fmpq_poly([])) for i in range(n)]
-    rows += x + [sum((z0[i] * x[i] for i in range(n)), flint.fmpq_poly([])) - sum(z0, flint.fmpq_poly([])) * Q]
+    rows += x + [sum((z0[i] * x[i] for i in range(n)), flint.fmpq_poly([])) - z00 * Q]
     return [_cancel(r, Q) for r in rows]
 
 
@@ -179,6 +182,8 @@ def _by_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.n
     M, B, C = (np.array(x.tolist(), dtype=float) for x in (net.M, net.B, net.C))
     c0 = np.array([float(x) for x in net.c0])
     b0 = np.array([float(x) for x in net.b0])
+    m0 = np.array([float(x) for x in net.base_inertance])
+    c00, b00, m00 = (float(x) for x in net.base_stiffness)
     m_diag = np.diag(M)
     out = np.empty((n + 1, n + 1, w_all.size), dtype=complex)
     motion = np.empty((n, w_all.size), dtype=complex)
@@ -187,11 +192,14 @@ def _by_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.n
     for lo in range(0, w_all.size, step):
         w = w_all[lo: lo + step]
         K = C[None] - (w**2)[:, None, None] * M[None] + 1j * w[:, None, None] * B[None]
-        z0 = c0[None] + 1j * w[:, None] * b0[None]  # (m, n)
+        z0 = c0[None] + 1j * w[:, None] * b0[None] - (w**2)[:, None] * m0[None]  # (m, n)
         F = np.empty((w.size, n, n + 2), dtype=complex)
         F[:, :, :n] = eye
         F[:, :, n] = z0
-        F[:, :, n + 1] = (w**2)[:, None] * m_diag[None]
+        if net.plain:  # K 1 = z0: the motion relative to the base U = X - 1 solves K U = w^2 M 1
+            F[:, :, n + 1] = (w**2)[:, None] * m_diag[None]
+        else:  # no such identity with ratios or inerters to the base: U from X
+            F[:, :, n + 1] = z0
         try:
             X = np.linalg.solve(K, F)
         except np.linalg.LinAlgError:
@@ -202,7 +210,10 @@ def _by_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.n
                 except np.linalg.LinAlgError:  # singular in doubles: the exact polynomials at this frequency
                     X[k] = np.nan
         ft = np.einsum("mi,mij->mj", z0, X[:, :, : n + 1])
-        ft[:, n] = np.einsum("mi,mi->m", z0, X[:, :, n + 1])
+        if net.plain:
+            ft[:, n] = np.einsum("mi,mi->m", z0, X[:, :, n + 1])
+        else:
+            ft[:, n] = ft[:, n] - (c00 + 1j * w * b00 - w**2 * m00)
         motion[:, lo: lo + w.size] = X[:, :, n].T
         scale = (-1.0 / (w * w))[:, None]  # per unit base acceleration
         out[:, :n, lo: lo + w.size] = np.transpose(X[:, :, : n + 1], (2, 1, 0))

@@ -79,7 +79,8 @@ def per_mass_amplitudes(model: Model, net: Network, loads: Sequence[Load], w: sp
     ``w`` may be the load's number or a symbol; base couplings and masses come from ``net``.
     """
     n = net.n
-    idx = {nm: i for i, nm in enumerate(model.mass_names)}
+    idx = {nm: i for i, nm in enumerate(model.dofs)}
+    m0 = net.base_inertance
     Gr, Gi = [sp.S.Zero] * n, [sp.S.Zero] * n
     for ld in loads:
         c, s = (sp.cos(ld.phase), sp.sin(ld.phase)) if ld.phase else (sp.S.One, sp.S.Zero)
@@ -88,12 +89,15 @@ def per_mass_amplitudes(model: Model, net: Network, loads: Sequence[Load], w: sp
         if ld.kind == "base_acceleration":
             # x0 = -A/w^2 e^{iwt}, x0' = -i A/w e^{iwt}
             for j in range(n):
-                b, k = net.b0[j] / net.M[j, j], net.c0[j] / net.M[j, j]
-                Gr[j] += b * ai / w - k * ar / w**2
-                Gi[j] += -b * ar / w - k * ai / w**2
+                s = net.load_scale(j)
+                b, k, m = net.b0[j] / s, net.c0[j] / s, m0[j] / s
+                Gr[j] += b * ai / w - k * ar / w**2 + m * ar
+                Gi[j] += -b * ar / w - k * ai / w**2 + m * ai
         else:
             j = idx[ld.on]
-            scale = 1 / net.M[j, j] if ld.kind == "force" else sp.S.One
+            s = net.load_scale(j)
+            # a force over the scale; a specific force (N/kg) is per-mass already, times the mass in force form
+            scale = 1 / s if ld.kind == "force" else net.mass(j) / s
             Gr[j] += ar * scale
             Gi[j] += ai * scale
     return Gr, Gi
@@ -147,7 +151,7 @@ def _solved_response(net: Network, char: Characteristic, Gr, Gi, w: sp.Rational)
         raise ResonanceError(f"Q(i*{w}) = 0: the load frequency {float(w):g} rad/s is an undamped natural "
                              "frequency; the response grows without bound (no steady state)")
     Kr, Ki = stiffness_parts(net, W)
-    m = [frac(net.M[i, i]) for i in range(n)]
+    m = [frac(net.load_scale(i)) for i in range(n)]
     X = complex_solve(Kr, Ki, [m[i] * frac(Gr[i]) for i in range(n)], [m[i] * frac(Gi[i]) for i in range(n)])
     rhs = [(rational(xr * qr - xi * qi), rational(xr * qi + xi * qr)) for xr, xi in X]
     return rhs, [(rational(xr), rational(xi)) for xr, xi in X]
@@ -184,9 +188,17 @@ def steady_state(model: Model, net: Network, char: Characteristic, variant: Vari
 # --------------------------------------------------------------------------- numeric time domain
 
 def state_matrix(net: Network) -> np.ndarray:
-    """2N x 2N first-order matrix A of y = [x, v]: y' = A y + forcing (floats)."""
+    """2N x 2N first-order matrix A of y = [x, v]: y' = A y + forcing (floats); M must be invertible."""
     n = net.n
-    minv = np.diag([1.0 / float(net.M[i, i]) for i in range(n)])
+    if net.plain:
+        minv = np.diag([1.0 / float(net.M[i, i]) for i in range(n)])
+    else:
+        if net.M.rank() < n:
+            from .errors import ModelError
+
+            raise ModelError("the general solution from an initial state is not available for a network with a "
+                             "massless node yet (its state has fewer than 2N components)")
+        minv = np.linalg.inv(np.array(net.M.tolist(), dtype=float))
     B = np.array(net.B.tolist(), dtype=float)
     C = np.array(net.C.tolist(), dtype=float)
     return np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ C, -minv @ B]])

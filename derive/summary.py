@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from .analysis import Analysis
+from .model import UNITS
 from .notation import plain
 
 __all__ = ["summary"]
@@ -16,11 +17,17 @@ def summary(a: Analysis) -> str:
     m = a.model
     out = [m.title, "=" * len(m.title), f"source: {m.source}", ""]
     out.append("Masses: " + ", ".join(f"{n} = {_g(v)} kg" for n, v in m.masses))
+    if m.nodes:
+        out.append("Massless nodes: " + ", ".join(m.nodes))
     for e in m.elements:
-        unit = "N/m" if e.kind == "spring" else "N s/m"
-        out.append(f"  {e.kind:6s} {e.name:>8s}: {e.nodes[0]} -- {e.nodes[1]}, {_g(e.value)} {unit}")
-    out += ["", "Per-mass coefficients (paper's form (1)-(2)):"]
+        lever = f" (acts on {e.nodes[1]} - {_g(e.ratio, 6)} {e.nodes[0]})" if e.ratio != 1 else ""
+        out.append(f"  {e.kind:6s} {e.name:>8s}: {e.nodes[0]} -- {e.nodes[1]}, {_g(e.value)} {UNITS[e.kind]}{lever}")
     items = list(a.numeric.coefficients.items())
+    if items:
+        out += ["", "Per-mass coefficients (paper's form (1)-(2)):"]
+    else:
+        out += ["", f"Force form (inerters, massless nodes or ratios): Q(lambda) = det K(lambda) / its leading "
+                    f"coefficient, order {a.numeric.char.degree} for {len(m.dofs)} coordinates"]
     for k in range(0, len(items), 4):
         out.append("  " + "   ".join(f"{n} = {_g(v)}" for n, v in items[k:k + 4]))
     out += ["", "Characteristic polynomial Q(lambda):"]

@@ -1,0 +1,299 @@
+"""Networks with inerters, massless nodes and area-ratio transformers (issue 11), against independent oracles.
+
+The oracle builds the complex dynamic stiffness of the base and every coordinate straight from the element
+list (a few lines of numpy: each element's incidence vector over [x0, x...], with its ratio), and solves it;
+it shares nothing with derive's assembly, determinant, adjugate or response code.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import derive
+from derive.derivation import LAMBDA, numeric
+from derive.derivation import derive as derive_topology
+from derive.errors import ModelError, ParameterError
+from derive.model import loads
+
+# --------------------------------------------------------------------------- the oracle
+
+
+def oracle_K(model, w: float) -> tuple[np.ndarray, list[str]]:
+    """K_aug(i w) over [base, dofs...]: masses on the diagonal, each element z_e g g^T, g = e_b - r e_a."""
+    names = ["base", *model.dofs]
+    at = {n: i for i, n in enumerate(names)}
+    K = np.zeros((len(names), len(names)), dtype=complex)
+    for n, m in model.masses:
+        K[at[n], at[n]] += -w * w * float(m)
+    for e in model.elements:
+        z = {"spring": 1.0, "damper": 1j * w, "inerter": -w * w}[e.kind] * float(e.value)
+        g = np.zeros(len(names))
+        g[at[e.nodes[1]]] += 1.0
+        g[at[e.nodes[0]]] -= float(e.ratio)
+        K += z * np.outer(g, g)
+    return K, names
+
+
+def oracle(model, w: float) -> dict[str, np.ndarray]:
+    """Receptances (force on dof j -> X_i), motion X_i/X_0, force on the base per unit X_0, and K* at output."""
+    K, _ = oracle_K(model, w)
+    Kxx, Kx0, K0x, K00 = K[1:, 1:], K[1:, :1], K[:1, 1:], K[0, 0]
+    H = np.linalg.inv(Kxx)  # H[i, j]: X_i for a unit force on j
+    X = -H @ Kx0[:, 0]  # unit base displacement, base motion prescribed
+    FT = -(K0x[0] @ X + K00)  # the force the network puts on the base
+    o = model.dofs.index(model.impedance.output)
+    m = float(dict(model.masses)[model.impedance.output])
+    Kstar = 1.0 / H[o, o] + w * w * m
+    return {"H": H, "motion": X, "ft": FT, "Kstar": Kstar, "ft_force": -(K0x[0] @ H)}
+
+
+def _close(a, b, rtol=1e-9):
+    a, b = np.asarray(a), np.asarray(b)
+    scale = max(np.max(np.abs(b)), 1e-300)
+    assert np.all(np.abs(a - b) <= rtol * scale + 1e-300), (a, b)
+
+
+# --------------------------------------------------------------------------- random networks
+
+
+@st.composite
+def networks(draw):
+    n = draw(st.integers(1, 4))
+    p = draw(st.integers(0, 2))
+    masses = [f"m{i + 1}" for i in range(n)]
+    nodes = [f"q{i + 1}" for i in range(p)]
+    everything = ["base", *masses, *nodes]
+    val = st.floats(0.5, 20.0)
+    elems = []
+    # a spanning chain to the base, so that nothing floats; each node gets a spring or a damper
+    for k, name in enumerate(masses + nodes):
+        other = draw(st.sampled_from(everything[: 1 + k]))
+        kind = "spring" if name in nodes else draw(st.sampled_from(["spring", "damper"]))
+        elems.append((kind, (other, name), draw(val) * 100, draw(st.sampled_from([1.0, 1.0, 0.5, 2.5]))))
+    for _ in range(draw(st.integers(0, 4))):
+        a, b = draw(st.sampled_from(everything)), draw(st.sampled_from(everything))
+        if a != b:
+            elems.append((draw(st.sampled_from(["spring", "damper", "inerter"])), (a, b), draw(val),
+                          draw(st.sampled_from([1.0, 0.3, 2.0]))))
+    lines = [f"nodes = {nodes!r}".replace("'", '"'), "[masses]"]
+    lines += [f"{m} = {draw(val):.6g}" for m in masses]
+    for k, (kind, (a, b), v, r) in enumerate(elems):
+        lines += ["[[elements]]", f'name = "e{k}"', f'kind = "{kind}"', f'between = ["{a}", "{b}"]',
+                  f"value = {v:.6g}", f"ratio = {r}"]
+    lines += ["[impedance]", f'output = "{masses[-1]}"', "omega = 7.0"]
+    return loads("\n".join(lines), source="random.toml")
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(networks())
+def test_responses_and_reduction_agree_with_the_oracle(model):
+    try:
+        a = derive.analyze(model)
+    except ModelError:  # e.g. a node whose only stiff connection cancels; not this test's concern
+        return
+    w = np.array([0.7, 3.1, 11.0, 42.0])
+    fr = a.frequency_response(w)
+    cur = a.reduction_curve(w)
+    n = len(model.dofs)
+    for k, wk in enumerate(w):
+        o = oracle(model, wk)
+        if not np.all(np.isfinite(o["H"])) or np.linalg.cond(oracle_K(model, wk)[0][1:, 1:]) > 1e8:
+            continue
+        _close(fr.H[:n, :, k].T, o["H"])  # H[channel j, coordinate i]
+        _close(fr.base_motion[:, k], o["motion"])
+        _close(fr.transmitted[n, k] * -(wk * wk), o["ft"])  # per unit base acceleration -> displacement
+        _close(fr.transmitted[:n, k], o["ft_force"])
+        _close(cur.c[k] + 1j * wk * cur.b[k], o["Kstar"])
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(networks())
+def test_the_steady_state_solves_the_coupled_equations_exactly(model):
+    """K(i w) X = F over QQ(i), with F from the loads (a force on a node, a base acceleration)."""
+    from derive.solution import per_mass_amplitudes, steady_state
+
+    a_load = f'{{ kind = "force", on = "{model.dofs[-1]}", amplitude = 2.0, omega = 5.0 }}'
+    text = open_text(model) + f'\n[[variants]]\nname = "v"\nloads = [ {a_load}, ' \
+                              '{ kind = "base_acceleration", amplitude = 1.5, omega = 9.0 } ]\n'
+    m = loads(text, source="random.toml")
+    try:
+        num = numeric(m)
+        ss = steady_state(m, num.network, num.char, m.variants[0])
+    except (ModelError, derive.ResonanceError):
+        return
+    net = num.network
+    for w, lds in ((sp.Integer(5), [m.variants[0].loads[0]]), (sp.Integer(9), [m.variants[0].loads[1]])):
+        X = sp.Matrix([t.cos - sp.I * t.sin for name in m.coordinates for t in ss.for_coordinate(name)
+                       if t.omega == w])
+        K = net.C - w**2 * net.M + sp.I * w * net.B
+        Gr, Gi = per_mass_amplitudes(m, net, lds, w)
+        F = sp.Matrix([(Gr[i] + sp.I * Gi[i]) * net.load_scale(i) for i in range(net.n)])
+        assert sp.expand(K * X - F) == sp.zeros(net.n, 1)
+        # and F is what the loads are: the force itself on the node, -z0(i w) A / w^2 for the base
+        if lds[0].kind == "force":
+            j = m.dofs.index(lds[0].on)
+            assert F[j] == -sp.I * 2 and all(F[i] == 0 for i in range(net.n) if i != j)
+        else:
+            x0 = -sp.Rational(3, 2) * (-sp.I) / w**2
+            z0 = net.c0 + sp.I * w * net.b0 - w**2 * net.base_inertance
+            assert sp.expand(F - z0 * x0) == sp.zeros(net.n, 1)
+
+
+def open_text(model) -> str:
+    """The TOML of a model generated by :func:`networks` (rebuilt from its data)."""
+    lines = [f"nodes = {list(model.nodes)!r}".replace("'", '"'), "[masses]"]
+    lines += [f"{n} = {float(v)!r}" for n, v in model.masses]
+    for e in model.elements:
+        lines += ["[[elements]]", f'name = "{e.name}"', f'kind = "{e.kind}"',
+                  f'between = ["{e.nodes[0]}", "{e.nodes[1]}"]', f"value = {float(e.value)!r}",
+                  f"ratio = {float(e.ratio)!r}"]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- identities
+
+MAXWELL = """
+nodes = ["p"]
+[masses]
+m = 2.0
+[[elements]]
+name = "k"
+kind = "spring"
+between = ["base", "m"]
+value = 1000.0
+[[elements]]
+name = "k1"
+kind = "spring"
+between = ["m", "p"]
+value = 500.0
+[[elements]]
+name = "b1"
+kind = "damper"
+between = ["p", "base"]
+value = 20.0
+[impedance]
+output = "m"
+omega = 20.0
+"""
+
+
+def test_a_massless_node_is_the_hand_condensed_maxwell_element():
+    """Spring k1 in series with damper b1 through node p: K* = k + k1 b1 s / (k1 + b1 s), order 3, not 4."""
+    model = loads(MAXWELL, source="maxwell.toml")
+    a = derive.analyze(model)
+    assert a.numeric.char.degree == 3  # two coordinates, one massless: 2 + 1 states
+    s = sp.Symbol("s")
+    k, k1, b1, m = 1000, 500, 20, 2
+    # Q is det K / lc with K built by hand
+    K = sp.Matrix([[m * s**2 + k + k1, -k1], [-k1, k1 + b1 * s]])
+    assert sp.Poly(sp.expand(K.det() / (m * b1)), s).all_coeffs()[::-1] == list(a.numeric.char.delta)
+    w = sp.Integer(20)
+    Kstar = k + k1 * b1 * sp.I * w / (k1 + b1 * sp.I * w)
+    assert a.reduction.c == sp.re(Kstar) and a.reduction.b == sp.im(Kstar) / w
+    # and symbolically: c(w) + i w b(w) is the Maxwell form in the symbols
+    from derive.derivation import OMEGA
+    from derive.impedance import reduction_symbolic
+
+    c_sym, b_sym = reduction_symbolic(model)
+    ks, k1s, b1s = (sp.Symbol(x, positive=True) for x in ("k", "k1", "b1"))
+    want = ks + k1s * b1s * sp.I * OMEGA / (k1s + b1s * sp.I * OMEGA)
+    assert sp.simplify(c_sym + sp.I * OMEGA * b_sym - want) == 0
+
+
+def test_an_inerter_to_the_base_is_a_mass_when_the_base_is_fixed_but_not_when_it_moves():
+    base = MAXWELL.replace('nodes = ["p"]', "").replace("[masses]\nm = 2.0", "[masses]\nm = 2.0\np = 0.7")
+    inert = MAXWELL + '[[elements]]\nname = "bi"\nkind = "inerter"\nbetween = ["base", "p"]\nvalue = 0.7\n'
+    a_mass, a_inert = (derive.analyze(loads(t, source="x.toml")) for t in (base, inert))
+    assert a_mass.numeric.char.delta == a_inert.numeric.char.delta  # same K(lambda): same Q exactly
+    w = np.array([5.0, 30.0])
+    f1, f2 = a_mass.frequency_response(w), a_inert.frequency_response(w)
+    _close(f1.H[:2], f2.H[:2])  # receptances (base fixed) agree
+    assert np.max(np.abs(f1.base_motion - f2.base_motion)) > 1e-3  # base-excited motion does not
+    _close(f2.base_motion[:, 1], oracle(loads(inert, source="x.toml"), 30.0)["motion"])
+
+
+def test_adjugate_times_K_is_det_K_over_the_polynomial_ring():
+    """Symbolic topology with a node, an inerter and a ratio: adj(K) K = det(K) I exactly (force form: / lc)."""
+    text = MAXWELL + ('[[elements]]\nname = "bi"\nkind = "inerter"\nbetween = ["m", "p"]\nvalue = 0.3\n'
+                      'ratio = 2.0\n')
+    d = derive_topology(loads(text, source="x.toml"))
+    lam = LAMBDA
+    net = d.network
+    K = net.M * lam**2 + net.B * lam + net.C
+    Q = d.char.Q(lam)
+    adj = d.char.adj_matrix(lam)
+    assert sp.simplify(adj * K - Q * sp.eye(net.n)) == sp.zeros(net.n, net.n)
+    assert sp.simplify(K.det() / sp.Poly(K.det(), lam).LC() - Q) == 0
+    # the inerter gives node p inertia: M = [[m + 4 bi, -2 bi], [-2 bi, bi]], det M = m bi > 0, order 4
+    assert sp.Poly(Q, lam).degree() == 4
+
+
+@pytest.mark.parametrize("text,rule", [
+    ('nodes = ["p"]\n[masses]\nm = 1.0\n[[elements]]\nname = "k"\nkind = "spring"\nbetween = ["base", "m"]\n'
+     'value = 1.0\n', "node 'p' is connected to nothing"),
+    ('nodes = ["p"]\n[masses]\nm = 1.0\n[[elements]]\nname = "k"\nkind = "spring"\nbetween = ["base", "m"]\n'
+     'value = 1.0\n[[elements]]\nname = "i"\nkind = "inerter"\nbetween = ["m", "p"]\nvalue = 1.0\n',
+     "has nothing but inerters"),
+    ('[masses]\nm = 1.0\n[[elements]]\nname = "k"\nkind = "spring"\nbetween = ["base", "m"]\nvalue = 1.0\n'
+     'ratio = 0.0\n', "elements[0].ratio: must be > 0"),
+    ('[masses]\nm = 1.0\n[[elements]]\nname = "k"\nkind = "spring"\nbetween = ["base", "m"]\nvalue = 1.0\n'
+     'ratio = -2.0\n', "elements[0].ratio: must be > 0"),
+    ('[masses]\nm = 1.0\n[[elements]]\nname = "k"\nkind = "spring"\nbetween = ["base", "m"]\nvalue = 1.0\n'
+     'ratio = nan\n', "elements[0].ratio: must be a finite number"),
+    ('nodes = ["p"]\n[masses]\nm = 1.0\n[[elements]]\nname = "k"\nkind = "inerter"\nbetween = ["p", "p"]\n'
+     'value = 1.0\n', "connects 'p' to itself"),
+    ('nodes = ["m"]\n[masses]\nm = 1.0\n', "duplicate name 'm'"),
+    ('nodes = ["p"]\n[masses]\nm = 1.0\n[[elements]]\nname = "k"\nkind = "spring"\nbetween = ["base", "m"]\n'
+     'value = 1.0\n[[elements]]\nname = "k2"\nkind = "spring"\nbetween = ["m", "p"]\nvalue = 1.0\n'
+     '[[variants]]\nloads = [ { kind = "specific_force", on = "p", amplitude = 1.0, omega = 1.0 } ]\n',
+     "'p' is a massless node: a specific force"),
+])
+def test_invalid_networks_are_refused_in_one_line(text, rule):
+    with pytest.raises(ParameterError, match=None) as exc:
+        loads(text, source="bad.toml")
+    assert rule in str(exc.value) and str(exc.value).startswith("bad.toml: ") and "\n" not in str(exc.value)
+
+
+def test_a_floating_subnetwork_through_a_node_is_refused():
+    text = ('nodes = ["p"]\n[masses]\nm = 1.0\nn = 1.0\n[[elements]]\nname = "k"\nkind = "spring"\n'
+            'between = ["base", "m"]\nvalue = 1.0\n[[elements]]\nname = "k2"\nkind = "spring"\n'
+            'between = ["n", "p"]\nvalue = 1.0\n')
+    with pytest.raises(ModelError, match="no path from n, p to the base"):
+        loads(text, source="bad.toml")
+
+
+def test_plain_networks_keep_their_per_mass_forms(paper):
+    """Nothing changes for the paper's kind of network: no nodes, the per-mass coefficients, Q of degree 2N."""
+    a = derive.analyze(paper)
+    assert paper.is_plain and a.numeric.network.plain and a.numeric.char.degree == 4
+    assert "b12" in a.numeric.coefficients
+
+
+def test_general_solution_with_inerters_agrees_with_an_ode_solver():
+    """An inerter between two masses (M not diagonal): the general solution against scipy's Radau."""
+    from scipy.integrate import solve_ivp
+
+    text = ('[masses]\nm1 = 1.0\nm2 = 2.0\n[[elements]]\nname = "k1"\nkind = "spring"\nbetween = ["base", "m1"]\n'
+            'value = 400.0\n[[elements]]\nname = "b1"\nkind = "damper"\nbetween = ["m1", "m2"]\nvalue = 3.0\n'
+            '[[elements]]\nname = "k2"\nkind = "spring"\nbetween = ["m1", "m2"]\nvalue = 900.0\n'
+            '[[elements]]\nname = "i"\nkind = "inerter"\nbetween = ["m1", "m2"]\nvalue = 0.5\nratio = 1.5\n'
+            '[[variants]]\nname = "v"\nloads = [ { kind = "force", on = "m2", amplitude = 4.0, omega = 6.0 } ]\n'
+            'initial = { x = [0.01, -0.02], v = [0.0, 0.1] }\n')
+    model = loads(text, source="i.toml")
+    a = derive.analyze(model)
+    t = np.linspace(0, 2.0, 201)
+    gs = a.general_solution("v", t)
+    net = a.numeric.network
+    M, B, C = (np.array(x.tolist(), dtype=float) for x in (net.M, net.B, net.C))
+
+    def f(tt, y):
+        F = np.array([0.0, 4.0 * math.sin(6.0 * tt)])
+        return np.concatenate([y[2:], np.linalg.solve(M, F - B @ y[2:] - C @ y[:2])])
+
+    ref = solve_ivp(f, (0, 2.0), [0.01, -0.02, 0.0, 0.1], method="Radau", t_eval=t, rtol=1e-10, atol=1e-13)
+    _close(gs.x, ref.y[:2], rtol=1e-6)
