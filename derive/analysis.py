@@ -59,6 +59,12 @@ class Analysis:
         w = frequency_grid(self) if omega is None else omega
         return imp.reduction_curve(self.model, self.numeric.network, w)
 
+    @cached_property
+    def has_general_solution(self) -> bool:
+        """Whether :meth:`general_solution` is available (not yet for a singular mass matrix)."""
+        net = self.numeric.network
+        return net.plain or net.M.rank() == net.n
+
     def time_grid(self, variant: str) -> np.ndarray:
         return sol.default_time_grid(self.model, self.spectrum.roots, self.steady.get(variant))
 

@@ -43,7 +43,7 @@ def schematic_data(model: Model) -> Schematic:
                         nxt.append(b)
         frontier = nxt
     rows: dict[int, list[str]] = {}
-    for m in model.mass_names:
+    for m in model.dofs:
         rows.setdefault(level.get(m, 1), []).append(m)
     nodes = {"base": (0.0, 0.0)}
     for lv, ms in rows.items():
@@ -56,8 +56,10 @@ def schematic_data(model: Model) -> Schematic:
         count = sum(1 for x in model.elements if frozenset(x.nodes) == key)
         k = pairs.get(key, 0)
         pairs[key] = k + 1
-        elems.append((e.name, e.kind, e.nodes[0], e.nodes[1], (k - (count - 1) / 2) * 0.9))
-    return Schematic(nodes, tuple(elems))
+        gap = 0.9 if model.is_plain else 1.4  # room for a lever's "×r" in the labels
+        elems.append((e.name, e.kind, e.nodes[0], e.nodes[1], (k - (count - 1) / 2) * gap))
+    ratios = tuple(float(e.ratio) for e in model.elements) if not model.is_plain else ()
+    return Schematic(nodes, tuple(elems), tuple(model.nodes), ratios)
 
 
 def figure_data(a: Analysis) -> dict[str, object]:
@@ -67,7 +69,7 @@ def figure_data(a: Analysis) -> dict[str, object]:
     data: dict[str, object] = {"schematic": schematic_data(a.model), "afc": fr, "phase_response": fr,
                                "transmissibility": fr, "reduction": cur, "criterion": cur}
     for k, v in enumerate(a.model.variants, 1):
-        if a.steady.get(v.name) is not None:
+        if a.steady.get(v.name) is not None and a.has_general_solution:
             gs = a.general_solution(v.name)
             data[f"time_v{k}"] = gs
             data[f"phase_v{k}"] = gs

@@ -24,6 +24,7 @@ _GREEK = {
     "Lambda", "Xi", "Pi", "Sigma", "Phi", "Psi", "Omega",
 }
 _SAFE = re.compile(r"^([A-Za-z]+)_?(\d*)$")
+_LABELLED = re.compile(r"^([A-Za-z]+)_([A-Za-z][A-Za-z0-9]{0,3})$")
 
 _TEX = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{",
         "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}", "<": r"\textless{}", ">": r"\textgreater{}",
@@ -63,12 +64,24 @@ def _math_text_md(text: str) -> str:
 
 
 def latex_name(name: str) -> str | None:
-    """LaTeX for a well-behaved name (letters, optional digits), or None when it needs escaping."""
+    """LaTeX for a well-behaved name (letters, optional digits, or ``k_r``-style subscripts), or None when it
+    needs escaping.
+
+    >>> print(latex_name("k_r"), latex_name("b_f2"), latex_name("omega_2"))
+    k_{\\mathrm{r}} b_{\\mathrm{f2}} \\omega_{2}
+    """
     m = _SAFE.match(name)
+    sub = None
     if not m:
-        return None
-    letters, digits = m.groups()
+        m2 = _LABELLED.match(name)
+        if not m2:
+            return None
+        letters, sub = m2.groups()
+    else:
+        letters, digits = m.groups()
     head = "\\" + letters if letters in _GREEK else letters if len(letters) == 1 else r"\mathrm{" + letters + "}"
+    if sub is not None:  # a descriptive subscript is upright
+        return head + rf"_{{\mathrm{{{sub}}}}}"
     return head + (f"_{{{digits}}}" if digits else "")
 
 

@@ -517,7 +517,7 @@ class _Reader:
             for j, ld in enumerate(self.array(it.get("loads", []), f"{where}.loads")):
                 loads.append(self.load(ld, f"{where}.loads[{j}]", mass_names, element_names, symbols, auto,
                                        node_names))
-            x0, v0 = self.initial(it.get("initial", {}), f"{where}.initial", len(mass_names))
+            x0, v0 = self.initial(it.get("initial", {}), f"{where}.initial", len(mass_names), len(node_names))
             out.append(Variant(vname, tuple(loads), x0, v0))
         return out
 
@@ -560,13 +560,16 @@ class _Reader:
             self.fail(f"{where}.symbol", f"'{sym}' already names the frequency {float(symbols[sym]):g} rad/s")
         return Load(kind, on, amp, om, shape, phase, sym)
 
-    def initial(self, tab: Any, where: str, n: int) -> tuple[tuple, tuple]:
+    def initial(self, tab: Any, where: str, n: int, p: int = 0) -> tuple[tuple, tuple]:
+        """x(0), v(0): one value per mass, or with massless nodes optionally one per mass and node (nodes
+        left out start at rest at 0)."""
         self.keys(tab, ("x", "v"), where)
         out = []
         for k in ("x", "v"):
             vals = self.array(tab.get(k, [0.0] * n), f"{where}.{k}")
-            if len(vals) != n:
-                self.fail(f"{where}.{k}", f"must list {n} values, one per mass")
+            if len(vals) != n and not (p and len(vals) == n + p):
+                self.fail(f"{where}.{k}", f"must list {n} values, one per mass" if not p else
+                          f"must list {n} values (one per mass) or {n + p} (one per mass and node)")
             out.append(tuple(self.number(v, f"{where}.{k}[{j}]") for j, v in enumerate(vals)))
         return out[0], out[1]
 

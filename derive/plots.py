@@ -149,27 +149,32 @@ class Schematic:
 
     nodes: dict[str, tuple[float, float]]
     elements: tuple[tuple[str, str, str, str, float], ...]  # name, kind, a, b, horizontal offset
+    massless: tuple[str, ...] = ()  # nodes drawn as small circles
+    ratios: tuple[float, ...] = ()  # each element's ratio (empty: all 1)
 
 
 def _ends(data: Schematic, a: str, b: str, off: float) -> tuple[np.ndarray, np.ndarray]:
     """Where an element's drawing starts and ends: box edge to box edge (or the ground line)."""
     (xa, ya), (xb, yb) = data.nodes[a], data.nodes[b]
+    half = {n: (0.2 if n in data.massless else 0.35) for n in (a, b)}
     if a == "base":
         xa = xb
     if b == "base":
         xb = xa
     if ya == yb:  # masses side by side: horizontal, parallel elements stacked
-        xl, xr = sorted((xa, xb))
-        return np.array([xl + 0.8, ya + off / 2]), np.array([xr - 0.8, ya + off / 2])
-    lo, hi = sorted([(ya, xa + off), (yb, xb + off)])
-    return np.array([lo[1], lo[0] + (0.35 if lo[0] > 0 else 0.0)]), np.array([hi[1], hi[0] - 0.35])
+        (xl, nl), (xr, nr) = sorted(((xa, a), (xb, b)))
+        wl, wr = (0.2 if nl in data.massless else 0.8), (0.2 if nr in data.massless else 0.8)
+        return np.array([xl + wl, ya + off / 2]), np.array([xr - wr, ya + off / 2])
+    (ylo, xlo, nlo), (yhi, xhi, nhi) = sorted([(ya, xa + off, a), (yb, xb + off, b)])
+    return (np.array([xlo, ylo + (half[nlo] if ylo > 0 else 0.0)]), np.array([xhi, yhi - half[nhi]]))
 
 
 def plot_schematic(data: Schematic, plt):
     fig, ax = plt.subplots(figsize=(4.2, 1.6 + 1.1 * max(y for _, y in data.nodes.values())))
     ax.set_axis_off()
     xs = [x for x, _ in data.nodes.values()]
-    for name, kind, a, b, off in data.elements:
+    ratios = data.ratios or (1.0,) * len(data.elements)
+    for (name, kind, a, b, off), r in zip(data.elements, ratios):
         p0, p1 = _ends(data, a, b, off)
         u = (p1 - p0) / max(float(np.hypot(*(p1 - p0))), 1e-9)  # along the element
         nrm = np.array([u[1], -u[0]]) if u[1] > 0 or (u[1] == 0 and u[0] < 0) else np.array([-u[1], u[0]])
@@ -181,6 +186,13 @@ def plot_schematic(data: Schematic, plt):
             zig = 0.15 * np.sign(np.sin(2 * np.pi * 6 * np.clip((t - 0.2) / 0.6, 0, 1))) * ((t > 0.2) & (t < 0.8))
             pts = p0 + (p1 - p0) * t + zig * nrm
             ax.plot(pts[:, 0], pts[:, 1], color="C0")
+        elif kind == "inerter":  # rod, a flywheel box with two bars (the inerter symbol)
+            ax.plot([p0[0], p1[0]], [p0[1], p1[1]], color="C2")
+            box = [c + s * u + q * nrm for s, q in ((-0.2, -0.16), (0.2, -0.16), (0.2, 0.16), (-0.2, 0.16), (-0.2, -0.16))]
+            ax.fill(*np.array(box).T, facecolor="white", edgecolor="C2", zorder=3)
+            for s_ in (-0.07, 0.07):
+                bar = np.array([c + s_ * u - 0.16 * nrm, c + s_ * u + 0.16 * nrm])
+                ax.plot(bar[:, 0], bar[:, 1], color="C2", lw=1.5, zorder=4)
         else:  # a dashpot: rod, cylinder open at one end, piston
             ax.plot([p0[0], p1[0]], [p0[1], p1[1]], color="C3")
             cyl = [c + s * u + q * nrm for s, q in ((0.15, -0.18), (-0.25, -0.18), (-0.25, 0.18), (0.15, 0.18))]
@@ -188,9 +200,14 @@ def plot_schematic(data: Schematic, plt):
             piston = np.array([c + 0.05 * u - 0.12 * nrm, c + 0.05 * u + 0.12 * nrm])
             ax.plot(piston[:, 0], piston[:, 1], color="C3", lw=2.5)
         tx, ty = c + 0.3 * nrm
-        ax.text(tx, ty, name, fontsize=8, va="center", ha="left" if nrm[0] > 0.5 else "center", parse_math=False)
+        label = name if r == 1 else f"{name} ×{r:g}"  # acts on x_b - r x_a: a lever in series
+        ax.text(tx, ty, label, fontsize=8, va="center", ha="left" if nrm[0] > 0.5 else "center", parse_math=False)
     for n, (x, y) in data.nodes.items():
         if n == "base":
+            continue
+        if n in data.massless:  # a junction without mass
+            ax.add_patch(plt.Circle((x, y), 0.2, facecolor="white", edgecolor="0.2", zorder=5))
+            ax.text(x + 0.3, y, n, ha="left", va="center", fontsize=8, style="italic", parse_math=False)
             continue
         ax.add_patch(plt.Rectangle((x - 0.8, y - 0.35), 1.6, 0.7, color="0.85", ec="0.2"))
         ax.text(x, y, n, ha="center", va="center", fontsize=9, parse_math=False)

@@ -26,6 +26,7 @@ from .derivation import LAMBDA, paper_determinant_forms, term_counts
 from .errors import OutputError, RenderError, writing
 from .guard import MARKER, check_report_folder, foreign_entries, is_derive_notebook, umask
 from .formatting import Latexer, md_escape, num_tex, tex_escape
+from .model import UNITS
 from .impedance import reduction_symbolic
 from .solution import steady_state
 from .stopping import checkpoint, deferred
@@ -118,36 +119,48 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
     """Everything the templates show, as plain data (maths still holding name placeholders)."""
     m = a.model
     num = a.numeric
-    counts = term_counts(m)
-    full = sum(counts) <= TERM_BUDGET  # only then is the symbolic derivation needed (and derived)
-    d = a.derivation if full else _light_derivation(m)
-    syms = list(m.values()) + [ld.symbol for v in m.variants for ld in v.loads]
+    network = not m.is_plain  # inerters, massless nodes or ratios: the force form only
+    if network:
+        counts = ("--",) * (num.char.degree + 1)  # no tree count: a ratio breaks the Laplacian structure
+        full = len(m.dofs) <= 3
+        d = a.derivation if full else SimpleNamespace(network=num.network, coefficients={})
+    else:
+        counts = term_counts(m)
+        full = sum(counts) <= TERM_BUDGET  # only then is the symbolic derivation needed (and derived)
+        d = a.derivation if full else _light_derivation(m)
+    syms = list(m.values()) + [ld.symbol for v in m.variants for ld in v.loads] + list(m.nodes)
     L = Latexer(syms)
     n = m.n
     coords = m.coordinates
-    unit = {"spring": "N/m", "damper": "N s/m"}
+    node_tex = {c: L.name(c) for c in m.nodes}
+
+    def cx(c: str, k: int) -> str:  # a coordinate's k-th derivative; a node's coordinate is x with its name
+        return _deriv("x" + node_tex[c], k) if c in node_tex else _deriv(c, k)
+    unit = UNITS
     ctx: dict[str, Any] = {"title": title or m.title, "source": Path(m.source).name, "version": __version__,
-                           "n": n, "degree": 2 * n, "coordinates": [_deriv(c, 0) for c in coords],
+                           "n": n, "degree": num.char.degree, "coordinates": [cx(c, 0) for c in coords],
+                           "network": network, "nodes": [{"name": x, "tex": L.name(x)} for x in m.nodes],
+                           "dofs": len(m.dofs),
                            "subject": f"Vibration analysis of a {n}-mass isolator network on a moving base: equations "
                                       "of motion, characteristic polynomial, stability, steady state, impedance "
                                       "reduction"}
-    ctx["masses"] = [{"name": nm, "tex": L.name(nm), "value": float(v), "coordinate": _deriv(coords[i], 0)}
+    ctx["masses"] = [{"name": nm, "tex": L.name(nm), "value": float(v), "coordinate": cx(coords[i], 0)}
                      for i, (nm, v) in enumerate(m.masses)]
     ctx["elements"] = [{"name": e.name, "tex": L.name(e.name), "kind": e.kind, "a": e.nodes[0], "b": e.nodes[1],
-                        "value": float(e.value), "unit": unit[e.kind]} for e in m.elements]
+                        "value": float(e.value), "unit": unit[e.kind], "ratio": float(e.ratio)} for e in m.elements]
     # equations of motion, general (paper (1)-(2)) and with numbers
     eom, eom_num = [], []
-    for i in range(n):
+    for i in range(0 if network else n):
         terms = [rf"b_{{{i + 1}0}} \dot{{x}}_{{0}}", rf"c_{{{i + 1}0}} x_{{0}}"]
         nterms = []
         for p, dk in (("b", 1), ("c", 0)):
             for j in range(n):
                 sgn = "-" if i == j else "+"
                 if n <= MATRIX_BUDGET or d.coefficients[f"{p}{i + 1}{j + 1}"] != 0:  # large: no zero terms
-                    terms.append(rf"{sgn} {p}_{{{i + 1}{j + 1}}} {_deriv(coords[j], dk)}")
+                    terms.append(rf"{sgn} {p}_{{{i + 1}{j + 1}}} {cx(coords[j], dk)}")
                 val = num.coefficients[f"{p}{i + 1}{j + 1}"] * (-1 if i == j else 1)
                 if val != 0:
-                    nterms.append(rf"{'-' if val < 0 else '+'} {num_tex(abs(val), SIG)} {_deriv(coords[j], dk)}")
+                    nterms.append(rf"{'-' if val < 0 else '+'} {num_tex(abs(val), SIG)} {cx(coords[j], dk)}")
             base = num.coefficients[f"{p}{i + 1}0"]
             if base != 0:
                 x0 = r"\dot{x}_{0}" if p == "b" else "x_{0}"
@@ -157,12 +170,14 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
         nterms.append(f"+ f_{{{i + 1}}}")
         if nterms[0].startswith("+ "):
             nterms[0] = nterms[0][2:]
-        eom.append(_lines(_deriv(coords[i], 2), terms, per_line=4))
-        eom_num.append(_lines(_deriv(coords[i], 2), nterms, per_line=4))
+        eom.append(_lines(cx(coords[i], 2), terms, per_line=4))
+        eom_num.append(_lines(cx(coords[i], 2), nterms, per_line=4))
     ctx["eom"], ctx["eom_numbers"] = eom, eom_num
-    ctx["full"], ctx["term_total"] = full, sum(counts)
+    ctx["full"], ctx["term_total"] = full, (None if network else sum(counts))
     ctx["matrices"] = ({k: L(getattr(d.network, k)) for k in ("M", "B", "C", "b0", "c0")}
-                       if n <= MATRIX_BUDGET else None)
+                       if len(m.dofs) <= MATRIX_BUDGET else None)
+    if ctx["matrices"] is not None and network:
+        ctx["matrices"]["m0"] = L(d.network.base_inertance)
     ctx["coefficients"] = [{"tex": f"{k[0]}_{{{k[1:]}}}", "name": k, "formula": L(v), "value": float(num.coefficients[k])}
                            for k, v in d.coefficients.items() if n <= MATRIX_BUDGET or v != 0]
     ctx["coefficients_note"] = n > MATRIX_BUDGET
@@ -179,13 +194,13 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
     Qnum = sum((_n(c) * LAMBDA**k for k, c in enumerate(num.char.delta)), sp.S.Zero)
     ctx["char_eq"] = _lines("Q(\\lambda)", _terms(L, sp.Poly(Qnum, LAMBDA).as_expr(), min=-3, max=5), per_line=3)
     ctx["char_general"] = " + ".join(
-        [rf"\lambda^{{{2 * n}}}"] + [rf"\Delta_{{{k}}} \lambda^{{{k}}}" if k > 1 else
-                                     (r"\Delta_{1} \lambda" if k == 1 else r"\Delta_{0}")
-                                     for k in range(2 * n - 1, -1, -1)])
+        [rf"\lambda^{{{ctx['degree']}}}"] + [rf"\Delta_{{{k}}} \lambda^{{{k}}}" if k > 1 else
+                                             (r"\Delta_{1} \lambda" if k == 1 else r"\Delta_{0}")
+                                             for k in range(ctx["degree"] - 1, -1, -1)])
     # decoupled equations: general, and per variant with numbers (frequencies kept as symbols, paper (7), (9))
     D = sp.Symbol("D")
     dec = []
-    for i in range(n if full else 0):
+    for i in range(n if full and not network else 0):
         rhs = []
         for j in range(n):
             op = d.char.adj_entry(i, j, D)
@@ -196,12 +211,12 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
             else:  # long: one monomial per term so that the lines can break
                 g = sp.Symbol(f"g{j + 1}")
                 rhs += [L(t) for t in sp.Add.make_args(sp.expand(op * g))]
-        dec.append(_lines(rf"Q(D)\, {_deriv(coords[i], 0)}", rhs, per_line=1 if n <= 2 else 4))
+        dec.append(_lines(rf"Q(D)\, {cx(coords[i], 0)}", rhs, per_line=1 if n <= 2 else 4))
     ctx["decoupled"] = dec
     ctx["g_definition"] = [rf"g_{{{i + 1}}} = f_{{{i + 1}}} + b_{{{i + 1}0}} \dot{{x}}_{{0}} + c_{{{i + 1}0}} x_{{0}}"
                            for i in range(n)]
     def Qlhs(c: str) -> str:  # Q(D) with the numbers is printed once, above: keep each equation narrow
-        return rf"Q(D)\, {_deriv(c, 0)}"
+        return rf"Q(D)\, {cx(c, 0)}"
 
     variants = []
     for vi, v in enumerate(m.variants, 1):
@@ -212,14 +227,14 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
             w = L.name(ld.symbol)
             fn = r"\sin" if ld.shape == "sin" else r"\cos"
             ph = f" + {num_tex(ld.phase, SIG)}" if ld.phase else ""
-            where = {"force": rf"F_{{{m.mass_names.index(ld.on) + 1}}}" if ld.on else "",
-                     "specific_force": rf"f_{{{m.mass_names.index(ld.on) + 1}}}" if ld.on else "",
+            where = {"force": rf"F_{{{m.dofs.index(ld.on) + 1}}}" if ld.on else "",
+                     "specific_force": rf"f_{{{m.dofs.index(ld.on) + 1}}}" if ld.on else "",
                      "base_acceleration": r"\ddot{x}_{0}"}[ld.kind]
             entry["load_tex"].append(rf"{where} = {num_tex(ld.amplitude, SIG)} {fn}({w} t{ph}), \quad {w} = "
                                      rf"{num_tex(ld.omega, SIG)}\ \mathrm{{rad/s}}")
         ss = a.steady.get(v.name)
         if ss is not None:
-            sym = steady_state(m, num.network, num.char, v, symbolic_frequency=True) if full else None
+            sym = steady_state(m, num.network, num.char, v, symbolic_frequency=True) if full and not network else None
             for c in coords:
                 if sym is not None:
                     rterms = _trig_terms(L, [t for t in sym.rhs if t.coordinate == c], lambda e: _n(sp.expand(e)),
@@ -227,8 +242,8 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
                     entry["decoupled"].append(_lines(Qlhs(c), rterms, per_line=2 if n <= 2 else 3))
                 xterms = _trig_terms(L, ss.for_coordinate(c), lambda e: _n(e, 10),
                                      lambda t: num_tex(t.omega, SIG))
-                entry["solution"].append(_lines(rf"{_deriv(c, 0)}(t)", xterms, per_line=2))
-            entry["figures"] = {"time": f"time_v{vi}", "phase": f"phase_v{vi}"}
+                entry["solution"].append(_lines(rf"{cx(c, 0)}(t)", xterms, per_line=2))
+            entry["figures"] = {"time": f"time_v{vi}", "phase": f"phase_v{vi}"} if a.has_general_solution else None
         variants.append(entry)
     ctx["variants"] = variants
     # roots and stability

@@ -196,8 +196,9 @@ def state_matrix(net: Network) -> np.ndarray:
         if net.M.rank() < n:
             from .errors import ModelError
 
-            raise ModelError("the general solution from an initial state is not available for a network with a "
-                             "massless node yet (its state has fewer than 2N components)")
+            raise ModelError("the general solution from an initial state is not available yet for a network "
+                             "whose mass matrix is singular (a massless node without an inerter): its state has "
+                             f"{2 * n - (n - net.M.rank())} or fewer components, not {2 * n}")
         minv = np.linalg.inv(np.array(net.M.tolist(), dtype=float))
     B = np.array(net.B.tolist(), dtype=float)
     C = np.array(net.C.tolist(), dtype=float)
@@ -245,7 +246,9 @@ def general_solution(model: Model, net: Network, steady: SteadyState, variant: V
     n = net.n
     xs, vs = evaluate_terms(steady.terms, model.coordinates, t)
     xp0, vp0 = evaluate_terms(steady.terms, model.coordinates, np.zeros(1))
-    y0 = np.array([float(x) for x in variant.x_init] + [float(v) for v in variant.v_init])
+    pad = [0.0] * (n - len(variant.x_init))  # nodes not given start at 0
+    y0 = np.array([float(x) for x in variant.x_init] + pad + [float(v) for v in variant.v_init]
+                  + [0.0] * (n - len(variant.v_init)))
     yh0 = y0 - np.concatenate([xp0[:, 0], vp0[:, 0]])
     A = state_matrix(net)
     lam, V = np.linalg.eig(A)

@@ -297,3 +297,84 @@ def test_general_solution_with_inerters_agrees_with_an_ode_solver():
 
     ref = solve_ivp(f, (0, 2.0), [0.01, -0.02, 0.0, 0.1], method="Radau", t_eval=t, rtol=1e-10, atol=1e-13)
     _close(gs.x, ref.y[:2], rtol=1e-6)
+
+
+def test_the_hydromount_preset_reproduces_the_closed_form_dynamic_stiffness():
+    """K*(s) = k_r + b_r s + A_p^2 (I C2 s^2 + R C2 s + 1)/(I C1 C2 s^2 + R C1 C2 s + C1 + C2) (HYDROMOUNT.md),
+    from the reduction of the preset (entered with a lever of ratio A_p/A_i), symbolically and in numbers."""
+    from derive.derivation import OMEGA
+    from derive.impedance import reduction_symbolic
+
+    model = derive.preset("hydromount")
+    c_sym, b_sym = reduction_symbolic(model)
+    kr, br, k1, k2, bf, mf = (sp.Symbol(x, positive=True) for x in ("k_r", "b_r", "k_1", "k_2", "b_f", "m_f"))
+    s = sp.I * OMEGA
+    r = 60  # A_p / A_i, the preset's ratio
+    # the closed form with A_i^2/C1 = k1, A_i^2/C2 = k2, R A_i^2 = bf, I A_i^2 = rho l A_i = mf
+    Ai2 = sp.Symbol("A_i2", positive=True)
+    C1, C2, R, I = Ai2 / k1, Ai2 / k2, bf / Ai2, mf / Ai2
+    Ap2 = r**2 * Ai2
+    want = kr + br * s + Ap2 * (I * C2 * s**2 + R * C2 * s + 1) / (I * C1 * C2 * s**2 + R * C1 * C2 * s + C1 + C2)
+    assert sp.simplify(c_sym + s * b_sym - want) == 0
+    # the numbers: the physical parameters of the preset's comment
+    vals = {"k_r": 2.0e5, "b_r": 100.0, "A_p": 3.0e-3, "A_i": 5.0e-5, "rho": 1000.0, "l": 0.15, "C1": 2.0e-11,
+            "C2": 1.0e-9, "R": 1.2e8}
+    a = derive.analyze(model)
+    Ip = vals["rho"] * vals["l"] / vals["A_i"]
+    for f_hz in (1.0, 8.0, 12.0, 20.0, 50.0):
+        w = 2 * math.pi * f_hz
+        sl = 1j * w
+        K = vals["k_r"] + vals["b_r"] * sl + vals["A_p"] ** 2 * (Ip * vals["C2"] * sl**2 + vals["R"] * vals["C2"] * sl + 1) / (
+            Ip * vals["C1"] * vals["C2"] * sl**2 + vals["R"] * vals["C1"] * vals["C2"] * sl + vals["C1"] + vals["C2"])
+        cur = a.reduction_curve(np.array([w]))
+        _close(cur.c[0] + 1j * w * cur.b[0], K, rtol=1e-9)
+
+
+def test_the_hydromount_base_motion_differs_from_the_paper_style_mass_only_scheme():
+    """HYDROMOUNT.md: the fluid's inertia as a mass (the paper's scheme) gives the same K* with the base
+    fixed, but a different base-excited motion; derive's inerter agrees with the oracle."""
+    model = derive.preset("hydromount")
+    a = derive.analyze(model)
+    # the mass-only scheme, referred to the top plate: m_f' = I A_p^2 on y, k1' = A_p^2/C1, k2', b_f'
+    r2 = 3600.0
+    mass_only = loads(f"""
+[masses]
+engine = 40.0
+y = {7.5e-3 * r2!r}
+[[elements]]
+name = "k_r"
+kind = "spring"
+between = ["base", "engine"]
+value = 2.0e5
+[[elements]]
+name = "b_r"
+kind = "damper"
+between = ["base", "engine"]
+value = 100.0
+[[elements]]
+name = "k_1"
+kind = "spring"
+between = ["engine", "y"]
+value = {125.0 * r2!r}
+[[elements]]
+name = "k_2"
+kind = "spring"
+between = ["base", "y"]
+value = {2.5 * r2!r}
+[[elements]]
+name = "b_f"
+kind = "damper"
+between = ["base", "y"]
+value = {0.3 * r2!r}
+[impedance]
+output = "engine"
+omega = 62.832
+""", source="mass_only.toml")
+    b = derive.analyze(mass_only)
+    w = np.array([20.0, 62.832, 120.0])
+    ka, kb = a.reduction_curve(w), b.reduction_curve(w)
+    _close(ka.c + 1j * w * ka.b, kb.c + 1j * w * kb.b, rtol=1e-9)  # same K* with the base fixed
+    ta, tb = a.frequency_response(w).base_motion[0], b.frequency_response(w).base_motion[0]
+    assert np.max(np.abs(ta - tb) / np.abs(tb)) > 0.05  # the engine's X/X0 differs
+    for k, wk in enumerate(w):
+        _close(ta[k], oracle(model, wk)["motion"][0])

@@ -187,6 +187,35 @@ def test_a_stop_during_the_move_takes_effect_after_it(paper_analysis, tmp_path, 
 
 
 @needs_tex
+def _committed_is_current(tmp_path, name: str) -> Path:
+    """Regenerates reports/<name> from the preset and compares every committed file (PDF by its text)."""
+    out = tmp_path / name
+    res = subprocess.run([sys.executable, "-m", "derive.cli", "report", name, "--out", str(out)],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert res.returncode == 0, res.stderr
+    committed = ROOT / "reports" / name
+    for p in sorted(out.rglob("*")):
+        if p.is_dir() or p.suffix == ".ipynb":
+            continue
+        rel = p.relative_to(out)
+        ref = committed / rel
+        assert ref.exists(), f"reports/{name}/{rel} is missing: regenerate with 'derive report {name}'"
+        if p.suffix == ".pdf" and rel.parent == Path("."):
+            got = subprocess.run(["pdftotext", str(p), "-"], capture_output=True, text=True).stdout
+            want = subprocess.run(["pdftotext", str(ref), "-"], capture_output=True, text=True).stdout
+            assert got == want, f"reports/{name}/{rel} text differs from a fresh report"
+        else:
+            assert p.read_bytes() == ref.read_bytes(), f"reports/{name}/{rel} differs from a fresh 'derive report'"
+    return out
+
+
+@pytest.mark.slow
+def test_committed_hydromount_report_is_current(tmp_path):
+    out = _committed_is_current(tmp_path, "hydromount")
+    md = (out / "report.md").read_text(encoding="utf-8")
+    assert "massless node" in md and "inerter" in md and "order 4" in md
+
+
 def test_committed_paper_report_is_current(tmp_path):
     """Regenerates reports/paper and compares every committed file (PDF by its text)."""
     out = tmp_path / "paper"
