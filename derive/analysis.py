@@ -59,11 +59,11 @@ class Analysis:
         w = frequency_grid(self) if omega is None else omega
         return imp.reduction_curve(self.model, self.numeric.network, w)
 
-    @cached_property
+    @property
     def has_general_solution(self) -> bool:
-        """Whether :meth:`general_solution` is available (not yet for a singular mass matrix)."""
-        net = self.numeric.network
-        return net.plain or net.M.rank() == net.n
+        """Whether :meth:`general_solution` is available: always (a singular M through the minimal
+        realisation)."""
+        return True
 
     def time_grid(self, variant: str) -> np.ndarray:
         return sol.default_time_grid(self.model, self.spectrum.roots, self.steady.get(variant))
@@ -74,7 +74,7 @@ class Analysis:
             raise ResonanceError(self.resonance[variant])
         v = next(v for v in self.model.variants if v.name == variant)
         grid = self.time_grid(variant) if t is None else t
-        return sol.general_solution(self.model, self.numeric.network, ss, v, grid)
+        return sol.general_solution(self.model, self.numeric.network, ss, v, grid, self.numeric.char.degree)
 
     def as_dict(self) -> dict[str, Any]:
         return _document(self)

@@ -10,7 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Channel", "FrequencyResponse", "ReductionCurve", "GeneralSolution"]
+__all__ = ["Channel", "FrequencyResponse", "ReductionCurve", "GeneralSolution", "StiffnessCurve",
+           "SchemeComparison"]
 
 
 @dataclass(frozen=True)
@@ -100,3 +101,29 @@ class GeneralSolution:
     v_steady: np.ndarray
     method: str
     modal: tuple[tuple[complex, tuple[complex, ...]], ...] | None
+
+
+@dataclass(frozen=True)
+class StiffnessCurve:
+    """A mount's dynamic stiffness |K*| and loss angle over frequency (Hz), with its notches and peaks."""
+
+    output: str
+    f_hz: np.ndarray
+    modulus: np.ndarray
+    loss_deg: np.ndarray
+    notches_hz: tuple[float, ...]  # interior minima of |K*|
+    peaks_hz: tuple[float, ...]  # interior maxima of |K*|
+    loss_peak: tuple[float, float] | None  # (Hz, deg) of the largest loss angle inside the range
+
+
+@dataclass(frozen=True)
+class SchemeComparison:
+    """The network against the same mount as the paper's mass-only scheme: |K*| (base fixed) and the output's
+    motion transmissibility |X/X0| (base moving), over frequency (Hz)."""
+
+    output: str
+    f_hz: np.ndarray
+    k_network: np.ndarray
+    k_mass_only: np.ndarray
+    t_network: np.ndarray
+    t_mass_only: np.ndarray

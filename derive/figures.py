@@ -68,6 +68,12 @@ def figure_data(a: Analysis) -> dict[str, object]:
     cur = a.reduction_curve()
     data: dict[str, object] = {"schematic": schematic_data(a.model), "afc": fr, "phase_response": fr,
                                "transmissibility": fr, "reduction": cur, "criterion": cur}
+    if not a.model.is_plain:  # a mount's own figures: |K*| with notch and peak; the mass-only scheme
+        from .mounts import has_base_inerters, scheme_comparison, stiffness_curve
+
+        data["stiffness"] = stiffness_curve(a)
+        if has_base_inerters(a.model):
+            data["schemes"] = scheme_comparison(a)
     for k, v in enumerate(a.model.variants, 1):
         if a.steady.get(v.name) is not None and a.has_general_solution:
             gs = a.general_solution(v.name)

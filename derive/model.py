@@ -561,15 +561,16 @@ class _Reader:
         return Load(kind, on, amp, om, shape, phase, sym)
 
     def initial(self, tab: Any, where: str, n: int, p: int = 0) -> tuple[tuple, tuple]:
-        """x(0), v(0): one value per mass, or with massless nodes optionally one per mass and node (nodes
-        left out start at rest at 0)."""
+        """x(0), v(0): one value per mass, then optionally one per massless node (nodes left out start at 0;
+        a value for a node that is not a state of the network must be the one the network imposes)."""
         self.keys(tab, ("x", "v"), where)
         out = []
         for k in ("x", "v"):
             vals = self.array(tab.get(k, [0.0] * n), f"{where}.{k}")
-            if len(vals) != n and not (p and len(vals) == n + p):
+            if not n <= len(vals) <= n + p:
                 self.fail(f"{where}.{k}", f"must list {n} values, one per mass" if not p else
-                          f"must list {n} values (one per mass) or {n + p} (one per mass and node)")
+                          f"must list {n} to {n + p} values: one per mass, then one per node in the order of "
+                          "'nodes' (nodes left out start at 0)")
             out.append(tuple(self.number(v, f"{where}.{k}[{j}]") for j, v in enumerate(vals)))
         return out[0], out[1]
 

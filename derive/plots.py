@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from .curves import FrequencyResponse, GeneralSolution, ReductionCurve
+from .curves import FrequencyResponse, GeneralSolution, ReductionCurve, SchemeComparison, StiffnessCurve
 from .errors import STORAGE, RenderError
 
 __all__ = ["Frame", "Schematic", "figure", "draw", "plot_schematic", "plot_afc", "plot_phase_response",
@@ -397,10 +397,53 @@ def plot_phase_plane(gs: GeneralSolution, f: Frame, plt):
     return fig
 
 
+def plot_stiffness(sc: StiffnessCurve, f: Frame, plt):
+    """|K*| and the loss angle against frequency in Hz, the notch and the peak marked."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6), sharex=True)
+    ax1.semilogy(sc.f_hz, sc.modulus, color="C0")
+    ax1.set_ylabel("|K*| (N/m)")
+    _title(ax1, f"dynamic stiffness at {sc.output}", True)
+    ax2.plot(sc.f_hz, sc.loss_deg, color="C3")
+    ax2.set_ylabel("loss angle (deg)")
+    ax2.set_xlabel("frequency (Hz)")
+    for fz, what in [(x, "notch") for x in sc.notches_hz] + [(x, "peak") for x in sc.peaks_hz]:
+        for ax in (ax1, ax2):
+            ax.axvline(fz, color="0.4", lw=0.8, ls="--")
+        ax1.annotate(f"{what} {fz:.3g} Hz", (fz, float(np.interp(fz, sc.f_hz, sc.modulus))), xytext=(4, 6),
+                     textcoords="offset points", fontsize=8)
+    if sc.loss_peak is not None:
+        fz, deg = sc.loss_peak
+        ax2.plot([fz], [deg], "o", color="C3", ms=4)
+        ax2.annotate(f"{deg:.3g}° at {fz:.3g} Hz", (fz, deg), xytext=(6, -10), textcoords="offset points", fontsize=8)
+    for ax in (ax1, ax2):
+        _lean(ax)
+    _fit(fig)
+    return fig
+
+
+def plot_schemes(sc: SchemeComparison, f: Frame, plt):
+    """The network against its mass-only scheme: the same |K*|, another base-excited |X/X0|."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6), sharex=True)
+    ax1.semilogy(sc.f_hz, sc.k_network, color="C0", label="network (inerter to the base)")
+    ax1.semilogy(sc.f_hz, sc.k_mass_only, color="C1", ls="--", label="mass-only scheme")
+    ax1.set_ylabel("|K*| (N/m)")
+    _title(ax1, "base fixed: the same dynamic stiffness", True)
+    _legend(ax1, loc="best")
+    ax2.semilogy(sc.f_hz, sc.t_network, color="C0", label="network")
+    ax2.semilogy(sc.f_hz, sc.t_mass_only, color="C1", ls="--", label="mass-only scheme")
+    ax2.set_ylabel(f"|X/X0| at {sc.output}")
+    ax2.set_xlabel("frequency (Hz)")
+    _legend(ax2, loc="best")
+    for ax in (ax1, ax2):
+        _lean(ax)
+    _fit(fig)
+    return fig
+
+
 _PLOTS: dict[str, Callable] = {"schematic": lambda d, f, plt: plot_schematic(d, plt), "afc": plot_afc,
                                "phase_response": plot_phase_response, "transmissibility": plot_transmissibility,
                                "reduction": plot_reduction, "criterion": plot_criterion, "time": plot_time,
-                               "phase": plot_phase_plane}
+                               "phase": plot_phase_plane, "stiffness": plot_stiffness, "schemes": plot_schemes}
 
 
 def _kind(name: str) -> str:

@@ -268,9 +268,30 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
     else:
         red["c_tex"] = red["b_tex"] = None
     ctx["reduction"] = red
+    ctx["mount"] = _mount(a) if network else None
     ctx["conclusions"] = conclusions(a)
     ctx["errata"] = _errata(a)
     return ctx, L
+
+
+def _mount(a: Analysis) -> dict[str, Any]:
+    """The dynamic-stiffness section of a network: notch, peak, loss angle; the mass-only scheme's errors."""
+    import numpy as np
+
+    from .mounts import has_base_inerters, scheme_comparison, stiffness_curve
+
+    sc = stiffness_curve(a)
+    out: dict[str, Any] = {"f_lo": float(sc.f_hz[0]), "f_hi": float(sc.f_hz[-1]), "notches": list(sc.notches_hz),
+                           "peaks": list(sc.peaks_hz), "loss_peak": list(sc.loss_peak) if sc.loss_peak else None,
+                           "k_lo": float(sc.modulus[0]), "k_hi": float(sc.modulus[-1]), "schemes": None}
+    if has_base_inerters(a.model):
+        c = scheme_comparison(a)
+        rel = np.abs(c.t_network - c.t_mass_only) / np.abs(c.t_mass_only)
+        i = int(np.argmax(rel))
+        out["schemes"] = {"k_diff": float(np.max(np.abs(c.k_network - c.k_mass_only) / c.k_mass_only)),
+                          "t_diff_pct": 100 * float(rel[i]), "t_diff_at": float(c.f_hz[i]),
+                          "t_net": float(c.t_network[i]), "t_mass": float(c.t_mass_only[i])}
+    return out
 
 
 def _light_derivation(model) -> SimpleNamespace:

@@ -193,16 +193,98 @@ def state_matrix(net: Network) -> np.ndarray:
     if net.plain:
         minv = np.diag([1.0 / float(net.M[i, i]) for i in range(n)])
     else:
-        if net.M.rank() < n:
-            from .errors import ModelError
-
-            raise ModelError("the general solution from an initial state is not available yet for a network "
-                             "whose mass matrix is singular (a massless node without an inerter): its state has "
-                             f"{2 * n - (n - net.M.rank())} or fewer components, not {2 * n}")
         minv = np.linalg.inv(np.array(net.M.tolist(), dtype=float))
     B = np.array(net.B.tolist(), dtype=float)
     C = np.array(net.C.tolist(), dtype=float)
     return np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ C, -minv @ B]])
+
+
+@dataclass(frozen=True)
+class Realisation:
+    """A minimal first-order form of the free motion, ``s' = A s``, and its maps to and from x and v.
+
+    With M, B, C symmetric positive semi-definite (every network's: masses and element values are >= 0),
+    coordinates z = T^T x split into inertial ones (M's range), first-order ones (M's null space where B
+    acts: a massless node with a damper) and algebraic ones (springs only: statically condensed). The state
+    is s = [z1, z1', za]; its size is the degree of Q (checked).
+    """
+
+    A: np.ndarray
+    to_x: np.ndarray  # x = to_x @ s
+    to_v: np.ndarray  # v = to_v @ s
+    from_x: np.ndarray  # the state components of an (x, v) pair: s = from_x @ x + from_v @ v
+    from_v: np.ndarray
+
+
+def _psd_split(S: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal bases of the range and the null space of a symmetric PSD matrix."""
+    w, V = np.linalg.eigh(S)
+    big = w > tol * max(1.0, float(np.max(np.abs(w))) if w.size else 1.0)
+    return V[:, big], V[:, ~big]
+
+
+def realisation(net: Network, degree: int) -> Realisation:
+    """The minimal realisation of a network's free motion (any M, singular ones included)."""
+    from .errors import ModelError
+
+    M, B, C = (np.array(x.tolist(), dtype=float) for x in (net.M, net.B, net.C))
+    n = M.shape[0]
+    tol = 1e-12
+    V1, V0 = _psd_split(M, tol)
+    Bn = V0.T @ B @ V0
+    Wa, Wb = _psd_split(Bn, tol) if V0.shape[1] else (np.zeros((0, 0)), np.zeros((0, 0)))
+    T = np.hstack([V1, V0 @ Wa, V0 @ Wb]) if V0.shape[1] else V1
+    r, na = V1.shape[1], Wa.shape[1]
+    Mz, Bz, Cz = T.T @ M @ T, T.T @ B @ T, T.T @ C @ T
+    k = r + na  # z = [zr; zb], zr = [z1; za]
+    Crr, Crb, Cbb = Cz[:k, :k], Cz[:k, k:], Cz[k:, k:]
+    if n - k:
+        if np.linalg.matrix_rank(Cbb) < n - k:
+            raise ModelError("a massless node held by neither a damper nor enough springs: its motion is not "
+                             "determined")
+        G = -np.linalg.solve(Cbb, Crb.T)  # zb = G zr (the springs-only nodes follow statically)
+    else:
+        G = np.zeros((0, k))
+    Cc = Crr + Crb @ G  # the condensed stiffness
+    Brr = Bz[:k, :k]
+    if r + na == 0:
+        raise ModelError("the network has no dynamics")
+    # za' = -Baa^-1 (Ba1 z1' + Cc_a zr)
+    Baa = Brr[r:, r:]
+    Ba1 = Brr[r:, :r]
+    d = 2 * r + na
+    A = np.zeros((d, d))
+    # rows: z1' = z1'
+    A[:r, r:2 * r] = np.eye(r)
+    if na:
+        Binv = np.linalg.inv(Baa)
+        za_dot_from_z1d = -Binv @ Ba1  # (na, r)
+        za_dot_from_zr = -Binv @ Cc[r:, :]  # (na, k)
+    else:
+        za_dot_from_z1d = np.zeros((0, r))
+        za_dot_from_zr = np.zeros((0, k))
+    # s = [z1, z1d, za]; zr = [z1, za]
+    zr_of_s = np.zeros((k, d))
+    zr_of_s[:r, :r] = np.eye(r)
+    zr_of_s[r:, 2 * r:] = np.eye(na)
+    z1d_of_s = np.zeros((r, d))
+    z1d_of_s[:, r:2 * r] = np.eye(r)
+    za_dot_of_s = za_dot_from_z1d @ z1d_of_s + za_dot_from_zr @ zr_of_s  # (na, d)
+    if r:
+        M11inv = np.linalg.inv(Mz[:r, :r])
+        zr_dot_of_s = np.vstack([z1d_of_s, za_dot_of_s])
+        A[r:2 * r] = -M11inv @ (Brr[:r, :] @ zr_dot_of_s + Cc[:r, :] @ zr_of_s)
+    A[2 * r:] = za_dot_of_s
+    if d != degree:
+        raise ModelError(f"the minimal realisation has {d} states but Q has degree {degree}")
+    z_of_s = np.vstack([zr_of_s, G @ zr_of_s])
+    zd_of_s = np.vstack([z1d_of_s, za_dot_of_s, G @ np.vstack([z1d_of_s, za_dot_of_s])])
+    from_x = np.zeros((d, n))
+    from_v = np.zeros((d, n))
+    from_x[:r] = T[:, :r].T
+    from_x[2 * r:] = T[:, r:k].T
+    from_v[r:2 * r] = T[:, :r].T
+    return Realisation(A, T @ z_of_s, T @ zd_of_s, from_x, from_v)
 
 
 def evaluate_terms(terms: Sequence[Term], names: Sequence[str], t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -235,8 +317,8 @@ def _expm(A: np.ndarray) -> np.ndarray:
     return E
 
 
-def general_solution(model: Model, net: Network, steady: SteadyState, variant: Variant, t: np.ndarray
-                     ) -> GeneralSolution:
+def general_solution(model: Model, net: Network, steady: SteadyState, variant: Variant, t: np.ndarray,
+                     degree: int | None = None) -> GeneralSolution:
     """The full response from the variant's initial state: steady state plus the fitted homogeneous part.
 
     Uses the modal form ``sum_k V_k (W y_h0)_k e^{lambda_k t}`` when the eigenvectors are well conditioned,
@@ -244,27 +326,55 @@ def general_solution(model: Model, net: Network, steady: SteadyState, variant: V
     """
     t = np.asarray(t, dtype=float)
     n = net.n
+    degree = 2 * n if degree is None else degree
     xs, vs = evaluate_terms(steady.terms, model.coordinates, t)
     xp0, vp0 = evaluate_terms(steady.terms, model.coordinates, np.zeros(1))
     pad = [0.0] * (n - len(variant.x_init))  # nodes not given start at 0
     y0 = np.array([float(x) for x in variant.x_init] + pad + [float(v) for v in variant.v_init]
                   + [0.0] * (n - len(variant.v_init)))
     yh0 = y0 - np.concatenate([xp0[:, 0], vp0[:, 0]])
-    A = state_matrix(net)
+    if net.plain:
+        A = state_matrix(net)
+        out = np.vstack([np.eye(2 * n)])
+    else:  # any M: the minimal realisation (a massless node is one state with a damper, none with springs)
+        R = realisation(net, degree)
+        _check_initial(model, net, R, variant, yh0)
+        A, out = R.A, np.vstack([R.to_x, R.to_v])
+        yh0 = R.from_x @ yh0[:n] + R.from_v @ yh0[n:]
     lam, V = np.linalg.eig(A)
     modal = None
+    d = A.shape[0]
     if np.linalg.cond(V) < 1e8:
         c = np.linalg.solve(V, yh0.astype(complex))
-        yh = (V * c) @ np.exp(np.outer(lam, t))
-        yh = yh.real
+        yh = out @ ((V * c) @ np.exp(np.outer(lam, t))).real
         method = "modal"
-        modal = tuple((complex(lam[k]), tuple(complex(V[i, k] * c[k]) for i in range(n))) for k in range(2 * n))
+        W = out[:n] @ V
+        modal = tuple((complex(lam[k]), tuple(complex(W[i, k] * c[k]) for i in range(n))) for k in range(d))
     else:
-        yh = np.empty((2 * n, t.size))
+        ys = np.empty((d, t.size))
         for k, tk in enumerate(t):
-            yh[:, k] = _expm(A * tk) @ yh0
+            ys[:, k] = _expm(A * tk) @ yh0
+        yh = out @ ys
         method = "expm"
     return GeneralSolution(variant.name, t, xs + yh[:n], vs + yh[n:], xs, vs, method, modal)
+
+
+def _check_initial(model: Model, net: Network, R: Realisation, variant: Variant, yh0: np.ndarray) -> None:
+    """A value given for a coordinate that is not a state (a springs-only node's position, a massless node's
+    velocity) must be the one the network imposes: otherwise a clear error, not a silent change."""
+    from .errors import ModelError
+
+    n = net.n
+    s0 = R.from_x @ yh0[:n] + R.from_v @ yh0[n:]
+    back = np.concatenate([R.to_x @ s0, R.to_v @ s0])
+    for k, (vals, what) in enumerate(((variant.x_init, "x"), (variant.v_init, "v"))):
+        for i in range(model.n, len(vals)):  # only the nodes' values can be over-determined
+            j = k * n + i
+            if abs(back[j] - yh0[j]) > 1e-9 * (1.0 + float(np.max(np.abs(yh0)))):
+                raise ModelError(f"variant {variant.name}: initial.{what}[{i}] ({model.dofs[i]}): the "
+                                 f"{'position' if what == 'x' else 'velocity'} of a massless node is not a state "
+                                 f"of the network (it follows from the others); give {model.n} values, one per "
+                                 "mass, or the value the network imposes")
 
 
 def default_time_grid(model: Model, roots: Sequence[complex], steady: SteadyState | None = None) -> np.ndarray:

@@ -317,8 +317,8 @@ def test_the_hydromount_preset_reproduces_the_closed_form_dynamic_stiffness():
     want = kr + br * s + Ap2 * (I * C2 * s**2 + R * C2 * s + 1) / (I * C1 * C2 * s**2 + R * C1 * C2 * s + C1 + C2)
     assert sp.simplify(c_sym + s * b_sym - want) == 0
     # the numbers: the physical parameters of the preset's comment
-    vals = {"k_r": 2.0e5, "b_r": 100.0, "A_p": 3.0e-3, "A_i": 5.0e-5, "rho": 1000.0, "l": 0.15, "C1": 2.0e-11,
-            "C2": 1.0e-9, "R": 1.2e8}
+    vals = {"k_r": 2.0e5, "b_r": 100.0, "A_p": 3.0e-3, "A_i": 5.0e-5, "rho": 1000.0, "l": 0.15, "C1": 4.0e-11,
+            "C2": 1.0e-9, "R": 1.6e8}
     a = derive.analyze(model)
     Ip = vals["rho"] * vals["l"] / vals["A_i"]
     for f_hz in (1.0, 8.0, 12.0, 20.0, 50.0):
@@ -355,7 +355,7 @@ value = 100.0
 name = "k_1"
 kind = "spring"
 between = ["engine", "y"]
-value = {125.0 * r2!r}
+value = {62.5 * r2!r}
 [[elements]]
 name = "k_2"
 kind = "spring"
@@ -365,7 +365,7 @@ value = {2.5 * r2!r}
 name = "b_f"
 kind = "damper"
 between = ["base", "y"]
-value = {0.3 * r2!r}
+value = {0.4 * r2!r}
 [impedance]
 output = "engine"
 omega = 62.832
@@ -378,3 +378,106 @@ omega = 62.832
     assert np.max(np.abs(ta - tb) / np.abs(tb)) > 0.05  # the engine's X/X0 differs
     for k, wk in enumerate(w):
         _close(ta[k], oracle(model, wk)["motion"][0])
+
+
+MASSLESS_IVP = """
+nodes = ["p", "q"]
+[masses]
+m1 = 1.5
+m2 = 0.8
+[[elements]]
+name = "k1"
+kind = "spring"
+between = ["base", "m1"]
+value = 900.0
+[[elements]]
+name = "ka"
+kind = "spring"
+between = ["m1", "p"]
+value = 400.0
+[[elements]]
+name = "ba"
+kind = "damper"
+between = ["p", "base"]
+value = 12.0
+[[elements]]
+name = "kb"
+kind = "spring"
+between = ["m1", "q"]
+value = 300.0
+ratio = 2.0
+[[elements]]
+name = "kc"
+kind = "spring"
+between = ["q", "m2"]
+value = 500.0
+[[elements]]
+name = "b2"
+kind = "damper"
+between = ["m2", "base"]
+value = 3.0
+[[elements]]
+name = "in"
+kind = "inerter"
+between = ["m1", "m2"]
+value = 0.4
+[[variants]]
+name = "v"
+loads = [ { kind = "force", on = "m2", amplitude = 4.0, omega = 6.0 },
+          { kind = "base_acceleration", amplitude = 2.0, omega = 15.0, shape = "cos" } ]
+initial = { x = [0.01, -0.02, 0.004], v = [0.0, 0.1] }
+"""
+
+
+def test_general_solution_with_massless_nodes_agrees_with_radau():
+    """A massless node with a damper (one state) and one with springs only (none): the minimal realisation
+    against scipy's Radau on the descriptor form, integrated from the same consistent initial state."""
+    from scipy.integrate import solve_ivp
+
+    model = loads(MASSLESS_IVP, source="ivp.toml")
+    a = derive.analyze(model)
+    assert a.numeric.char.degree == 5  # 2 masses (4 states) + p (1) + q (0)
+    t = np.linspace(0, 1.5, 151)
+    gs = a.general_solution("v", t)
+    net = a.numeric.network
+    M, B, C = (np.array(x.tolist(), dtype=float) for x in (net.M, net.B, net.C))
+    m0, b0, c0 = (np.array([float(v) for v in x]) for x in (net.base_inertance, net.b0, net.c0))
+    # base: x0'' = 2 cos(15 t), x0' = 2/15 sin(15 t), x0 = -2/225 cos(15 t) (zero mean, as derive's loads)
+
+    def forcing(tt):
+        x0dd, x0d, x0 = 2 * math.cos(15 * tt), 2 / 15 * math.sin(15 * tt), -2 / 225 * math.cos(15 * tt)
+        return np.array([0.0, 4.0 * math.sin(6 * tt), 0.0, 0.0]) + m0 * x0dd + b0 * x0d + c0 * x0
+
+    # descriptor form in the oracle's own way: masses' (x, v), p's x; q from its static equation
+    iq, ip = 3, 2
+
+    def q_of(x, f):  # row q: C[q,:] x = f_q (no mass, no damper)
+        rest = [0, 1, 2]
+        return (f[iq] - C[iq, rest] @ x[rest]) / C[iq, iq]
+
+    def rhs(tt, y):
+        f = forcing(tt)
+        x = np.zeros(4)
+        x[:3] = y[:3]
+        x[iq] = q_of(x, f)
+        v = np.zeros(4)
+        v[:2] = y[3:5]
+        # row p: B[p,p] v_p + B[p,:2] v_m + C[p,:] x = f_p
+        v[ip] = (f[ip] - C[ip] @ x - B[ip, :2] @ v[:2]) / B[ip, ip]
+        acc = np.linalg.solve(M[:2, :2], f[:2] - B[:2] @ v - C[:2] @ x)
+        return np.concatenate([v[:3], acc])
+
+    y0 = [0.01, -0.02, 0.004, 0.0, 0.1]
+    ref = solve_ivp(rhs, (0, 1.5), y0, method="Radau", t_eval=t, rtol=1e-11, atol=1e-14)
+    _close(gs.x[:3], ref.y[:3], rtol=1e-6)
+    # q follows statically
+    f_all = np.array([forcing(tt) for tt in t]).T
+    q = np.array([q_of(np.concatenate([gs.x[:3, k], [0.0]]), f_all[:, k]) for k in range(t.size)])
+    _close(gs.x[3], q, rtol=1e-6)
+
+
+def test_an_initial_value_for_a_node_that_is_no_state_is_refused():
+    bad = MASSLESS_IVP.replace("x = [0.01, -0.02, 0.004]", "x = [0.01, -0.02, 0.004, 0.5]")
+    a = derive.analyze(loads(bad, source="ivp.toml"))
+    with pytest.raises(ModelError, match=r"initial.x\[3\] \(q\): the position of a massless node is not a state"):
+        a.general_solution("v", np.linspace(0, 1, 11))
