@@ -139,9 +139,7 @@ def _document(a: Analysis) -> dict[str, Any]:
         "schema": SCHEMA,
         "model": m.as_dict(),
         "coefficients": {k: _f(v) for k, v in a.numeric.coefficients.items()},
-        "matrices": {k: [[_f(x) for x in getattr(a.numeric.network, k).row(i)] for i in range(m.n)]
-                     for k in ("M", "B", "C")}
-                    | {k: [_f(x) for x in getattr(a.numeric.network, k)] for k in ("b0", "c0")},
+        "matrices": _matrices(a.numeric.network),
         "characteristic": {
             "Delta": [_f(x) for x in a.numeric.char.delta],
             "roots": [[r.real, r.imag] for r in spec.roots],
@@ -165,6 +163,15 @@ def _document(a: Analysis) -> dict[str, Any]:
         "variants": variants,
         "impedance": a.reduction.as_dict(),
     }
+
+
+def _matrices(net: dv.Network) -> dict[str, Any]:
+    """M, B, C over every coordinate (masses, then nodes), b0, c0, and m0 for a network that has one."""
+    out = {k: [[_f(x) for x in getattr(net, k).row(i)] for i in range(net.n)] for k in ("M", "B", "C")}
+    out |= {k: [_f(x) for x in getattr(net, k)] for k in ("b0", "c0")}
+    if not net.plain:
+        out["m0"] = [_f(x) for x in net.base_inertance]
+    return out
 
 
 def to_json(a: Analysis) -> str:

@@ -407,7 +407,79 @@ def _derive_general(topology: tuple) -> Derivation:
               Impedance(mass_names[-1], sp.S.One), nodes=nodes)
     syms = symbols_of(stub)
     net = assemble(stub, syms)
-    return Derivation(syms, tuple(syms[m] for m in mass_names), net, {}, _general_characteristic(net))
+    return Derivation(syms, tuple(syms[m] for m in mass_names), net, {}, _mpoly_characteristic(net, syms))
+
+
+def _mpoly_characteristic(net: Network, syms: Mapping[str, sp.Symbol]) -> Characteristic:
+    """Q = det K / lc and adj K / lc in the symbols, by fraction-free elimination over FLINT polynomials
+    (:func:`derive.trees.bareiss_det`); every quotient is reduced by an exact gcd. Converted on first use."""
+    import flint
+
+    from .errors import ModelError
+    from .trees import bareiss_adjugate, bareiss_det, mpoly_to_expr
+
+    n = net.n
+    names = list(syms)
+    symbols = [LAMBDA] + [syms[k] for k in names]
+    ctx = flint.fmpq_mpoly_ctx.get(("lambda",) + tuple(f"v{k}" for k in range(len(names))), "lex")
+    gens = ctx.gens()
+    lam = gens[0]
+    at = {syms[k]: gens[i + 1] for i, k in enumerate(names)}
+
+    def conv(e: sp.Expr):
+        out = ctx.from_dict({})
+        for term in sp.Add.make_args(sp.expand(e)):
+            c, rest = term.as_coeff_Mul()
+            if c == 0:
+                continue
+            m = ctx.from_dict({}) + flint.fmpq(int(sp.Rational(c).p), int(sp.Rational(c).q))
+            for f in sp.Mul.make_args(rest):
+                if f == 1:
+                    continue
+                base, ex = f.as_base_exp()
+                m = m * at[base] ** int(ex)
+            out = out + m
+        return out
+
+    K = [[conv(net.M[i, j]) * lam**2 + conv(net.B[i, j]) * lam + conv(net.C[i, j]) for j in range(n)]
+         for i in range(n)]
+    det = bareiss_det(K)
+    if det == 0:
+        raise _static(0)
+    by = _by_lambda(det, ctx)
+    deg = max(by)
+    if deg < 1:
+        raise _static(1)
+    lc = by[deg]
+
+    def quotient(p) -> sp.Expr:
+        if p == 0:
+            return sp.S.Zero
+        g = p.gcd(lc)
+        num, den = p / g, lc / g
+        e_num = mpoly_to_expr(num, symbols)
+        return e_num if den == 1 else e_num / mpoly_to_expr(den, symbols)
+
+    def delta() -> tuple:
+        return tuple(quotient(by.get(k, ctx.from_dict({}))) for k in range(deg + 1))
+
+    def adj() -> tuple:
+        A = bareiss_adjugate(K, symmetric=True)
+        parts = [[_by_lambda(A[i][j], ctx) for j in range(n)] for i in range(n)]
+        length = max([max(p) + 1 for row in parts for p in row if p] or [1])
+        return tuple(tuple(tuple(quotient(parts[i][j].get(k, ctx.from_dict({}))) for k in range(length))
+                           for j in range(n)) for i in range(n))
+
+    return Characteristic(delta, adj)
+
+
+def _by_lambda(p, ctx) -> dict[int, object]:
+    """A FLINT polynomial in (lambda, symbols...) as {power of lambda: coefficient polynomial}."""
+    out: dict[int, object] = {}
+    for exps, c in p.terms():
+        mono = ctx.from_dict({(0,) + tuple(exps[1:]): c})
+        out[exps[0]] = out.get(exps[0], ctx.from_dict({})) + mono
+    return out
 
 
 def _tree_characteristic(mass_names: tuple, elements: tuple, syms: Mapping[str, sp.Symbol]) -> Characteristic:

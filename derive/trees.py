@@ -239,3 +239,59 @@ def term_count(poly, lam_power: int | None = None) -> int:
     if lam_power is None:
         return len(poly)
     return sum(1 for exps in poly.monoms() if exps[0] == lam_power)
+
+
+# --------------------------------------------------------------------------- any K: fraction-free elimination
+
+def bareiss_det(rows: list[list]):
+    """det of a square matrix over a FLINT polynomial ring by Bareiss' fraction-free elimination (every
+    division exact), with a row swap where a pivot vanishes.
+
+    For the networks the matrix-tree theorem does not cover (a ratio makes the incidence vectors non-unit,
+    inerters to the base): the entries are FLINT polynomials in lambda and the symbols.
+    """
+    A = [list(r) for r in rows]
+    n = len(A)
+    if n == 0:
+        return None
+    one = A[0][0] * 0 + 1
+    sign, prev = 1, one
+    for k in range(n - 1):
+        if A[k][k] == 0:
+            swap = next((i for i in range(k + 1, n) if A[i][k] != 0), None)
+            if swap is None:
+                return A[0][0] * 0
+            A[k], A[swap] = A[swap], A[k]
+            sign = -sign
+        p = A[k][k]
+        for i in range(k + 1, n):
+            for j in range(k + 1, n):
+                A[i][j] = (A[i][j] * p - A[i][k] * A[k][j]) / prev
+        prev = p
+    return A[n - 1][n - 1] * sign
+
+
+def bareiss_adjugate(rows: list[list], symmetric: bool = False) -> list[list]:
+    """adj of a square matrix over a FLINT polynomial ring, by cofactors (each a Bareiss determinant)."""
+    n = len(rows)
+    zero = rows[0][0] * 0
+    if n == 1:
+        return [[zero + 1]]
+    adj = [[zero] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(i if symmetric else 0, n):
+            minor = [[rows[r][c] for c in range(n) if c != i] for r in range(n) if r != j]
+            adj[i][j] = bareiss_det(minor) * (-1 if (i + j) % 2 else 1)
+            if symmetric:
+                adj[j][i] = adj[i][j]
+    return adj
+
+
+def mpoly_to_expr(poly, symbols: Sequence[sp.Symbol]) -> sp.Expr:
+    """A FLINT fmpq_mpoly (or fmpz_mpoly) as a SymPy expression in ``symbols`` (its generators, in order)."""
+    terms = []
+    for exps, c in poly.terms():
+        c = sp.Rational(int(c.p), int(c.q)) if hasattr(c, "q") else sp.Integer(int(c))
+        factors = [s**e for s, e in zip(symbols, exps) if e]
+        terms.append(sp.Mul(c, *factors))
+    return sp.Add(*terms)

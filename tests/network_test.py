@@ -481,3 +481,36 @@ def test_an_initial_value_for_a_node_that_is_no_state_is_refused():
     a = derive.analyze(loads(bad, source="ivp.toml"))
     with pytest.raises(ModelError, match=r"initial.x\[3\] \(q\): the position of a massless node is not a state"):
         a.general_solution("v", np.linspace(0, 1, 11))
+
+
+def test_the_json_of_a_network_keeps_its_keys_and_adds_the_nodes():
+    import json
+
+    model = loads(MASSLESS_IVP, source="ivp.toml")
+    doc = json.loads(derive.to_json(derive.analyze(model)))
+    assert doc["schema"] == "derive.results/1" and doc["model"]["nodes"] == ["p", "q"]
+    assert [e.get("ratio") for e in doc["model"]["elements"]][3] == 2.0 and "ratio" not in doc["model"]["elements"][0]
+    mats = doc["matrices"]
+    assert len(mats["M"]) == len(mats["M"][0]) == 4 and len(mats["m0"]) == 4
+    delta = doc["characteristic"]["Delta"]
+    assert len(delta) == 6 and delta[-1] == 1.0 and len(doc["characteristic"]["roots"]) == 5
+    assert doc["coefficients"] == {}  # no per-mass form
+    coords = {t["coordinate"] for t in doc["variants"]["v"]["terms"]}
+    assert coords == {"x1", "x2", "p", "q"}
+
+
+def test_the_fraction_free_route_agrees_with_sympys_domain_matrix_determinant():
+    """The symbolic Q of a network (FLINT Bareiss + exact gcds) against SymPy's DomainMatrix det / lc."""
+    from derive.derivation import characteristic
+
+    text = MAXWELL + ('[[elements]]\nname = "bi"\nkind = "inerter"\nbetween = ["base", "p"]\nvalue = 0.3\n'
+                      'ratio = 2.5\n')
+    d = derive_topology(loads(text, source="x.toml"))
+    oracle_char = characteristic(d.network)  # the DomainMatrix route
+    assert len(d.char.delta) == len(oracle_char.delta)
+    for a_, b_ in zip(d.char.delta, oracle_char.delta):
+        assert sp.cancel(a_ - b_) == 0
+    for i in range(2):
+        for j in range(2):
+            for a_, b_ in zip(d.char.adj[i][j], oracle_char.adj[i][j]):
+                assert sp.cancel(a_ - b_) == 0
