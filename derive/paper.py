@@ -600,6 +600,140 @@ def _arrangement_search(model: Model, pc: sp.Expr, pb: sp.Expr) -> str | None:
     return None
 
 
+NODE = "n"  # the extra massless junction of the extended search
+
+
+def _node_search(model: Model, pc: sp.Expr, pb: sp.Expr) -> dict | None:
+    """Arrangements with one extra massless node ``n``: every element, and the mass m1 as an inerter (or kept as
+    the mass on m1), on any pair of {base, m1, m2, n}, elements sharing a pair in parallel or in series.
+
+    The same exact screening as :func:`_arrangement_search` (two rational points, exact complex arithmetic);
+    returns the first arrangement that reproduces both printed forms, as ``{"text", "toml"}``, or None.
+    """
+    import itertools
+
+    d = dv.derive(model)
+    syms = [*d.symbols.values(), dv.OMEGA]
+    points = [_screen_point(syms), _screen_point(syms[::-1])]
+    fpoints, want = [], []
+    for ps in points:
+        fpoints.append({str(k): Fraction(int(v.p), int(v.q)) for k, v in ps.items()})
+        want.append(tuple(Fraction(int(x.p), int(x.q)) for x in (pc.xreplace(ps), pb.xreplace(ps))))
+    out_mass = model.impedance.output
+    movable = [m for m, _ in model.masses if m != out_mass]
+    junctions = ("base", *model.mass_names, NODE)
+    pairs = [frozenset(p) for p in itertools.combinations(junctions, 2)]
+    for mass_on in [None, *pairs] if movable else [None]:  # None: the mass stays a mass on its junction
+        parts = list(model.elements) + ([("mass", movable[0])] if mass_on is not None else [])
+        for att in itertools.product(pairs, repeat=len(model.elements)):
+            places = list(att) + ([mass_on] if mass_on is not None else [])
+            if not any(NODE in p for p in places):
+                continue  # no extra node: the plain search's ground
+            groups: dict[frozenset, list] = {}
+            for e, pair in zip(parts, places):
+                groups.setdefault(pair, []).append(e)
+            if sum(1 for p in places if NODE in p) < 2:
+                continue  # a node on one element only is no junction
+            multi = [k for k, v in groups.items() if len(v) > 1]
+            for modes in itertools.product(("par", "ser"), repeat=len(multi)):
+                arr = {k: ("par", v) for k, v in groups.items()}
+                arr.update({k: (m, groups[k]) for k, m in zip(multi, modes)})
+                try:
+                    if (_reduced_nodes(model, arr, mass_on is None, fpoints[0]) != want[0]
+                            or _reduced_nodes(model, arr, mass_on is None, fpoints[1]) != want[1]):
+                        continue
+                except ZeroDivisionError:
+                    continue
+                return _describe(model, arr, mass_on is None)
+    return None
+
+
+def _imp(e, w: Fraction, point: dict) -> "_G":
+    if isinstance(e, tuple):  # the mass as an inerter
+        return _G(-w * w * point[e[1]])
+    return _G(0, w * point[e.name]) if e.kind == "damper" else _G(point[e.name])
+
+
+def _reduced_nodes(model: Model, arr: dict, mass_kept: bool, point: dict) -> tuple[Fraction, Fraction]:
+    """(c, b) onto the output mass for an arrangement over {base, masses, n}; massless junctions condensed."""
+    w = point["omega"]
+    names = [*model.mass_names, NODE]
+    idx = {m: i for i, m in enumerate(names)}
+    n = len(names)
+    K = [[_G(0) for _ in range(n)] for _ in range(n)]
+    for mname, _ in model.masses:
+        if mass_kept or mname == model.impedance.output:
+            K[idx[mname]][idx[mname]] = K[idx[mname]][idx[mname]] - _G(w * w * point[mname])
+    for key, (mode, els) in arr.items():
+        zs = [_imp(e, w, point) for e in els]
+        if mode == "par":
+            z = zs[0]
+            for x in zs[1:]:
+                z = z + x
+        else:
+            acc = zs[0].inv()
+            for x in zs[1:]:
+                acc = acc + x.inv()
+            z = acc.inv()
+        a, b = tuple(key)
+        ia, ib = idx.get(a), idx.get(b)
+        for i in (ia, ib):
+            if i is not None:
+                K[i][i] = K[i][i] + z
+        if ia is not None and ib is not None:
+            K[ia][ib] = K[ia][ib] - z
+            K[ib][ia] = K[ib][ia] - z
+    o = idx[model.impedance.output]
+    keep = list(range(n))
+    for p in [i for i in range(n) if i != o]:
+        keep.remove(p)
+        if K[p][p].re == 0 and K[p][p].im == 0:
+            raise ZeroDivisionError
+        piv = K[p][p].inv()
+        for i in keep:
+            f = K[i][p] * piv
+            for j in keep:
+                K[i][j] = K[i][j] - f * K[p][j]
+    ks = K[o][o] + _G(w * w * point[model.impedance.output])
+    return ks.re, ks.im / w
+
+
+def _describe(model: Model, arr: dict, mass_kept: bool) -> dict:
+    """An arrangement in words and as a parameter file a user can run (``derive analyze FILE``)."""
+    words = []
+    lines = [f'title = "The paper\'s elements rearranged with a massless node {NODE}"', f'nodes = ["{NODE}"]', "[masses]"]
+    masses = dict(model.masses)
+    out = model.impedance.output
+    for mname, v in model.masses:
+        if mass_kept or mname == out:
+            lines.append(f"{mname} = {float(v)!r}")
+    elements = []
+    for key, (mode, els) in arr.items():
+        a, b = sorted(key, key=lambda x: (x != "base", x))
+        label = (" || " if mode == "par" else " -- ").join(e[1] + " (as an inerter)" if isinstance(e, tuple) else e.name
+                                                          for e in els)
+        words.append(f"{label} between {a} and {b}")
+        if mode == "ser" and len(els) > 1:  # a series chain through fresh massless nodes
+            chain = [a] + [f"{NODE}_{a}_{b}_{k}" for k in range(1, len(els))] + [b]
+            for e, (p, q) in zip(els, zip(chain, chain[1:])):
+                elements.append((e, p, q))
+        else:
+            for e in els:
+                elements.append((e, a, b))
+    extra = sorted({p for _, p, q in elements for p in (p, q)} - {"base", NODE, *masses})
+    if extra:
+        lines[1] = "nodes = [" + ", ".join(f'"{x}"' for x in [NODE, *extra]) + "]"
+    for e, p, q in elements:
+        if isinstance(e, tuple):
+            name, kind, value = e[1], "inerter", float(masses[e[1]])
+        else:
+            name, kind, value = e.name, e.kind, float(e.value)
+        lines += ["[[elements]]", f'name = "{name}"', f'kind = "{kind}"', f'between = ["{p}", "{q}"]', f"value = {value!r}"]
+    lines += ["[impedance]", f'output = "{out}"', f"omega = {float(model.impedance.omega)!r}"]
+    return {"text": f"the arrangement {'; '.join(words)} (|| parallel, -- series; {NODE} a massless node)",
+            "toml": "\n".join(lines) + "\n"}
+
+
 def closed_form_check(model: Model | None = None) -> dict[str, Any]:
     """The paper's printed c and b under (11) against the condensation, and a search over arrangements."""
     return _closed_form_check(model or preset("paper"))
@@ -622,14 +756,17 @@ def _closed_form_check(model: Model) -> dict[str, Any]:
         return sp.cancel(sp.together(x - y)) == 0  # zero there, or a pole: decide symbolically
 
     same_c, same_b = same(pc, c), same(pb, b)
-    found = None
+    found = with_node = None
     if not (same_c and same_b):
         found = _arrangement_search(model, pc, pb)
+        if found is None:
+            with_node = _node_search(model, pc, pb)
     r = reduction(model)
     pcv, pbv = float(pc.xreplace(vals)), float(pb.xreplace(vals))
     bound_printed = 2 * math.sqrt(pcv * float(r.m)) if pcv > 0 else None
     return {
         "same_c": same_c, "same_b": same_b, "arrangement": found,
+        "node_arrangement": with_node,  # the search with one extra massless node (None: nothing found)
         "printed": {"c": pcv, "b": pbv, "bound": bound_printed,
                     "holds": bound_printed is not None and pbv > bound_printed},
         "derived": {"c": float(r.c), "b": float(r.b), "bound": r.bound, "holds": r.holds},
@@ -710,11 +847,19 @@ def table(data: dict[str, Any], fmt: str = "text") -> str:
     cf = data["closed_form"]
     out.append("Closed forms for c and b under (11): "
                + ("identical to the condensation" if cf["same_c"] and cf["same_b"] else
-                  "they differ from the exact condensation" + (f"; reproduced by {cf['arrangement']}" if cf["arrangement"]
-                                                               else "; no arrangement of the elements on the node pairs, "
-                                                               "parallel or series, reproduces them (unexplained)"))
+                  "they differ from the exact condensation" + (
+                      f"; reproduced by {cf['arrangement']}" if cf["arrangement"] else
+                      f"; no arrangement on the stated node pairs reproduces them, but one with an extra massless node "
+                      f"does, exactly: {cf['node_arrangement']['text']}" if cf.get("node_arrangement") else
+                      "; no arrangement of the elements on the node pairs, parallel or series, reproduces them "
+                      "(unexplained)"))
                + f". At omega = 62.8: printed c = {cf['printed']['c']:.6g}, b = {cf['printed']['b']:.4g}; "
                f"derived c = {cf['derived']['c']:.6g}, b = {cf['derived']['b']:.6g}.")
+    if cf.get("node_arrangement") and fmt != "md":
+        out += ["", "That arrangement as a parameter file (save it and run 'derive report FILE'):", "",
+                cf["node_arrangement"]["toml"].rstrip()]
+    elif cf.get("node_arrangement"):
+        out += ["", "```toml", cf["node_arrangement"]["toml"].rstrip(), "```"]
     out.append("")
     for cl in data["claims"]:
         line = f"[{'true' if cl['holds'] else 'FALSE'}] {cl['where']}: \"{cl['claim']}\": {cl['verdict']}"

@@ -118,6 +118,24 @@ def test_printed_closed_forms_differ_from_the_condensation():
     assert cf["arrangement"] is None  # no arrangement of the four elements reproduces them
 
 
+def test_the_printed_closed_forms_belong_to_an_arrangement_with_a_massless_node():
+    """Issue 11 item 5: the search with one extra massless node finds where the forms under (11) come from;
+    its parameter file, derived by the network pipeline, gives the printed forms symbolically."""
+    from derive import derivation as dv
+    from derive.impedance import paper_printed_reduction, reduction_symbolic
+    from derive.model import loads
+
+    found = closed_form_check()["node_arrangement"]
+    assert found is not None
+    assert "b between m1 and n" in found["text"] and "c0 between base and m2" in found["text"], found["text"]
+    m = loads(found["toml"], source="found.toml")
+    assert m.nodes == ("n",)
+    c, b = reduction_symbolic(m)
+    s = dv.derive(m).symbols
+    pc, pb = paper_printed_reduction(*[s[k] for k in ("m1", "b", "b1", "c0", "c1")], dv.OMEGA)
+    assert sp.cancel(sp.together(c - pc)) == 0 and sp.cancel(sp.together(b - pb)) == 0
+
+
 @pytest.mark.parametrize("element,nodes", [("b", ("base", "m2")), ("c1", ("base", "m1")), ("c0", ("m1", "m2"))])
 def test_arrangement_search_recovers_a_rewired_element(element, nodes):
     from derive.impedance import reduction_symbolic

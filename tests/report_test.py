@@ -70,7 +70,8 @@ def test_golden_stability_table(rendered):
 
 def test_markdown_math_is_github_friendly(rendered):
     md = rendered["md"]
-    assert md.count("```math") == md.count("```") // 2  # every fenced block is maths, all closed
+    fences = md.count("```math") + md.count("```toml")  # maths, and the parameter file check-paper found
+    assert fences == md.count("```") // 2  # every fenced block is maths or TOML, all closed
     assert "\\begin{aligned}" in md and "DERIVEPH" not in md
 
 
