@@ -619,6 +619,8 @@ def _node_search(model: Model, pc: sp.Expr, pb: sp.Expr) -> dict | None:
     for ps in points:
         fpoints.append({str(k): Fraction(int(v.p), int(v.q)) for k, v in ps.items()})
         want.append(tuple(Fraction(int(x.p), int(x.q)) for x in (pc.xreplace(ps), pb.xreplace(ps))))
+    fl_point = {k: float(v) for k, v in fpoints[0].items()}
+    fl_want = tuple(float(x) for x in want[0])
     out_mass = model.impedance.output
     movable = [m for m, _ in model.masses if m != out_mass]
     junctions = ("base", *model.mass_names, NODE)
@@ -638,7 +640,10 @@ def _node_search(model: Model, pc: sp.Expr, pb: sp.Expr) -> dict | None:
             for modes in itertools.product(("par", "ser"), repeat=len(multi)):
                 arr = {k: ("par", v) for k, v in groups.items()}
                 arr.update({k: (m, groups[k]) for k, m in zip(multi, modes)})
-                try:
+                try:  # floats first (a screen ten times faster than exact arithmetic), then exactly
+                    c, b = _reduced_nodes(model, arr, mass_on is None, fl_point, exact=False)
+                    if not (_near(c, fl_want[0]) and _near(b, fl_want[1])):
+                        continue
                     if (_reduced_nodes(model, arr, mass_on is None, fpoints[0]) != want[0]
                             or _reduced_nodes(model, arr, mass_on is None, fpoints[1]) != want[1]):
                         continue
@@ -648,24 +653,49 @@ def _node_search(model: Model, pc: sp.Expr, pb: sp.Expr) -> dict | None:
     return None
 
 
-def _imp(e, w: Fraction, point: dict) -> "_G":
+def _near(x: float, y: float) -> bool:
+    return abs(x - y) <= 1e-7 * max(abs(x), abs(y), 1e-300)
+
+
+class _F(complex):
+    """A float complex with the interface of :class:`_G` (``re``, ``im``, ``inv``): the screen's numbers."""
+
+    re = property(lambda self: self.real)
+    im = property(lambda self: self.imag)
+
+    def __add__(self, o):
+        return _F(complex(self) + complex(o))
+
+    def __sub__(self, o):
+        return _F(complex(self) - complex(o))
+
+    def __mul__(self, o):
+        return _F(complex(self) * complex(o))
+
+    def inv(self):
+        return _F(1 / complex(self))
+
+
+def _imp(e, w, point: dict, G) -> "_G":
     if isinstance(e, tuple):  # the mass as an inerter
-        return _G(-w * w * point[e[1]])
-    return _G(0, w * point[e.name]) if e.kind == "damper" else _G(point[e.name])
+        return G(-w * w * point[e[1]])
+    return G(0, w * point[e.name]) if e.kind == "damper" else G(point[e.name])
 
 
-def _reduced_nodes(model: Model, arr: dict, mass_kept: bool, point: dict) -> tuple[Fraction, Fraction]:
-    """(c, b) onto the output mass for an arrangement over {base, masses, n}; massless junctions condensed."""
+def _reduced_nodes(model: Model, arr: dict, mass_kept: bool, point: dict, exact: bool = True) -> tuple:
+    """(c, b) onto the output mass for an arrangement over {base, masses, n}; massless junctions condensed.
+    Exact (Fractions) or, with ``exact=False``, in floats for the screen."""
+    G = _G if exact else _F
     w = point["omega"]
     names = [*model.mass_names, NODE]
     idx = {m: i for i, m in enumerate(names)}
     n = len(names)
-    K = [[_G(0) for _ in range(n)] for _ in range(n)]
+    K = [[G(0) for _ in range(n)] for _ in range(n)]
     for mname, _ in model.masses:
         if mass_kept or mname == model.impedance.output:
-            K[idx[mname]][idx[mname]] = K[idx[mname]][idx[mname]] - _G(w * w * point[mname])
+            K[idx[mname]][idx[mname]] = K[idx[mname]][idx[mname]] - G(w * w * point[mname])
     for key, (mode, els) in arr.items():
-        zs = [_imp(e, w, point) for e in els]
+        zs = [_imp(e, w, point, G) for e in els]
         if mode == "par":
             z = zs[0]
             for x in zs[1:]:
@@ -694,7 +724,7 @@ def _reduced_nodes(model: Model, arr: dict, mass_kept: bool, point: dict) -> tup
             f = K[i][p] * piv
             for j in keep:
                 K[i][j] = K[i][j] - f * K[p][j]
-    ks = K[o][o] + _G(w * w * point[model.impedance.output])
+    ks = K[o][o] + G(w * w * point[model.impedance.output])
     return ks.re, ks.im / w
 
 
