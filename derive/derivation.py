@@ -443,6 +443,7 @@ def _mpoly_characteristic(net: Network, syms: Mapping[str, sp.Symbol]) -> Charac
 
     K = [[conv(net.M[i, j]) * lam**2 + conv(net.B[i, j]) * lam + conv(net.C[i, j]) for j in range(n)]
          for i in range(n)]
+    _MPOLY_K[id(net)] = (net, ctx, K)
     det = bareiss_det(K)
     if det == 0:
         raise _static(0)
@@ -471,6 +472,24 @@ def _mpoly_characteristic(net: Network, syms: Mapping[str, sp.Symbol]) -> Charac
                            for j in range(n)) for i in range(n))
 
     return Characteristic(delta, adj)
+
+
+_MPOLY_K: dict[int, tuple] = {}  # the FLINT K(lambda) of each symbolic network derived (for term_counts)
+
+
+def _mpoly_term_counts(model: Model) -> tuple[int, ...]:
+    """Terms of each Delta_k's numerator (det K by Bareiss, reduced by the leading coefficient's gcd)."""
+    from .trees import bareiss_det
+
+    d = derive(model)
+    net, ctx, K = _MPOLY_K.get(id(d.network), (None, None, None))
+    if net is not d.network:  # derived before this cache existed, or evicted: nothing lazy was built
+        _mpoly_characteristic(d.network, d.symbols)
+        net, ctx, K = _MPOLY_K[id(d.network)]
+    by = _by_lambda(bareiss_det(K), ctx)
+    deg = max(by)
+    lc = by[deg]
+    return tuple(len(by[k] / by[k].gcd(lc)) if k in by else 0 for k in range(deg + 1))
 
 
 def _by_lambda(p, ctx) -> dict[int, object]:
@@ -523,6 +542,8 @@ def term_counts(model: Model) -> tuple[int, ...]:
     """
     from .exact import charpoly_coeffs
 
+    if not model.is_plain:  # no tree structure to count by: the numerators of the fraction-free det
+        return _mpoly_term_counts(model)
     n = model.n
     idx = {name: i for i, name in enumerate(model.mass_names)}
     B = [[0] * n for _ in range(n)]

@@ -62,15 +62,17 @@ def build(model: Model) -> nbformat.NotebookNode:
               "print(model.title)\nprint({k: float(v) for k, v in model.values().items()})"),
         _md("## Equations of motion\n\nForce form $M\\ddot x + B\\dot x + Cx = b_0\\dot x_0 + c_0 x_0 + F$, "
             "then per mass (the paper's (1)-(2)) with the coefficients $b_{ij}$, $c_{ij}$."),
-        _code("if model.n <= 6:\n    display(d.network.M, d.network.B, d.network.C)\n"
+        _code("if len(model.dofs) <= 6:\n    display(d.network.M, d.network.B, d.network.C)\n"
               "for k, expr in d.coefficients.items():\n    print(f\"{k} = {expr} = {float(num.coefficients[k]):.10g}\")"),
         _md("## Determinants and the characteristic polynomial\n\n$Q(\\lambda) = \\det(\\lambda^2 I + \\lambda\\tilde B + "
             "\\tilde C) = \\sum_k \\Delta_k \\lambda^k$ (the paper's (5))."),
         _code("from derive.derivation import term_counts\n"
-              "counts = term_counts(model)  # terms of each Delta_k in the symbols, counted without deriving them\n"
-              "full = sum(counts) <= 600  # as the report: print the expressions only when they are readable\n"
+              "# terms of each Delta_k in the symbols: counted without deriving them (a network with inerters,\n"
+              "# nodes or levers is derived to count, so only up to 6 coordinates)\n"
+              "counts = term_counts(model) if model.is_plain or len(model.dofs) <= 6 else None\n"
+              "full = counts is not None and sum(counts) <= 600  # as the report: print only readable expressions\n"
               "for k, val in enumerate(num.char.delta):\n"
-              "    expr = d.char.delta[k] if full else f\"({counts[k]} terms: d.char.delta[{k}])\"\n"
+              "    expr = d.char.delta[k] if full else f\"({counts[k] if counts else 'many'} terms: d.char.delta[{k}])\"\n"
               "    print(f\"Delta_{k} = {expr} = {float(val):.16g}\")\n"
               "sp.Eq(d.char.Q(), 0) if full else None"),
         _md("## Decoupled equations\n\nEach coordinate obeys $Q(D)\\,x_i = \\sum_j \\operatorname{adj}Z(D)_{ij}\\,g_j$ "
@@ -79,7 +81,7 @@ def build(model: Model) -> nbformat.NotebookNode:
         _code("from derive.solution import steady_state\n"
               "D = sp.Symbol('D')\n"
               "for i, c in enumerate(model.coordinates if full else ()):\n"
-              "    print(c, ':', [sp.factor(d.char.adj_entry(i, j, D)) for j in range(model.n)])\n"
+              "    print(c, ':', [sp.factor(d.char.adj_entry(i, j, D)) for j in range(len(model.dofs))])\n"
               "for v in model.variants:\n"
               "    if a.steady[v.name] is None or not full:\n        continue\n"
               "    ss = steady_state(model, num.network, num.char, v, symbolic_frequency=True)\n"

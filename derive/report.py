@@ -120,9 +120,9 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
     m = a.model
     num = a.numeric
     network = not m.is_plain  # inerters, massless nodes or ratios: the force form only
-    if network:
-        counts = ("--",) * (num.char.degree + 1)  # no tree count: a ratio breaks the Laplacian structure
-        full = len(m.dofs) <= 3
+    if network:  # no tree count (a ratio breaks the Laplacian structure): derived to count, up to 6 coordinates
+        counts = term_counts(m) if len(m.dofs) <= MATRIX_BUDGET else ("--",) * (num.char.degree + 1)
+        full = "--" not in counts and sum(counts) <= TERM_BUDGET
         d = a.derivation if full else SimpleNamespace(network=num.network, coefficients={})
     else:
         counts = term_counts(m)
@@ -173,7 +173,7 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
         eom.append(_lines(cx(coords[i], 2), terms, per_line=4))
         eom_num.append(_lines(cx(coords[i], 2), nterms, per_line=4))
     ctx["eom"], ctx["eom_numbers"] = eom, eom_num
-    ctx["full"], ctx["term_total"] = full, (None if network else sum(counts))
+    ctx["full"], ctx["term_total"] = full, (None if "--" in counts else sum(counts))
     ctx["matrices"] = ({k: L(getattr(d.network, k)) for k in ("M", "B", "C", "b0", "c0")}
                        if len(m.dofs) <= MATRIX_BUDGET else None)
     if ctx["matrices"] is not None and network:
@@ -200,13 +200,16 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
     # decoupled equations: general, and per variant with numbers (frequencies kept as symbols, paper (7), (9))
     D = sp.Symbol("D")
     dec = []
-    for i in range(n if full and not network else 0):
+    nd = len(m.dofs)
+    for i in range(nd if full else 0):
         rhs = []
-        for j in range(n):
+        for j in range(nd):
             op = d.char.adj_entry(i, j, D)
             if op == 0:
                 continue
-            if n <= 2:  # short: one bracket per g_j, as the paper writes it
+            if network:  # force form: one bracket per F_j (the operators are rational in the symbols)
+                rhs.append(rf"\left({L(sp.collect(sp.expand(op), D))}\right) F_{{{j + 1}}}")
+            elif n <= 2:  # short: one bracket per g_j, as the paper writes it
                 rhs.append(rf"\left({L(sp.collect(sp.expand(op), D))}\right) g_{{{j + 1}}}")
             else:  # long: one monomial per term so that the lines can break
                 g = sp.Symbol(f"g{j + 1}")

@@ -134,6 +134,11 @@ def test_the_steady_state_solves_the_coupled_equations_exactly(model):
         Gr, Gi = per_mass_amplitudes(m, net, lds, w)
         F = sp.Matrix([(Gr[i] + sp.I * Gi[i]) * net.load_scale(i) for i in range(net.n)])
         assert sp.expand(K * X - F) == sp.zeros(net.n, 1)
+        # and each decoupled equation: Q(i w) X_i = sum_j adj_ij(i w) G_j, G the right-hand sides of the form
+        # (forces F_j with adj K / lc for a network; per-mass g_j with adj Z for a plain one)
+        lam = sp.I * w
+        G = sp.Matrix([Gr[i] + sp.I * Gi[i] for i in range(net.n)])
+        assert sp.expand(num.char.Q(lam) * X - num.char.adj_matrix(lam) * G) == sp.zeros(net.n, 1)
         # and F is what the loads are: the force itself on the node, -z0(i w) A / w^2 for the base
         if lds[0].kind == "force":
             j = m.dofs.index(lds[0].on)
