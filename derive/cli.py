@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import DeriveError
+from .errors import DeriveError, ParameterError
 
 __all__ = ["main"]
 
@@ -125,6 +125,44 @@ class _Version(argparse.Action):
         parser.exit()
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    import json
+    import shutil
+
+    from .guard import check_sweep_folder
+    from .progress import rate_printer
+    from .sweep import sweep
+    from .sweep.spec import spec_from
+
+    model = _model(args.params)
+    table = json.loads(model.sweep) if model.sweep else None
+    spec = spec_from(table, set(model.values()), source=model.source, vary=args.vary, method=args.method,
+                     samples=args.samples, seed=args.seed, tolerances=args.tolerance,
+                     has_scheduler=bool(args.scheduler))
+    if args.workers is not None and not 1 <= args.workers <= 256:
+        raise ParameterError("--workers", "", f"must be between 1 and 256, got {args.workers}")
+    out = Path(args.out) if args.out else Path("sweeps") / model.name
+    check_sweep_folder(out, params=model.source)
+    if args.format is None:
+        formats = ("md", "tex", "pdf") if shutil.which("latexmk") else ("md", "tex")
+    else:
+        formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+        bad = [f for f in formats if f not in ("md", "tex", "pdf")]
+        if bad:
+            raise ParameterError("--format", "", f"unknown format {bad[0]!r} (allowed: md, tex, pdf)")
+    try:
+        res = sweep(model, spec, out, workers=args.workers, scheduler=args.scheduler, formats=formats,
+                    progress=rate_printer(sys.stderr))
+    except KeyboardInterrupt:
+        print(f"derive: stopped; the finished chunks in {out}/designs.parquet are kept: run the same command to "
+              "resume", file=sys.stderr)
+        return 130
+    more = f", {res.resumed} of {res.chunks} chunks kept from before" if res.resumed else ""
+    print(f"derive: {res.designs} designs in {res.seconds:.1f} s ({res.designs / max(res.seconds, 1e-9):.3g}/s"
+          f"{more}; {res.checked} checked against derive.analyze) -> {out}/", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="derive", description="From the parameters of a vibration isolator to a checked engineering analysis.",
@@ -159,6 +197,21 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print the findings as JSON (schema derive.check-paper/1)")
     c.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     c.set_defaults(func=_check_paper)
+
+    sw = command("sweep", "evaluate many designs: verdict maps, margins, sensitivities (Parquet + report)")
+    sw.add_argument("params", nargs="?", help=params_help)
+    sw.add_argument("--vary", action="append", default=[], metavar="NAME=LO:HI[:N][:log]",
+                    help="a parameter to vary (repeat: the full grid), e.g. b=1e3:1e5:40:log")
+    sw.add_argument("--method", choices=("grid", "lhs", "random"), help="grid (default), Latin hypercube or random")
+    sw.add_argument("--samples", type=int, help="designs for --method lhs/random and --tolerance")
+    sw.add_argument("--tolerance", action="append", default=[], metavar="NAME=PCT[:normal|uniform]",
+                    help="Monte-Carlo scatter around the design point (normal: PCT is one standard deviation)")
+    sw.add_argument("--seed", type=int, help="random seed (default 0: the same designs every run)")
+    sw.add_argument("--out", help="output folder (default: sweeps/<name>)")
+    sw.add_argument("--workers", type=int, help="start a local dask cluster of N worker processes")
+    sw.add_argument("--scheduler", help="use an existing dask scheduler (ADDRESS, e.g. tcp://host:8786)")
+    sw.add_argument("--format", default=None, help="report formats: md, tex, pdf (default: md,tex and pdf with TeX)")
+    sw.set_defaults(func=_sweep)
 
     nb = command("notebook", "write a Jupyter notebook that re-derives everything live")
     nb.add_argument("params", nargs="?", help=params_help)

@@ -24,7 +24,7 @@ from pathlib import Path
 from .errors import OutputError
 
 __all__ = ["MARKER", "REPORT_FILES", "foreign_entries", "is_derive_notebook", "check_report_folder",
-           "check_notebook_file", "umask"]
+           "check_notebook_file", "umask", "check_sweep_folder", "sweep_foreign_entries"]
 
 MARKER = ".derive-report"
 REPORT_FILES = frozenset({MARKER, "report.md", "report.tex", "report.pdf", "results.json"})
@@ -148,3 +148,48 @@ def umask() -> int:
     mask = os.umask(0o22)
     os.umask(mask)
     return mask
+
+
+SWEEP_MARKER = "sweep.json"
+SWEEP_FILES = frozenset({SWEEP_MARKER, "sweep.md", "sweep.tex", "sweep.pdf"})
+
+
+def sweep_foreign_entries(folder: Path) -> list[str]:
+    """What a sweep folder holds that ``derive sweep`` did not write (links are foreign)."""
+    out = []
+    with os.scandir(folder) as it:
+        entries = sorted(it, key=lambda e: e.name)
+    for e in entries:
+        if e.is_symlink():
+            out.append(e.name + " (a link)")
+        elif e.is_dir(follow_symlinks=False):
+            if e.name not in ("designs.parquet", FIGURES):
+                out.append(e.name + "/")
+                continue
+            ok = (lambda n: n.startswith("part-") and n.endswith((".parquet", ".parquet.tmp"))) \
+                if e.name == "designs.parquet" else (lambda n: Path(n).suffix in FIGURE_SUFFIXES)
+            with os.scandir(e.path) as sub:
+                out += [f"{e.name}/{f.name}" for f in sorted(sub, key=lambda f: f.name)
+                        if f.is_symlink() or not f.is_file(follow_symlinks=False) or not ok(f.name)]
+        elif not (e.is_file(follow_symlinks=False) and e.name in SWEEP_FILES):
+            out.append(e.name)
+    return out
+
+
+def check_sweep_folder(out: Path, *, params: str | None = None) -> None:
+    """``derive sweep --out`` may be new, empty, or a folder of derive sweep outputs (resumed or replaced)."""
+    out = Path(out)
+    if out.is_symlink():
+        raise OutputError(f"{out}: is a symbolic link; derive follows none: give the real folder "
+                          f"({os.path.realpath(out)})")
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a folder")
+    why = _protected(out, params)
+    if why:
+        raise OutputError(f"{out}: refusing to write a sweep here: {why}")
+    foreign = sweep_foreign_entries(out)
+    if foreign:
+        raise OutputError(f"{out}: refusing to write a sweep here: it holds {_listing(foreign)}, which derive "
+                          "sweep did not write")

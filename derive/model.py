@@ -71,7 +71,7 @@ LOAD_KINDS = ("force", "specific_force", "base_acceleration")
 SHAPES = ("sin", "cos")
 PRESETS = ("paper", "hydromount")
 
-_TOP_KEYS = ("title", "masses", "nodes", "elements", "variants", "impedance", "analysis")
+_TOP_KEYS = ("title", "masses", "nodes", "elements", "variants", "impedance", "analysis", "sweep")
 _ELEMENT_KEYS = ("name", "kind", "between", "value", "ratio")
 _ELEMENT_REQUIRED = ("name", "kind", "between", "value")
 _VARIANT_KEYS = ("name", "loads", "initial")
@@ -165,6 +165,7 @@ class Model:
     impedance: Impedance
     settings: Settings = field(default_factory=Settings)
     nodes: tuple[str, ...] = ()
+    sweep: str | None = None  # the [sweep] table, checked when read, as JSON text (derive.sweep.spec)
 
     @property
     def mass_names(self) -> tuple[str, ...]:
@@ -249,7 +250,7 @@ def with_values(model: Model, overrides: dict[str, Any], *, source: str = "overr
     elements = tuple(Element(e.name, e.kind, e.nodes, r.number(overrides[e.name], e.name, rule="nonnegative"),
                              e.ratio) if e.name in overrides else e for e in model.elements)
     return Model(model.title, model.name, model.source, masses, elements, model.variants, model.impedance,
-                 model.settings, model.nodes)
+                 model.settings, model.nodes, model.sweep)
 
 
 def check_title(title: str) -> str:
@@ -395,8 +396,19 @@ class _Reader:
         variants = self.variants(data.get("variants", []), mass_names, {e.name for e in elements}, nodes)
         impedance = self.impedance(data.get("impedance"), mass_names, variants)
         settings = self.settings(data.get("analysis", {}))
+        sweep = None
+        if "sweep" in data:  # checked now, with the names it may vary; parsed again by derive sweep
+            import json
+
+            from .sweep.spec import spec_from
+
+            known = {n for n, _ in masses} | {e.name for e in elements}
+            if not isinstance(data["sweep"], dict):
+                self.fail("sweep", f"must be a table, not {_kind(data['sweep'])}")
+            spec_from(data["sweep"], known, source=self.source, has_scheduler=True)
+            sweep = json.dumps(data["sweep"], sort_keys=True)
         return Model(title, name, self.source, tuple(masses), tuple(elements), tuple(variants), impedance, settings,
-                     tuple(nodes))
+                     tuple(nodes), sweep)
 
     def nodes(self, items: Any, mass_names: list[str]) -> list[str]:
         items = self.array(items, "nodes")

@@ -376,26 +376,26 @@ def needs_unicode_engine(a: Analysis, title: str | None = None) -> bool:
     return any(ord(ch) > 0xFF for t in texts for ch in str(t))
 
 
-def _latexmk(folder: Path) -> None:
+def _latexmk(folder: Path, name: str = "report") -> None:
     exe = shutil.which("latexmk")
     if exe is None:
         raise RenderError("PDF asked for but latexmk is not installed (install TeX Live: latexmk, "
                           "texlive-latex-recommended, texlive-latex-extra)")
     env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1"}
-    unicode = "fontspec" in (folder / "report.tex").read_text(encoding="utf-8").split(r"\begin{document}")[0]
+    unicode = "fontspec" in (folder / f"{name}.tex").read_text(encoding="utf-8").split(r"\begin{document}")[0]
     if unicode and shutil.which("lualatex") is None:
         raise RenderError("the report's text needs LuaLaTeX (Greek, Cyrillic, ...), which is not installed "
                           "(Debian: texlive-luatex fonts-cmu)")
     cmd = [exe, "-lualatex" if unicode else "-pdf", "-interaction=nonstopmode", "-halt-on-error",
-           "-no-shell-escape", "report.tex"]
+           "-no-shell-escape", f"{name}.tex"]
     res = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, env=env, timeout=600)
     if res.returncode != 0:
-        log = folder / "report.log"
+        log = folder / f"{name}.log"
         lines = log.read_text(errors="replace").splitlines() if log.exists() else res.stdout.splitlines()
         err = next((ln for ln in lines if ln.startswith("!")), lines[-1] if lines else "no log")
-        raise RenderError(f"LaTeX failed on report.tex: {err.strip()}")
+        raise RenderError(f"LaTeX failed on {name}.tex: {err.strip()}")
     for ext in ("aux", "log", "fls", "fdb_latexmk", "out"):
-        (folder / f"report.{ext}").unlink(missing_ok=True)
+        (folder / f"{name}.{ext}").unlink(missing_ok=True)
 
 
 def _publish(tmp: Path, out: Path, *, force: bool = False, params=None) -> None:

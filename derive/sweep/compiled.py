@@ -1,0 +1,303 @@
+"""A topology's closed forms, compiled once to vectorised numpy, and the metrics of a chunk of designs.
+
+Every metric is the single-design analysis's, evaluated on arrays: the coefficients Delta_k of Q and the
+reduced c(w0), b(w0) are SymPy closed forms in the physical symbols (the topology's derivation) turned into
+numpy functions; the motion transmissibility is the ratio of two polynomials in lambda whose coefficients are
+such functions, evaluated at i w on one grid for every design; the verdicts are the same tests (Routh-Hurwitz,
+the paper's W and Omega, all roots real) on those numbers. :func:`check` compares random designs with
+``derive.analyze`` and raises on any disagreement.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import sympy as sp
+
+from ..errors import DeriveError
+from ..model import Model
+
+__all__ = ["Compiled", "compile_model", "METRICS", "check", "SweepMismatch"]
+
+#: the columns every sweep writes, with what they mean (README, sweep report)
+METRICS = {
+    "stable": "asymptotically stable (Routh-Hurwitz on Q; the single-design 'stable')",
+    "aperiodic": "stable and every root of Q real (no oscillation)",
+    "W_min": "smallest of the paper's W_i = s_{i+1}/s_i (NaN where undefined)",
+    "Omega_min": "smallest of the Omega_i = a_i^2/(a_{i-1} a_{i+1})",
+    "paper_W_necessary": "all a_k > 0 and every W_i > 1 (the paper's 'sufficient' conditions: only necessary)",
+    "paper_W_margin": "all a_k > 0 and every W_i > 3 (the paper's margin, a heuristic)",
+    "hutchinson_kurtz": "all a_k > 0 and every Omega_i > 4 (sufficient for aperiodicity)",
+    "decay_rate": "slowest decay rate, -max Re(lambda) (1/s)",
+    "damping_ratio_min": "smallest damping ratio of an oscillatory root (NaN when there is none)",
+    "criterion_ratio": "b / (2 sqrt(c m)) of the reduction at [impedance] omega (NaN where c <= 0); > 1: (11) holds",
+    "criterion_11": "criterion (11) holds: b > 2 sqrt(c m)",
+    "peak_transmissibility": "largest |X/X0| of the impedance output under base motion on the analysis band",
+    "peak_omega": "where it occurs (rad/s)",
+}
+
+
+class SweepMismatch(DeriveError):
+    """A sampled design's metrics disagree with its exact single-design analysis: a bug, never a result."""
+
+    exit_code = 70
+
+
+@dataclass
+class Compiled:
+    """The numpy functions of one model's topology; ``evaluate(params)`` gives the metric arrays."""
+
+    model: Model
+    names: tuple[str, ...]  # the physical parameters, in the functions' argument order
+    delta: list[Callable]  # Delta_0 .. Delta_n
+    red_c: Callable
+    red_b: Callable
+    mass_out: str
+    tr_num: list[Callable]  # coefficients of the base-motion response of the output, lowest power first
+    omega: np.ndarray  # the transmissibility grid (rad/s)
+    w0: float
+    amplitudes: list[tuple[str, float, list[Callable], list[Callable]]]  # column, w, Re/Im of X_i(i w) parts
+
+    def _args(self, params: dict[str, np.ndarray], size: int) -> list:
+        base = self.model.values()
+        return [np.asarray(params[k], dtype=float) if k in params else np.full(size, float(base[k]))
+                for k in self.names]
+
+    def evaluate(self, params: dict[str, np.ndarray], *, roots: bool = True) -> dict[str, np.ndarray]:
+        size = len(next(iter(params.values()))) if params else 1
+        args = self._args(params, size)
+        with np.errstate(all="ignore"):
+            a = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.delta])
+            out = _coefficient_tests(a)
+            c = np.broadcast_to(np.asarray(self.red_c(*args), dtype=float), (size,))
+            b = np.broadcast_to(np.asarray(self.red_b(*args), dtype=float), (size,))
+            m = args[self.names.index(self.mass_out)]
+            bound = np.where(c > 0, 2.0 * np.sqrt(np.abs(c) * m), np.nan)
+            out["criterion_ratio"] = b / bound
+            out["criterion_11"] = np.nan_to_num(b - bound, nan=-1.0) > 0
+            num = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.tr_num])
+            # |N(i w)|^2 / |Q(i w)|^2: both polynomials in w^2 with real coefficients, evaluated for every
+            # design on the grid by one real matrix product each (no complex arrays of designs x frequencies)
+            peak, where = _peak(_abs2(num), _abs2(a), self.omega)
+            out["peak_transmissibility"], out["peak_omega"] = np.sqrt(peak), where
+            for col, w, parts_re, parts_im in self.amplitudes:
+                q = _horner(a, np.array([1j * w]))[:, 0]
+                x = sum(np.asarray(fr(*args)) + 1j * np.asarray(fi(*args)) for fr, fi in zip(parts_re, parts_im))
+                out[col] = np.abs(np.broadcast_to(x, (size,)) / q)
+            if roots:
+                out.update(_root_metrics(a, out["stable"]))
+        return out
+
+
+def _abs2(c: np.ndarray) -> np.ndarray:
+    """Coefficients (in w^2, lowest first) of |p(i w)|^2 for real polynomials p given by rows c[k] (designs)."""
+    deg = c.shape[0] - 1
+    out = np.zeros((deg + 1, c.shape[1]))
+    # p(i w) = sum_k c_k i^k w^k; |p|^2 = sum_{k,l} c_k c_l Re(i^k (-i)^l) w^(k+l), only k + l even survive
+    for k in range(deg + 1):
+        for l in range(deg + 1):
+            if (k + l) % 2:
+                continue
+            sign = 1.0 if ((k - l) // 2) % 2 == 0 else -1.0  # Re(i^(k-l)) for k - l even
+            out[(k + l) // 2] += sign * c[k] * c[l]
+    return out
+
+
+def _peak(P: np.ndarray, R: np.ndarray, omega: np.ndarray, block: int = 8192) -> tuple[np.ndarray, np.ndarray]:
+    """The largest P(u)/R(u), u = w^2, on [omega[0], omega[-1]] per design, and where: the grid's maximum (one
+    real matrix product per block of designs), then Newton's method on the stationarity condition
+    h(u) = P'(u) R(u) - P(u) R'(u) = 0 from there, kept between the grid point's neighbours (a step that
+    leaves them, or does not improve the value, falls back to the grid point)."""
+    size = P.shape[1]
+    F = omega.size
+    V = omega[None, :] ** (2 * np.arange(max(P.shape[0], R.shape[0]))[:, None])
+    k = np.empty(size, dtype=np.int64)
+    for lo in range(0, size, block):  # a block's designs x frequencies stay in cache
+        sl = slice(lo, lo + block)
+        H2 = (P[:, sl].T @ V[: P.shape[0]]) / (R[:, sl].T @ V[: R.shape[0]])
+        k[sl] = np.argmax(np.nan_to_num(H2, nan=-1.0), axis=1)
+    u_lo, u_hi = omega[np.maximum(k - 1, 0)] ** 2, omega[np.minimum(k + 1, F - 1)] ** 2
+    u_grid = omega[k] ** 2
+    h = _polymul(_deriv(P), R) - _polymul(P, _deriv(R))
+    dh = _deriv(h)
+    u = u_grid.copy()
+    for _ in range(8):
+        step = _poly(h, u) / _poly(dh, u)
+        u = np.clip(u - np.nan_to_num(step, nan=0.0, posinf=0.0, neginf=0.0), u_lo, u_hi)
+    best, grid = _poly(P, u) / _poly(R, u), _poly(P, u_grid) / _poly(R, u_grid)
+    use = ~(np.nan_to_num(best, nan=-1.0) >= np.nan_to_num(grid, nan=-1.0))
+    return np.where(use, grid, best), np.sqrt(np.where(use, u_grid, u))
+
+
+def _deriv(c: np.ndarray) -> np.ndarray:
+    """Coefficients of p' for rows c[k] of p (lowest first)."""
+    if c.shape[0] == 1:
+        return np.zeros_like(c)
+    return c[1:] * np.arange(1, c.shape[0])[:, None]
+
+
+def _polymul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.zeros((a.shape[0] + b.shape[0] - 1, a.shape[1]))
+    for i in range(a.shape[0]):
+        out[i: i + b.shape[0]] += a[i] * b
+    return out
+
+
+def _poly(c: np.ndarray, u: np.ndarray) -> np.ndarray:
+    acc = np.zeros_like(u)
+    for row in c[::-1]:
+        acc = acc * u + row
+    return acc
+
+
+def _horner(coeffs: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """p(lam) for every design (rows of ``coeffs.T``) and every lam: shape (designs, len(lam))."""
+    acc = np.zeros((coeffs.shape[1], lam.size), dtype=complex)
+    for c in coeffs[::-1]:
+        acc = acc * lam[None, :] + c[:, None]
+    return acc
+
+
+def _coefficient_tests(a: np.ndarray) -> dict[str, np.ndarray]:
+    """The tests on the coefficients alone (no roots): Routh-Hurwitz, the paper's indices and verdicts."""
+    n = a.shape[0] - 1
+    positive = np.all(a > 0, axis=0)
+    # Routh array, first column: a_n, H_1, H_2/H_1, ...: all > 0 iff Hurwitz (with a_n > 0)
+    top = [a[n - k] for k in range(0, n + 1, 2)]
+    bot = [a[n - k] for k in range(1, n + 1, 2)]
+    width = max(len(top), len(bot))
+    zero = np.zeros_like(a[0])
+    rows = [top + [zero] * (width - len(top)), bot + [zero] * (width - len(bot))]
+    ok = positive.copy()
+    for _ in range(n):
+        t, c = rows
+        ok &= c[0] > 0
+        safe = np.where(c[0] != 0, c[0], 1.0)
+        nxt = [(c[0] * t[j + 1] - t[0] * c[j + 1]) / safe for j in range(width - 1)] + [zero]
+        rows = [c, nxt]
+    s = [a[i - 1] / a[i + 1] for i in range(1, n)]
+    W = [s[i] / s[i - 1] for i in range(1, len(s))]
+    Om = [a[i] ** 2 / (a[i - 1] * a[i + 1]) for i in range(1, n)]
+    nan = np.full_like(a[0], np.nan)
+
+    def low(xs):
+        return np.min(np.stack(xs), axis=0) if xs else nan
+
+    def every(xs, bound):
+        return np.all(np.stack(xs) > bound, axis=0) if xs else np.ones_like(positive)
+
+    return {"stable": ok, "W_min": low(W), "Omega_min": low(Om),
+            "paper_W_necessary": positive & every(W, 1.0), "paper_W_margin": positive & every(W, 3.0),
+            "hutchinson_kurtz": positive & every(Om, 4.0)}
+
+
+def _root_metrics(a: np.ndarray, stable: np.ndarray) -> dict[str, np.ndarray]:
+    """Roots of every design's Q by batched companion-matrix eigenvalues."""
+    n = a.shape[0] - 1
+    size = a.shape[1]
+    comp = np.zeros((size, n, n))
+    comp[:, 0, :] = -(a[:n][::-1] / a[n]).T
+    if n > 1:
+        comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+    bad = ~np.all(np.isfinite(comp), axis=(1, 2))
+    comp[bad] = 0.0
+    lam = np.linalg.eigvals(comp)
+    scale = np.maximum(np.abs(lam), 1e-300)
+    real = np.abs(lam.imag) <= 1e-7 * scale
+    aperiodic = stable & np.all(real, axis=1)
+    wn = np.abs(lam)
+    zeta = np.where(real, np.inf, -lam.real / np.where(wn > 0, wn, 1.0))
+    zmin = np.min(zeta, axis=1)
+    out = {"aperiodic": aperiodic & ~bad, "decay_rate": -np.max(lam.real, axis=1),
+           "damping_ratio_min": np.where(np.isinf(zmin), np.nan, zmin)}
+    out["decay_rate"][bad] = np.nan
+    return out
+
+
+def compile_model(model: Model, omega: np.ndarray) -> Compiled:
+    """Compile ``model``'s topology (its derivation) for the sweep; values not varied come from the model."""
+    from ..analysis import analyze
+    from ..derivation import LAMBDA, OMEGA
+    from ..impedance import reduction_symbolic
+    from ..solution import per_mass_amplitudes
+
+    a = analyze(model)
+    d = a.derivation
+    names = tuple(model.values())
+    syms = [d.symbols[k] for k in names]
+
+    def fn(expr) -> Callable:
+        return sp.lambdify(syms, sp.sympify(expr), modules="numpy", cse=True)
+
+    delta = [fn(x) for x in d.char.delta]
+    w0 = model.impedance.omega
+    c_sym, b_sym = reduction_symbolic(model)
+    red_c, red_b = fn(c_sym.subs(OMEGA, w0)), fn(b_sym.subs(OMEGA, w0))
+    net = d.network
+    o = model.dofs.index(model.impedance.output)
+    n = net.n
+    # the base-motion response of the output: sum_j adj_oj(lambda) z0_j(lambda) / scale_j, over Q
+    m0 = net.base_inertance
+    num = sp.S.Zero
+    for j in range(n):
+        z0 = net.c0[j] + LAMBDA * net.b0[j] + LAMBDA**2 * m0[j]
+        num += d.char.adj_entry(o, j, LAMBDA) * z0 / net.load_scale(j)
+    poly = sp.Poly(sp.expand(num), LAMBDA)
+    tr_num = [fn(c) for c in reversed(poly.all_coeffs())]
+    amplitudes = []
+    for v in model.variants:
+        groups: dict = {}
+        for ld in v.loads:
+            groups.setdefault(ld.omega, []).append(ld)
+        for w, lds in groups.items():
+            Gr, Gi = per_mass_amplitudes(model, net, lds, w)
+            lam = sp.I * w
+            for i, coord in enumerate(model.coordinates):
+                xr, xi = [], []
+                for j in range(n):
+                    if Gr[j] == 0 and Gi[j] == 0:
+                        continue
+                    adj = sp.expand(d.char.adj_entry(i, j, lam) * (Gr[j] + sp.I * Gi[j]))
+                    re, im = adj.as_real_imag()
+                    xr.append(fn(re))
+                    xi.append(fn(im))
+                if xr:
+                    amplitudes.append((f"amp_{v.name}_{coord}_{lds[0].symbol}", float(w), xr, xi))
+    return Compiled(model, names, delta, red_c, red_b, model.impedance.output, tr_num, np.asarray(omega, float),
+                    float(w0), amplitudes)
+
+
+def check(cp: Compiled, params: dict[str, np.ndarray], metrics: dict[str, np.ndarray], picks) -> int:
+    """Compare the designs at indices ``picks`` with ``derive.analyze`` of the same values; raise on any
+    disagreement. Returns how many were checked."""
+    from ..analysis import analyze
+    from ..model import with_values
+
+    o = cp.model.dofs.index(cp.model.impedance.output)
+    for k in picks:
+        vals = {name: float(arr[k]) for name, arr in params.items()}
+        a = analyze(with_values(cp.model, vals, source="sweep"))
+        st, spc = a.stability, a.spectrum
+        W = [float(x) for x in st.W if x is not None]
+        fr = a.frequency_response(cp.omega)
+        j = int(np.argmax(np.abs(fr.base_motion[o])))
+        fine = np.geomspace(cp.omega[max(j - 1, 0)], cp.omega[min(j + 1, cp.omega.size - 1)], 2001)
+        peak = max(float(np.max(np.abs(fr.base_motion[o]))),
+                   float(np.max(np.abs(a.frequency_response(fine).base_motion[o]))))
+        want = {"stable": spc.stable, "aperiodic": spc.stable and spc.all_real,
+                "paper_W_margin": (st.verdict("paper_W_margin")
+                                   if any(c.key == "paper_W_margin" for c in st.criteria) else None),
+                "W_min": min(W) if W else float("nan"),
+                "criterion_ratio": a.reduction.damping_ratio if a.reduction.damping_ratio is not None else float("nan"),
+                "peak_transmissibility": peak}
+        for key, ref in want.items():
+            if ref is None:
+                continue
+            got = metrics[key][k]
+            same = (bool(got) == bool(ref)) if isinstance(ref, bool) else (
+                (np.isnan(got) and np.isnan(ref)) or abs(got - ref) <= 1e-6 * max(1.0, abs(ref)))
+            if not same:
+                raise SweepMismatch(f"sweep: design {vals} disagrees with its single-design analysis on {key}: "
+                                    f"{got!r} against {ref!r} (a bug: please report it)")
+    return len(picks)

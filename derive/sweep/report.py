@@ -1,0 +1,197 @@
+"""The sweep's report (``sweep.md``, ``sweep.tex``, ``sweep.pdf``): region maps, 1-D studies, tolerance
+probabilities and the symbolic sensitivities at the design point; every figure has a data twin (the columns).
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from ..formatting import latex_name, md_escape, num_tex, tex_escape
+from ..model import Model
+from .spec import SweepSpec
+
+__all__ = ["summary", "sensitivities", "write_sweep_report", "region_map"]
+
+VERDICTS = (("stable", "stable"), ("paper_W_margin", "margin W > 3"), ("aperiodic", "aperiodic"),
+            ("criterion_11", "(11) holds"))
+
+
+def summary(cols: dict[str, np.ndarray]) -> list[dict]:
+    """What share of the designs passes each verdict."""
+    n = len(cols["design"])
+    return [{"key": k, "label": lbl, "count": int(np.sum(cols[k])), "share": float(np.mean(cols[k])) if n else 0.0}
+            for k, lbl in VERDICTS]
+
+
+def sensitivities(model: Model, names: list[str]) -> list[dict]:
+    """d ln(metric) / d ln(parameter) at the design point, from the closed forms (SymPy derivatives).
+
+    Metrics: the reduction's criterion ratio b/(2 sqrt(c m)), the paper's W_i and Omega_i.
+    """
+    from ..analysis import analyze
+    from ..derivation import OMEGA
+    from ..impedance import reduction_symbolic
+    from ..stability import indices
+
+    a = analyze(model)
+    d = a.derivation
+    at = {d.symbols[k]: v for k, v in model.values().items()}
+    c, b = reduction_symbolic(model)
+    m = d.symbols[model.impedance.output]
+    ratio = (b / (2 * sp.sqrt(c * m))).subs(OMEGA, model.impedance.omega)
+    s, W, Om, _ = indices(d.char.delta)
+    metrics = [("criterion_ratio", r"b/(2\sqrt{c m})", ratio)]
+    metrics += [(f"W_{i + 1}", rf"W_{{{i + 1}}}", w) for i, w in enumerate(W) if w is not None]
+    metrics += [(f"Omega_{i + 1}", rf"\Omega_{{{i + 1}}}", o) for i, o in enumerate(Om) if o is not None]
+    rows = []
+    for key, tex, expr in metrics:
+        value = float(expr.xreplace(at))
+        row = {"metric": key, "tex": tex, "value": value, "s": {}}
+        for nm in names:
+            p = d.symbols[nm]
+            der = sp.diff(expr, p).xreplace(at)
+            row["s"][nm] = float(der * at[p] / value) if value != 0 else float("nan")
+        rows.append(row)
+    return rows
+
+
+def region_map(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, folder: Path, fmt: str) -> str | None:
+    """The verdict regions in the plane of the first two varied parameters (a grid sweep), contours of the
+    criterion ratio (its level 1 is the boundary of (11), b = 2 sqrt(c m)) and of the peak transmissibility,
+    the file's design point marked. Returns the figure's file name."""
+    if spec.method != "grid" or len(spec.axes) < 2:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ax1, ax2 = spec.axes[0], spec.axes[1]
+    rest = [a.n for a in spec.axes[2:]]
+    shape = (ax1.n, ax2.n, *rest)
+    first = (slice(None), slice(None), *([0] * len(rest)))  # the other axes at their first value
+
+    def grid(k):
+        return np.asarray(cols[k]).reshape(shape)[first].T  # rows: axis 2, columns: axis 1
+
+    X, Y = np.meshgrid(ax1.points(), ax2.points())
+    code = grid("stable").astype(int) + grid("paper_W_margin").astype(int) + grid("criterion_11").astype(int)
+    fig, ax = plt.subplots(figsize=(6.2, 4.6))
+    from matplotlib.colors import ListedColormap
+
+    cmap = ListedColormap(["#f4cccc", "#fff2cc", "#d9ead3", "#b6d7a8"])
+    ax.pcolormesh(X, Y, code, cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest")
+    cr = grid("criterion_ratio")
+    if np.any(np.isfinite(cr)):
+        cs = ax.contour(X, Y, cr, levels=[1.0], colors="k", linewidths=1.6)
+        ax.clabel(cs, fmt={1.0: "b = 2√(cm)"}, fontsize=7)
+    pk = grid("peak_transmissibility")
+    if np.any(np.isfinite(pk)):
+        lv = np.unique(np.round(np.nanpercentile(pk, [10, 30, 50, 70, 90]), 3))
+        if lv.size > 1:
+            c2 = ax.contour(X, Y, pk, levels=lv, colors="0.35", linewidths=0.7, linestyles="--")
+            ax.clabel(c2, fontsize=6, fmt="%.3g")
+    vals = model.values()
+    ax.plot([float(vals[ax1.name])], [float(vals[ax2.name])], "k*", ms=10, label="the file's design")
+    if ax1.log:
+        ax.set_xscale("log")
+    if ax2.log:
+        ax.set_yscale("log")
+    ax.set_xlabel(ax1.name)
+    ax.set_ylabel(ax2.name)
+    ax.set_title("0 fails: unstable · 1 stable · 2 + margin or (11) · 3 all three", fontsize=8)
+    ax.legend(loc="best", fontsize=7)
+    fig.tight_layout()
+    name = f"region_{ax1.name}_{ax2.name}.{fmt}".replace("/", "_")
+    fig.savefig(folder / name, metadata={"Date": None} if fmt == "svg" else {"CreationDate": None})
+    plt.close(fig)
+    return name
+
+
+def _study(cols: dict[str, np.ndarray], spec: SweepSpec, folder: Path, fmt: str) -> str | None:
+    """Margins and the peak against the one varied parameter (a 1-D grid)."""
+    if spec.method != "grid" or len(spec.axes) != 1:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ax0 = spec.axes[0]
+    x = np.asarray(cols[ax0.name])
+    fig, axes = plt.subplots(3, 1, figsize=(6.2, 6.0), sharex=True)
+    axes[0].plot(x, cols["W_min"], label="min W")
+    axes[0].axhline(3.0, color="0.5", ls="--", lw=0.8)
+    axes[0].set_ylabel("min W")
+    axes[1].plot(x, cols["criterion_ratio"], color="C2")
+    axes[1].axhline(1.0, color="0.5", ls="--", lw=0.8)
+    axes[1].set_ylabel("b/(2√(cm))")
+    axes[2].plot(x, cols["peak_transmissibility"], color="C3")
+    axes[2].set_ylabel("peak |X/X0|")
+    axes[2].set_xlabel(ax0.name)
+    if ax0.log:
+        for a in axes:
+            a.set_xscale("log")
+    fig.tight_layout()
+    name = f"study_{ax0.name}.{fmt}"
+    fig.savefig(folder / name, metadata={"Date": None} if fmt == "svg" else {"CreationDate": None})
+    plt.close(fig)
+    return name
+
+
+def _texname(name: str) -> str:
+    t = latex_name(name)
+    return f"${t}$" if t else tex_escape(name)
+
+
+def write_sweep_report(model: Model, spec: SweepSpec, cols: dict[str, np.ndarray], out: Path, result,
+                       formats: tuple[str, ...] = ("md", "tex", "pdf")) -> list[Path]:
+    """sweep.md / sweep.tex / sweep.pdf and their figures in ``out``."""
+    import jinja2
+
+    from ..report import _latexmk, templates_dir
+
+    figs = out / "figures"
+    figs.mkdir(parents=True, exist_ok=True)
+    names = [a.name for a in spec.axes] + [t.name for t in spec.tolerances if t.name not in [a.name for a in spec.axes]]
+    ctx: dict[str, Any] = {
+        "title": model.title, "source": Path(model.source).name, "designs": len(cols["design"]),
+        "method": spec.method, "seconds": result.seconds, "rate": len(cols["design"]) / max(result.seconds, 1e-9),
+        "checked": result.checked,
+        "axes": [{"name": a.name, "tex": _texname(a.name), "lo": a.lo, "hi": a.hi, "n": a.n, "scale": "log" if a.log else "linear"}
+                 for a in spec.axes],
+        "tolerances": [{"name": t.name, "tex": _texname(t.name), "pct": t.pct, "dist": t.dist} for t in spec.tolerances],
+        "summary": summary(cols), "sens": sensitivities(model, names) if names else [], "sens_names": names,
+        "sens_tex": [_texname(n) for n in names],
+    }
+    made = []
+    for fmt, suffix in (("md", "svg"), ("tex", "pdf")):
+        if fmt not in formats and not (fmt == "tex" and "pdf" in formats):
+            continue
+        ctx[f"region_{fmt}"] = region_map(cols, spec, model, figs, suffix)
+        ctx[f"study_{fmt}"] = _study(cols, spec, figs, suffix)
+    common = dict(loader=jinja2.FileSystemLoader(str(templates_dir())), undefined=jinja2.StrictUndefined,
+                  keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, autoescape=False)
+    envs = {"md": jinja2.Environment(**common),
+            "tex": jinja2.Environment(block_start_string=r"\BLOCK{", block_end_string="}", variable_start_string=r"\VAR{",
+                                      variable_end_string="}", comment_start_string=r"\#{", comment_end_string="}",
+                                      line_comment_prefix="%#", **common)}
+    envs["md"].filters["text"] = md_escape
+    envs["tex"].filters["text"] = tex_escape
+    for env in envs.values():
+        env.filters["num"] = lambda x, d=4: ("--" if x is None or (isinstance(x, float) and not math.isfinite(x))
+                                             else num_tex(x, d))
+    for fmt in ("md", "tex"):
+        if fmt in formats or (fmt == "tex" and "pdf" in formats):
+            text = envs[fmt].get_template(f"sweep.{fmt}.j2").render(**ctx, fmt=fmt)
+            (out / f"sweep.{fmt}").write_text(text, encoding="utf-8")
+            made.append(out / f"sweep.{fmt}")
+    if "pdf" in formats:
+        _latexmk(out, "sweep")
+        made.append(out / "sweep.pdf")
+    return made

@@ -1,0 +1,190 @@
+"""Designs in chunks, evaluated in this process or on a dask cluster, streamed to a Parquet dataset.
+
+Each chunk is a range of design indices; its designs follow from the index alone (the grid's mixed radix,
+or a per-chunk seeded generator), so any worker can make them and a resumed run makes the same ones. Every
+finished chunk is one part file written whole (temporary name, then renamed): Ctrl-C keeps the finished parts
+and the same command resumes after them (the run's description is kept beside them and must match).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..errors import OutputError, ParameterError
+from ..model import Model
+from .compiled import Compiled, check, compile_model
+from .spec import SweepSpec
+
+__all__ = ["designs", "run", "RunResult", "grid_omega"]
+
+PARTS = "designs.parquet"
+
+
+def grid_omega(model: Model, n: int) -> np.ndarray:
+    """The transmissibility grid of every design: the design point's analysis band, ``n`` log points."""
+    from ..analysis import analyze, frequency_grid
+
+    w = frequency_grid(analyze(model))
+    return np.geomspace(w[0], w[-1], n)
+
+
+def designs(spec: SweepSpec, model: Model, lo: int, hi: int) -> dict[str, np.ndarray]:
+    """The varied parameters of designs ``lo`` .. ``hi - 1``."""
+    idx = np.arange(lo, hi, dtype=np.int64)
+    out: dict[str, np.ndarray] = {}
+    if spec.axes and spec.method == "grid":
+        dims = [a.n for a in spec.axes]
+        pos = np.unravel_index(idx, dims)
+        for a, p in zip(spec.axes, pos):
+            out[a.name] = a.points()[p]
+    elif spec.axes:
+        rng = np.random.default_rng([spec.seed, lo])
+        u = rng.random((hi - lo, len(spec.axes)))
+        if spec.method == "lhs":  # one stratum per design and axis, strata shuffled by a seeded permutation
+            total = spec.size
+            for k in range(len(spec.axes)):
+                perm = np.random.default_rng([spec.seed, 10_000 + k]).permutation(total)[lo:hi]
+                u[:, k] = (perm + u[:, k]) / total
+        for k, a in enumerate(spec.axes):
+            out[a.name] = a.from_unit(u[:, k])
+    if spec.tolerances:
+        base = model.values()
+        rng = np.random.default_rng([spec.seed, 7, lo])
+        for t in spec.tolerances:
+            x0 = out.get(t.name, np.full(hi - lo, float(base[t.name])))
+            z = rng.standard_normal(hi - lo) if t.dist == "normal" else rng.uniform(-1.0, 1.0, hi - lo)
+            out[t.name] = np.maximum(x0 * (1.0 + t.pct / 100.0 * z), 0.0)
+    return out
+
+
+def _chunk(cp: Compiled, spec: SweepSpec, lo: int, hi: int) -> dict[str, np.ndarray]:
+    params = designs(spec, cp.model, lo, hi)
+    metrics = cp.evaluate(params)
+    return {"design": np.arange(lo, hi, dtype=np.int64), **params, **metrics}
+
+
+def _table(cols: dict[str, np.ndarray]):
+    import pyarrow as pa
+
+    return pa.table({k: pa.array(v) for k, v in cols.items()})
+
+
+@dataclass(frozen=True)
+class RunResult:
+    out: Path
+    designs: int
+    chunks: int
+    resumed: int
+    seconds: float
+    checked: int
+
+
+def _describe(spec: SweepSpec, model: Model) -> dict:
+    d = asdict(spec)
+    d["model"] = model.as_dict()
+    return json.loads(json.dumps(d, default=str))
+
+
+def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None, scheduler: str | None = None,
+        progress: Callable[[int, int, float], None] | None = None, checks: int = 3) -> RunResult:
+    """Evaluate every design of ``spec`` into ``out/designs.parquet`` (a folder of part files)."""
+    import pyarrow.parquet as pq
+
+    t0 = time.perf_counter()
+    omega = grid_omega(model, spec.n_omega)
+    cp = compile_model(model, omega)
+    total = spec.size
+    chunk = min(spec.chunk, max(1000, total))
+    bounds = [(lo, min(lo + chunk, total)) for lo in range(0, total, chunk)]
+    folder = Path(out) / PARTS
+    manifest = Path(out) / "sweep.json"
+    desc = _describe(spec, model)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot write the sweep: {exc.strerror or exc}") from None
+    if manifest.exists():
+        if json.loads(manifest.read_text(encoding="utf-8")) != desc:
+            raise OutputError(f"{out}: holds another sweep (its sweep.json differs): give another --out, or remove "
+                              "it to start again")
+    else:
+        manifest.write_text(json.dumps(desc, indent=2) + "\n", encoding="utf-8")
+    names = [folder / f"part-{k:06d}.parquet" for k in range(len(bounds))]
+    todo = [k for k, p in enumerate(names) if not p.exists()]
+    resumed = len(bounds) - len(todo)
+    done = total - sum(bounds[k][1] - bounds[k][0] for k in todo)
+
+    def finished(k: int, cols: dict) -> None:
+        nonlocal done
+        _write(pq, _table(cols), names[k])
+        done += bounds[k][1] - bounds[k][0]
+        if progress:
+            progress(done, total, time.perf_counter() - t0)
+
+    # the exact check: a few random designs of the first chunk to do, against derive.analyze (loudly)
+    checked = 0
+    if todo and checks:
+        k = todo.pop(0)
+        lo, hi = bounds[k]
+        cols = _chunk(cp, spec, lo, hi)
+        varied = designs(spec, model, lo, lo + 1)
+        picks = np.random.default_rng([spec.seed, 99]).choice(hi - lo, size=min(checks, hi - lo), replace=False)
+        checked = check(cp, {a: cols[a] for a in varied}, cols, picks)
+        finished(k, cols)
+    if scheduler or workers:
+        _on_dask(cp, spec, bounds, todo, finished, workers=workers, scheduler=scheduler)
+    else:
+        for k in todo:
+            finished(k, _chunk(cp, spec, *bounds[k]))
+    return RunResult(Path(out), total, len(bounds), resumed, time.perf_counter() - t0, checked)
+
+
+def _write(pq, table, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)  # a part is whole or absent
+
+
+def _on_dask(cp: Compiled, spec: SweepSpec, bounds, todo, finished, *, workers, scheduler) -> None:
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    try:
+        if scheduler:
+            try:
+                client = Client(scheduler, timeout="5s")
+            except (OSError, TimeoutError) as exc:
+                raise ParameterError("--scheduler", "", f"{scheduler}: no dask scheduler answers there ({exc})") from None
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+            client = Client(cluster)
+        try:
+            model, omega = cp.model, cp.omega
+            futures = {client.submit(_remote_chunk, model, spec, omega, *bounds[k], pure=False): k for k in todo}
+            for fut in as_completed(futures):
+                finished(futures[fut], fut.result())
+        finally:
+            client.close()
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+_REMOTE: dict = {}
+
+
+def _remote_chunk(model: Model, spec: SweepSpec, omega: np.ndarray, lo: int, hi: int) -> dict:
+    """A chunk on a dask worker: the topology is compiled once per worker process."""
+    key = (model.topology(), tuple(sorted((k, str(v)) for k, v in model.values().items())), omega.tobytes())
+    cp = _REMOTE.get(key)
+    if cp is None:
+        _REMOTE.clear()
+        cp = _REMOTE[key] = compile_model(model, omega)
+    return _chunk(cp, spec, lo, hi)
