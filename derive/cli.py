@@ -202,7 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("params", nargs="?", help=params_help)
     sw.add_argument("--vary", action="append", default=[], metavar="NAME=LO:HI[:N][:log]",
                     help="a parameter to vary (repeat: the full grid), e.g. b=1e3:1e5:40:log")
-    sw.add_argument("--method", choices=("grid", "lhs", "random"), help="grid (default), Latin hypercube or random")
+    sw.add_argument("--method", help="grid (default), Latin hypercube or random")
     sw.add_argument("--samples", type=int, help="designs for --method lhs/random and --tolerance")
     sw.add_argument("--tolerance", action="append", default=[], metavar="NAME=PCT[:normal|uniform]",
                     help="Monte-Carlo scatter around the design point (normal: PCT is one standard deviation)")

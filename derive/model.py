@@ -370,7 +370,8 @@ class _Reader:
         if rule == "nonnegative" and value < 0:
             self.fail(key, f"must be >= 0, got {value:g}")
         # repr() is the shortest decimal that round-trips: the digits the file wrote.
-        return sp.Rational(repr(value)) if isinstance(value, float) else sp.Integer(value)
+        # (float(): a numpy float is a float whose repr is "np.float64(...)")
+        return sp.Rational(repr(float(value))) if isinstance(value, float) else sp.Integer(int(value))
 
     def integer(self, value: Any, key: str, lo: int, hi: int) -> int:
         if isinstance(value, bool) or not isinstance(value, int):

@@ -1,0 +1,190 @@
+"""derive sweep (issue 12): the metrics of many designs, each as the single-design analysis defines it."""
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import derive
+from derive.cli import main
+from derive.model import loads, with_values
+from derive.sweep import load_designs
+from derive.sweep.compiled import SweepMismatch, check, compile_model
+from derive.sweep.run import grid_omega, run
+from derive.sweep.spec import MAX_DESIGNS, axis, spec_from
+
+DATA = Path(__file__).parent / "data"
+
+
+def test_a_log_axis_is_inclusive_and_geometric():
+    ax = axis("b=1e3:1e5:40:log", {"b"})
+    p = ax.points()
+    assert p.size == 40 and p[0] == 1e3 and math.isclose(p[-1], 1e5) and np.allclose(p[1:] / p[:-1], p[1] / p[0])
+    lin = axis("b=1:3:3", {"b"}).points()
+    assert list(lin) == [1.0, 2.0, 3.0]
+
+
+def _reference(model, vals: dict, omega: np.ndarray) -> dict:
+    """The single-design analysis of one design, in the sweep's terms (computed here, independently)."""
+    a = derive.analyze(with_values(model, vals, source="test"))
+    st_, spc = a.stability, a.spectrum
+    o = model.dofs.index(model.impedance.output)
+    H = np.abs(a.frequency_response(omega).base_motion[o])
+    j = int(np.argmax(H))
+    fine = np.geomspace(omega[max(j - 1, 0)], omega[min(j + 1, omega.size - 1)], 4001)
+    Hf = np.abs(a.frequency_response(fine).base_motion[o])
+    W = [float(x) for x in st_.W if x is not None]
+    Om = [float(x) for x in st_.Omega if x is not None]
+    osc = [m.damping_ratio for m in spc.modes if m.kind in ("complex", "imaginary")]
+    ref = {"stable": spc.stable, "aperiodic": spc.stable and spc.all_real,
+           "W_min": min(W) if W else math.nan, "Omega_min": min(Om) if Om else math.nan,
+           "criterion_ratio": a.reduction.damping_ratio if a.reduction.damping_ratio is not None else math.nan,
+           "criterion_11": a.reduction.holds, "decay_rate": -max(r.real for r in spc.roots),
+           "damping_ratio_min": min(osc) if osc else math.nan,
+           "peak_transmissibility": max(float(H.max()), float(Hf.max()))}
+    for c in st_.criteria:
+        if c.key in ("paper_W_necessary", "paper_W_margin", "hutchinson_kurtz"):
+            ref[c.key] = c.holds
+    for v in model.variants:
+        ss = a.steady[v.name]
+        for t in ss.terms:
+            ref[f"amp_{v.name}_{t.coordinate}_{t.symbol}"] = math.hypot(float(t.sin), float(t.cos))
+    return ref
+
+
+def _agree(got, ref, key):
+    if isinstance(ref, (bool, np.bool_)):
+        assert bool(got) == bool(ref), key
+    elif math.isnan(ref):
+        assert math.isnan(got), (key, got)
+    else:
+        assert abs(got - ref) <= 1e-6 * max(abs(ref), 1e-12), (key, got, ref)
+
+
+@pytest.fixture(scope="module")
+def compiled_paper():
+    m = derive.preset()
+    return m, compile_model(m, grid_omega(m, 64))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+@given(b=st.floats(200.0, 2e5), c1=st.floats(50.0, 2e4), m2=st.floats(5.0, 300.0))
+def test_every_metric_agrees_with_the_single_design_analysis(compiled_paper, b, c1, m2):
+    model, cp = compiled_paper
+    vals = {"b": b, "c1": c1, "m2": m2}
+    out = cp.evaluate({k: np.array([v, v]) for k, v in vals.items()})
+    ref = _reference(model, vals, cp.omega)
+    for key, r in ref.items():
+        _agree(out[key][0], r, key)
+
+
+@pytest.mark.parametrize("which", ["three", "hydromount"])
+def test_metrics_agree_on_a_three_mass_network_and_the_hydromount(which):
+    model = derive.load(DATA / "three_mass.toml") if which == "three" else derive.preset("hydromount")
+    cp = compile_model(model, grid_omega(model, 48))
+    names = [e.name for e in model.elements][:2]
+    rng = np.random.default_rng(3)
+    base = model.values()
+    params = {n: float(base[n]) * rng.uniform(0.5, 2.0, 4) for n in names}
+    out = cp.evaluate(params)
+    for k in range(4):
+        ref = _reference(model, {n: params[n][k] for n in names}, cp.omega)
+        for key, r in ref.items():
+            _agree(out[key][k], r, key)
+
+
+def test_a_wrong_compiled_metric_is_caught_by_the_run_check(compiled_paper):
+    model, cp = compiled_paper
+    params = {"b": np.array([4000.0, 20000.0])}
+    out = cp.evaluate(params)
+    out["W_min"] = out["W_min"] * 1.01  # a bug in a compiled formula
+    with pytest.raises(SweepMismatch, match="W_min"):
+        check(cp, params, out, [1])
+
+
+def test_the_dataset_has_one_row_per_design_and_resumes(tmp_path):
+    model = derive.preset()
+    spec = spec_from({"vary": ["b=1e3:1e5:30:log", "c1=500:5000:20"], "chunk": 100}, set(model.values()),
+                     source="t")
+    res = run(model, spec, tmp_path / "s")
+    cols = load_designs(tmp_path / "s")
+    assert res.designs == 600 and res.chunks == 6 and res.checked == 3 and len(cols["design"]) == 600
+    for key in ("b", "c1", "stable", "aperiodic", "W_min", "criterion_ratio", "peak_transmissibility"):
+        assert key in cols
+    assert set(np.round(cols["b"], 6)) == set(np.round(np.geomspace(1e3, 1e5, 30), 6))
+    parts = sorted((tmp_path / "s" / "designs.parquet").iterdir())
+    parts[2].unlink()  # as if stopped before this chunk
+    again = run(model, spec, tmp_path / "s")
+    assert again.resumed == 5
+    cols2 = load_designs(tmp_path / "s")
+    for k in cols:
+        assert np.array_equal(cols[k], cols2[k], equal_nan=True), k
+    other = spec_from({"vary": ["b=1e3:1e5:31:log"]}, set(model.values()), source="t")
+    with pytest.raises(derive.DeriveError, match="holds another sweep"):
+        run(model, other, tmp_path / "s")
+
+
+@pytest.mark.slow
+def test_a_local_dask_cluster_gives_the_in_process_result(tmp_path):
+    model = derive.preset()
+    spec = spec_from({"vary": ["b=1e3:1e5:40:log", "c1=500:5000:25"], "chunk": 200}, set(model.values()),
+                     source="t")
+    run(model, spec, tmp_path / "one")
+    res = run(model, spec, tmp_path / "two", workers=2)
+    assert res.chunks == 5
+    a, b = load_designs(tmp_path / "one"), load_designs(tmp_path / "two")
+    assert list(a) == list(b)
+    for k in a:
+        assert np.array_equal(a[k], b[k], equal_nan=True), k
+
+
+@pytest.mark.parametrize("args,rule", [
+    (["--vary", "bb=1:2"], "unknown parameter 'bb' (did you mean 'b'?)"),
+    (["--vary", "b=5:1"], "LO must be less than HI"),
+    (["--vary", "b=0:10:5:log"], "bounds must be > 0 on a log scale"),
+    (["--vary", "b=1:10:1"], "N must be between 2 and"),
+    (["--vary", "b=1:10:x"], "N must be an integer"),
+    (["--vary", "b=1:10", "--method", "sobol"], "unknown method 'sobol'"),
+    (["--vary", "b=1e3:1e5:100000", "--vary", "c1=1:2:10000"], "without a scheduler"),
+    (["--tolerance", "c0=150"], "PCT must be between 0 and 100"),
+    ([], "nothing to sweep"),
+])
+def test_bad_sweeps_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, args, rule):
+    out = tmp_path / "s"
+    assert main(["sweep", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert rule in err and "\n" not in err, err
+    assert not out.exists()
+
+
+def test_a_scheduler_that_does_not_answer_is_a_clear_error_within_seconds(tmp_path, capsys):
+    t = time.perf_counter()
+    code = main(["sweep", "--vary", "b=1e3:1e5:5", "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "s"),
+                 "--format", "md"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "no dask scheduler answers there" in err and "\n" not in err
+    assert time.perf_counter() - t < 30
+
+
+def test_the_sweep_table_of_a_file_and_flags_that_override_it(tmp_path):
+    text = (DATA.parent.parent / "derive" / "presets" / "paper.toml").read_text()
+    f = tmp_path / "p.toml"
+    f.write_text(text + '\n[sweep]\nvary = ["b=1e3:1e5:8:log", "c1=500:5000:6"]\n')
+    assert main(["sweep", str(f), "--out", str(tmp_path / "a"), "--format", "md"]) == 0
+    assert len(load_designs(tmp_path / "a")["design"]) == 48
+    md = (tmp_path / "a" / "sweep.md").read_text()
+    assert "Region map" in md and "(figures/region_b_c1.svg)" in md and (tmp_path / "a/figures/region_b_c1.svg").exists()
+    assert main(["sweep", str(f), "--vary", "c0=1e4:5e4:5", "--out", str(tmp_path / "b"), "--format", "md"]) == 0
+    cols = load_designs(tmp_path / "b")
+    assert len(cols["design"]) == 5 and "c0" in cols and "b" not in cols
+    f.write_text(text + '\n[sweep]\nvary = ["bx=1:2"]\n')
+    assert main(["analyze", str(f)]) == 2  # checked when the file is read
