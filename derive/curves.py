@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["Channel", "FrequencyResponse", "ReductionCurve", "GeneralSolution", "StiffnessCurve",
-           "SchemeComparison"]
+           "SchemeComparison", "RegionMap"]
 
 
 @dataclass(frozen=True)
@@ -127,3 +127,19 @@ class SchemeComparison:
     k_mass_only: np.ndarray
     t_network: np.ndarray
     t_mass_only: np.ndarray
+
+
+@dataclass(frozen=True)
+class RegionMap:
+    """Verdicts of a grid of designs in the plane of two parameters (rows: y, columns: x)."""
+
+    x_name: str
+    y_name: str
+    x: np.ndarray
+    y: np.ndarray
+    x_log: bool
+    y_log: bool
+    code: np.ndarray  # 0 unstable, 1 stable, 2 stable and one of (margin, (11)), 3 all three
+    ratio: np.ndarray  # b / (2 sqrt(c m)): its level 1 is the boundary of criterion (11)
+    peak: np.ndarray  # peak transmissibility
+    point: tuple[float, float]  # the file's design

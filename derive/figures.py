@@ -74,6 +74,12 @@ def figure_data(a: Analysis) -> dict[str, object]:
         data["stiffness"] = stiffness_curve(a)
         if has_base_inerters(a.model):
             data["schemes"] = scheme_comparison(a)
+    if a.model.sweep:  # the [sweep] table's design map (derive sweep writes the full dataset)
+        from .sweep.report import report_section
+
+        sec = report_section(a.model)
+        if sec is not None and sec["map"] is not None:
+            data["sweep_map"] = sec["map"]
     for k, v in enumerate(a.model.variants, 1):
         if a.steady.get(v.name) is not None and a.has_general_solution:
             gs = a.general_solution(v.name)

@@ -27,6 +27,7 @@ __all__ = ["MARKER", "REPORT_FILES", "foreign_entries", "is_derive_notebook", "c
            "check_notebook_file", "umask", "check_sweep_folder", "sweep_foreign_entries"]
 
 MARKER = ".derive-report"
+SWEEP_DIR = "sweep"
 REPORT_FILES = frozenset({MARKER, "report.md", "report.tex", "report.pdf", "results.json"})
 FIGURES = "figures"
 FIGURE_SUFFIXES = frozenset({".svg", ".pdf", ".png"})
@@ -59,6 +60,9 @@ def foreign_entries(folder: Path) -> list[str]:
         if e.is_symlink():
             out.append(e.name + " (a link)")
         elif e.is_dir(follow_symlinks=False):
+            if e.name == SWEEP_DIR:  # derive sweep's folder inside a report (kept when the report is replaced)
+                out += [f"{SWEEP_DIR}/{x}" for x in sweep_foreign_entries(Path(e.path))]
+                continue
             if e.name != FIGURES:
                 out.append(e.name + "/")
                 continue

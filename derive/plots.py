@@ -14,7 +14,8 @@ from typing import Callable
 
 import numpy as np
 
-from .curves import FrequencyResponse, GeneralSolution, ReductionCurve, SchemeComparison, StiffnessCurve
+from .curves import (FrequencyResponse, GeneralSolution, ReductionCurve, RegionMap, SchemeComparison,
+                     StiffnessCurve)
 from .errors import STORAGE, RenderError
 
 __all__ = ["Frame", "Schematic", "figure", "draw", "plot_schematic", "plot_afc", "plot_phase_response",
@@ -440,10 +441,42 @@ def plot_schemes(sc: SchemeComparison, f: Frame, plt):
     return fig
 
 
+def plot_region(rm: RegionMap, f: Frame, plt):
+    """Verdict regions of a grid sweep, the closed-form boundary of (11) and contours of the peak."""
+    from matplotlib.colors import ListedColormap
+
+    fig, ax = plt.subplots(figsize=(6.2, 4.6))
+    X, Y = np.meshgrid(rm.x, rm.y)
+    cmap = ListedColormap(["#f4cccc", "#fff2cc", "#d9ead3", "#b6d7a8"])
+    # a raster inside the vector file: a 1000 x 1000 grid would otherwise be a million SVG rectangles
+    ax.pcolormesh(X, Y, rm.code, cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest", rasterized=rm.code.size > 4096)
+    if np.any(np.isfinite(rm.ratio)) and np.nanmin(rm.ratio) < 1 < np.nanmax(rm.ratio):
+        cs = ax.contour(X, Y, rm.ratio, levels=[1.0], colors="k", linewidths=1.6)
+        ax.clabel(cs, fmt={1.0: "b = 2√(cm)"}, fontsize=7)
+    if np.any(np.isfinite(rm.peak)):
+        lv = np.unique(np.round(np.nanpercentile(rm.peak, [10, 30, 50, 70, 90]), 3))
+        if lv.size > 1:
+            c2 = ax.contour(X, Y, rm.peak, levels=lv, colors="0.35", linewidths=0.7, linestyles="--")
+            ax.clabel(c2, fontsize=6, fmt="%.3g")
+    ax.plot([rm.point[0]], [rm.point[1]], "k*", ms=10, label="the file's design")
+    if rm.x_log:
+        ax.set_xscale("log")
+    if rm.y_log:
+        ax.set_yscale("log")
+    ax.set_xlabel(rm.x_name)
+    ax.set_ylabel(rm.y_name)
+    _title(ax, "red: unstable · yellow: stable · light green: + margin W > 3 or (11) · green: all three", True)
+    _legend(ax, loc="best")
+    _lean(ax)
+    _fit(fig, top=0.6, left=0.9)
+    return fig
+
+
 _PLOTS: dict[str, Callable] = {"schematic": lambda d, f, plt: plot_schematic(d, plt), "afc": plot_afc,
                                "phase_response": plot_phase_response, "transmissibility": plot_transmissibility,
                                "reduction": plot_reduction, "criterion": plot_criterion, "time": plot_time,
-                               "phase": plot_phase_plane, "stiffness": plot_stiffness, "schemes": plot_schemes}
+                               "phase": plot_phase_plane, "stiffness": plot_stiffness, "schemes": plot_schemes,
+                               "sweep_map": plot_region}
 
 
 def _kind(name: str) -> str:

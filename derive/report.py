@@ -272,6 +272,13 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
         red["c_tex"] = red["b_tex"] = None
     ctx["reduction"] = red
     ctx["mount"] = _mount(a) if network else None
+    if m.sweep:
+        from .sweep.report import report_section
+
+        sec = report_section(m)
+        ctx["sweep"] = {k: sec[k] for k in ("summary", "designs", "axes", "command")} | {"map": sec["map"] is not None}
+    else:
+        ctx["sweep"] = None
     ctx["conclusions"] = conclusions(a)
     ctx["errata"] = _errata(a)
     return ctx, L
@@ -421,6 +428,8 @@ def _publish(tmp: Path, out: Path, *, force: bool = False, params=None) -> None:
                 for f in old.iterdir():  # regular files only (checked): links were refused above
                     if f.suffix == ".ipynb" and is_derive_notebook(f) and not (tmp / f.name).exists():
                         shutil.copy2(f, tmp / f.name, follow_symlinks=False)
+                if (old / "sweep").is_dir() and not (tmp / "sweep").exists():  # derive sweep's, checked above
+                    shutil.copytree(old / "sweep", tmp / "sweep", symlinks=True)
             tmp.rename(out)
         except BaseException:
             if old is not None:

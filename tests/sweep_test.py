@@ -156,7 +156,7 @@ def test_a_local_dask_cluster_gives_the_in_process_result(tmp_path):
     (["--vary", "b=1:10", "--method", "sobol"], "unknown method 'sobol'"),
     (["--vary", "b=1e3:1e5:100000", "--vary", "c1=1:2:10000"], "without a scheduler"),
     (["--tolerance", "c0=150"], "PCT must be between 0 and 100"),
-    ([], "nothing to sweep"),
+    ([str(DATA / "three_mass.toml")], "nothing to sweep"),  # a file without a [sweep] table
 ])
 def test_bad_sweeps_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, args, rule):
     out = tmp_path / "s"
@@ -177,6 +177,7 @@ def test_a_scheduler_that_does_not_answer_is_a_clear_error_within_seconds(tmp_pa
 
 def test_the_sweep_table_of_a_file_and_flags_that_override_it(tmp_path):
     text = (DATA.parent.parent / "derive" / "presets" / "paper.toml").read_text()
+    text = text[: text.index("[sweep]")]  # the preset's own table, replaced below
     f = tmp_path / "p.toml"
     f.write_text(text + '\n[sweep]\nvary = ["b=1e3:1e5:8:log", "c1=500:5000:6"]\n')
     assert main(["sweep", str(f), "--out", str(tmp_path / "a"), "--format", "md"]) == 0
@@ -188,3 +189,29 @@ def test_the_sweep_table_of_a_file_and_flags_that_override_it(tmp_path):
     assert len(cols["design"]) == 5 and "c0" in cols and "b" not in cols
     f.write_text(text + '\n[sweep]\nvary = ["bx=1:2"]\n')
     assert main(["analyze", str(f)]) == 2  # checked when the file is read
+
+
+def test_the_committed_paper_sweep_is_current(tmp_path):
+    """reports/paper/sweep holds `derive sweep paper --out reports/paper/sweep`: the same designs and metrics."""
+    root = Path(__file__).resolve().parents[1]
+    assert main(["sweep", "paper", "--out", str(tmp_path / "s"), "--format", "md"]) == 0
+    fresh, committed = load_designs(tmp_path / "s"), load_designs(root / "reports" / "paper" / "sweep")
+    assert list(fresh) == list(committed)
+    for k in fresh:
+        assert np.array_equal(fresh[k], committed[k], equal_nan=True), f"regenerate: derive sweep paper --out reports/paper/sweep ({k})"
+    md = (root / "reports" / "paper" / "sweep" / "sweep.md").read_text()
+    assert "Region map" in md and "Sensitivities" in md
+
+
+def test_a_report_keeps_the_sweep_folder_and_refuses_a_foreign_file_in_it(tmp_path):
+    from derive.report import write_report
+
+    a = derive.analyze(derive.preset())
+    out = tmp_path / "r"
+    write_report(a, out, ("md",))
+    assert main(["sweep", "paper", "--vary", "b=1e3:1e5:4", "--out", str(out / "sweep"), "--format", "md"]) == 0
+    write_report(a, out, ("md",))  # replaced: the sweep stays
+    assert (out / "sweep" / "designs.parquet").is_dir()
+    (out / "sweep" / "notes.txt").write_text("mine")
+    with pytest.raises(derive.DeriveError, match="sweep/notes.txt"):
+        write_report(a, out, ("md",))

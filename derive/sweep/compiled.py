@@ -64,7 +64,20 @@ class Compiled:
         return [np.asarray(params[k], dtype=float) if k in params else np.full(size, float(base[k]))
                 for k in self.names]
 
-    def evaluate(self, params: dict[str, np.ndarray], *, roots: bool = True) -> dict[str, np.ndarray]:
+    def evaluate(self, params: dict[str, np.ndarray], *, roots: bool = True, responses: bool = True,
+                 block: int = 16384) -> dict[str, np.ndarray]:
+        """The metric arrays of the designs ``params`` (name -> values; the rest at the file's values).
+        ``roots=False`` leaves out what needs the roots, ``responses=False`` the transmissibility peak and the
+        steady-state amplitudes (for a benchmark of the coefficient tests alone). Evaluated ``block`` designs
+        at a time, so that the arrays of every step stay in the processor's cache."""
+        size = len(next(iter(params.values()))) if params else 1
+        if size <= block:
+            return self._evaluate(params, roots=roots, responses=responses)
+        parts = [self._evaluate({k: v[lo: lo + block] for k, v in params.items()}, roots=roots, responses=responses)
+                 for lo in range(0, size, block)]
+        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+    def _evaluate(self, params: dict[str, np.ndarray], *, roots: bool, responses: bool) -> dict[str, np.ndarray]:
         size = len(next(iter(params.values()))) if params else 1
         args = self._args(params, size)
         with np.errstate(all="ignore"):
@@ -76,6 +89,10 @@ class Compiled:
             bound = np.where(c > 0, 2.0 * np.sqrt(np.abs(c) * m), np.nan)
             out["criterion_ratio"] = b / bound
             out["criterion_11"] = np.nan_to_num(b - bound, nan=-1.0) > 0
+            if not responses:
+                if roots:
+                    out.update(_root_metrics(a, out["stable"]))
+                return out
             num = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.tr_num])
             # |N(i w)|^2 / |Q(i w)|^2: both polynomials in w^2 with real coefficients, evaluated for every
             # design on the grid by one real matrix product each (no complex arrays of designs x frequencies)
@@ -111,12 +128,22 @@ def _peak(P: np.ndarray, R: np.ndarray, omega: np.ndarray, block: int = 8192) ->
     leaves them, or does not improve the value, falls back to the grid point)."""
     size = P.shape[1]
     F = omega.size
-    V = omega[None, :] ** (2 * np.arange(max(P.shape[0], R.shape[0]))[:, None])
+    # the grid only chooses where Newton starts: single precision, scaled so that w^(2k) stays in range
+    scale = omega[-1] ** 2
+    V = ((omega[None, :] ** 2 / scale) ** np.arange(max(P.shape[0], R.shape[0]))[:, None]).astype(np.float32)
+    sp_ = scale ** np.arange(max(P.shape[0], R.shape[0]))
+    Ps = (P * sp_[: P.shape[0], None])
+    Rs = (R * sp_[: R.shape[0], None])
+    Ps = (Ps / np.maximum(np.max(np.abs(Ps), axis=0), 1e-300)).astype(np.float32)
+    norm = np.maximum(np.max(np.abs(Rs), axis=0), 1e-300)
+    Rs = (Rs / norm).astype(np.float32)
     k = np.empty(size, dtype=np.int64)
     for lo in range(0, size, block):  # a block's designs x frequencies stay in cache
         sl = slice(lo, lo + block)
-        H2 = (P[:, sl].T @ V[: P.shape[0]]) / (R[:, sl].T @ V[: R.shape[0]])
-        k[sl] = np.argmax(np.nan_to_num(H2, nan=-1.0), axis=1)
+        H2 = Ps[:, sl].T @ V[: P.shape[0]]
+        H2 /= Rs[:, sl].T @ V[: R.shape[0]]
+        H2[~np.isfinite(H2)] = -1.0
+        k[sl] = np.argmax(H2, axis=1)
     u_lo, u_hi = omega[np.maximum(k - 1, 0)] ** 2, omega[np.minimum(k + 1, F - 1)] ** 2
     u_grid = omega[k] ** 2
     h = _polymul(_deriv(P), R) - _polymul(P, _deriv(R))
@@ -124,7 +151,8 @@ def _peak(P: np.ndarray, R: np.ndarray, omega: np.ndarray, block: int = 8192) ->
     u = u_grid.copy()
     for _ in range(8):
         step = _poly(h, u) / _poly(dh, u)
-        u = np.clip(u - np.nan_to_num(step, nan=0.0, posinf=0.0, neginf=0.0), u_lo, u_hi)
+        step[~np.isfinite(step)] = 0.0
+        u = np.clip(u - step, u_lo, u_hi)
     best, grid = _poly(P, u) / _poly(R, u), _poly(P, u_grid) / _poly(R, u_grid)
     use = ~(np.nan_to_num(best, nan=-1.0) >= np.nan_to_num(grid, nan=-1.0))
     return np.where(use, grid, best), np.sqrt(np.where(use, u_grid, u))

@@ -60,57 +60,41 @@ def sensitivities(model: Model, names: list[str]) -> list[dict]:
     return rows
 
 
-def region_map(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, folder: Path, fmt: str) -> str | None:
-    """The verdict regions in the plane of the first two varied parameters (a grid sweep), contours of the
-    criterion ratio (its level 1 is the boundary of (11), b = 2 sqrt(c m)) and of the peak transmissibility,
-    the file's design point marked. Returns the figure's file name."""
+def region_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
+    """The data twin of the region map: the first two varied parameters of a grid sweep (the others at their
+    first value), or None."""
+    from ..curves import RegionMap
+
     if spec.method != "grid" or len(spec.axes) < 2:
         return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     ax1, ax2 = spec.axes[0], spec.axes[1]
     rest = [a.n for a in spec.axes[2:]]
     shape = (ax1.n, ax2.n, *rest)
-    first = (slice(None), slice(None), *([0] * len(rest)))  # the other axes at their first value
+    first = (slice(None), slice(None), *([0] * len(rest)))
 
     def grid(k):
         return np.asarray(cols[k]).reshape(shape)[first].T  # rows: axis 2, columns: axis 1
 
-    X, Y = np.meshgrid(ax1.points(), ax2.points())
-    code = grid("stable").astype(int) + grid("paper_W_margin").astype(int) + grid("criterion_11").astype(int)
-    fig, ax = plt.subplots(figsize=(6.2, 4.6))
-    from matplotlib.colors import ListedColormap
-
-    cmap = ListedColormap(["#f4cccc", "#fff2cc", "#d9ead3", "#b6d7a8"])
-    ax.pcolormesh(X, Y, code, cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest")
-    cr = grid("criterion_ratio")
-    if np.any(np.isfinite(cr)):
-        cs = ax.contour(X, Y, cr, levels=[1.0], colors="k", linewidths=1.6)
-        ax.clabel(cs, fmt={1.0: "b = 2√(cm)"}, fontsize=7)
-    pk = grid("peak_transmissibility")
-    if np.any(np.isfinite(pk)):
-        lv = np.unique(np.round(np.nanpercentile(pk, [10, 30, 50, 70, 90]), 3))
-        if lv.size > 1:
-            c2 = ax.contour(X, Y, pk, levels=lv, colors="0.35", linewidths=0.7, linestyles="--")
-            ax.clabel(c2, fontsize=6, fmt="%.3g")
+    code = grid("stable").astype(int) + (grid("stable") & grid("paper_W_margin")).astype(int) \
+        + (grid("stable") & grid("criterion_11")).astype(int)
     vals = model.values()
-    ax.plot([float(vals[ax1.name])], [float(vals[ax2.name])], "k*", ms=10, label="the file's design")
-    if ax1.log:
-        ax.set_xscale("log")
-    if ax2.log:
-        ax.set_yscale("log")
-    ax.set_xlabel(ax1.name)
-    ax.set_ylabel(ax2.name)
-    ax.set_title("0 fails: unstable · 1 stable · 2 + margin or (11) · 3 all three", fontsize=8)
-    ax.legend(loc="best", fontsize=7)
-    fig.tight_layout()
-    name = f"region_{ax1.name}_{ax2.name}.{fmt}".replace("/", "_")
-    fig.savefig(folder / name, metadata={"Date": None} if fmt == "svg" else {"CreationDate": None})
-    plt.close(fig)
-    return name
+    return RegionMap(ax1.name, ax2.name, ax1.points(), ax2.points(), ax1.log, ax2.log, code,
+                     grid("criterion_ratio"), grid("peak_transmissibility"),
+                     (float(vals[ax1.name]), float(vals[ax2.name])))
+
+
+def region_map(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, folder: Path, fmt: str) -> str | None:
+    """Draw the region map (:func:`derive.plots.plot_region`) into ``folder``; its file name, or None."""
+    from ..plots import Frame, draw
+
+    data = region_data(cols, spec, model)
+    if data is None:
+        return None
+    name = f"region_{spec.axes[0].name}_{spec.axes[1].name}"
+    draw("sweep_map", data, Frame(tuple(model.coordinates), (), float(model.impedance.omega),
+                                  model.impedance.output), folder, (fmt,))
+    (folder / f"sweep_map.{fmt}").rename(folder / f"{name}.{fmt}")
+    return f"{name}.{fmt}"
 
 
 def _study(cols: dict[str, np.ndarray], spec: SweepSpec, folder: Path, fmt: str) -> str | None:
@@ -195,3 +179,33 @@ def write_sweep_report(model: Model, spec: SweepSpec, cols: dict[str, np.ndarray
         _latexmk(out, "sweep")
         made.append(out / "sweep.pdf")
     return made
+
+
+_SECTION: dict = {}
+
+
+def report_section(model: Model) -> dict | None:
+    """For ``derive report`` of a file with a ``[sweep]`` table: the sweep evaluated in memory (no Parquet), its
+    region map's data twin and the verdict shares; None without a table. Computed once per model."""
+    import json
+
+    from .compiled import compile_model
+    from .run import designs, grid_omega
+    from .spec import spec_from
+
+    if not model.sweep:
+        return None
+    key = (model, model.sweep)
+    hit = _SECTION.get(key)
+    if hit is not None:
+        return hit
+    spec = spec_from(json.loads(model.sweep), set(model.values()), source=model.source, has_scheduler=True)
+    cp = compile_model(model, grid_omega(model, spec.n_omega))
+    params = designs(spec, model, 0, spec.size)
+    cols = {"design": np.arange(spec.size), **params, **cp.evaluate(params)}
+    out = {"map": region_data(cols, spec, model), "summary": summary(cols), "designs": spec.size,
+           "axes": [{"name": a.name, "lo": a.lo, "hi": a.hi, "n": a.n, "log": a.log} for a in spec.axes],
+           "command": "derive sweep " + Path(model.source).name}
+    _SECTION.clear()
+    _SECTION[key] = out
+    return out
