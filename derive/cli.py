@@ -153,10 +153,10 @@ def _sweep(args: argparse.Namespace) -> int:
     try:
         res = sweep(model, spec, out, workers=args.workers, scheduler=args.scheduler, formats=formats,
                     progress=rate_printer(sys.stderr))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemExit) as exc:  # Ctrl-C, SIGTERM (143), SIGHUP (129)
         print(f"derive: stopped; the finished chunks in {out}/designs.parquet are kept: run the same command to "
               "resume", file=sys.stderr)
-        return 130
+        return 130 if isinstance(exc, KeyboardInterrupt) else int(exc.code or 1)
     more = f", {res.resumed} of {res.chunks} chunks kept from before" if res.resumed else ""
     print(f"derive: {res.designs} designs in {res.seconds:.1f} s ({res.designs / max(res.seconds, 1e-9):.3g}/s"
           f"{more}; {res.checked} checked against derive.analyze) -> {out}/", file=sys.stderr)

@@ -466,7 +466,7 @@ def plot_region(rm: RegionMap, f: Frame, plt):
     ax.set_xlabel(rm.x_name)
     ax.set_ylabel(rm.y_name)
     _title(ax, "red: unstable · yellow: stable · light green: + margin W > 3 or (11) · green: all three", True)
-    _legend(ax, loc="best")
+    _legend(ax, loc="upper right")  # "best" would test every one of a million cells for overlap
     _lean(ax)
     _fit(fig, top=0.6, left=0.9)
     return fig

@@ -215,3 +215,30 @@ def test_a_report_keeps_the_sweep_folder_and_refuses_a_foreign_file_in_it(tmp_pa
     (out / "sweep" / "notes.txt").write_text("mine")
     with pytest.raises(derive.DeriveError, match="sweep/notes.txt"):
         write_report(a, out, ("md",))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig,code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_a_stopped_sweep_keeps_whole_parts_and_resumes(tmp_path, sig, code):
+    import signal
+
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "s"
+    cmd = [sys.executable, "-m", "derive.cli", "sweep", "--vary", "b=1e3:1e5:1500:log", "--vary", "c1=500:5000:1000",
+           "--out", str(out), "--format", "md"]
+    p = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    parts = out / "designs.parquet"
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(parts.glob("part-*.parquet"))) < 2:
+        time.sleep(0.1)
+    p.send_signal(getattr(signal, sig))
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == code and "run the same command to resume" in err, err
+    kept = sorted(parts.glob("part-*.parquet"))
+    assert 2 <= len(kept) < 15
+    for f in kept:
+        assert pq.read_table(f).num_rows == 100_000  # every part whole
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0 and "chunks kept from before" in res.stderr, res.stderr
+    assert len(load_designs(out)["design"]) == 1_500_000

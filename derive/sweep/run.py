@@ -116,6 +116,8 @@ def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None,
                               "it to start again")
     else:
         manifest.write_text(json.dumps(desc, indent=2) + "\n", encoding="utf-8")
+    for stale in folder.glob("part-*.parquet.tmp"):  # a part being written when a run was stopped
+        stale.unlink()
     names = [folder / f"part-{k:06d}.parquet" for k in range(len(bounds))]
     todo = [k for k, p in enumerate(names) if not p.exists()]
     resumed = len(bounds) - len(todo)
