@@ -109,19 +109,26 @@ def _protected(out: Path, params: str | os.PathLike | None) -> str | None:
     return None
 
 
-def check_report_folder(out: Path, *, force: bool = False, params: str | os.PathLike | None = None) -> None:
-    """Raise :class:`OutputError` unless a report may be written to ``out`` (see the module's rules)."""
-    out = Path(out)
+def _existing_folder(out: Path, params, refusal: str) -> bool:
+    """Whether ``out`` exists (as a real folder that may be written: else OutputError); False if it does not."""
     if out.is_symlink():
         raise OutputError(f"{out}: is a symbolic link; derive follows no links: give the folder it points to "
                           f"({os.path.realpath(out)})")
     if not out.exists():
-        return
+        return False
     if not out.is_dir():
         raise OutputError(f"{out}: exists and is not a folder")
     why = _protected(out, params)
     if why:
-        raise OutputError(f"{out}: refusing to replace this folder: {why}")
+        raise OutputError(f"{out}: {refusal}: {why}")
+    return True
+
+
+def check_report_folder(out: Path, *, force: bool = False, params: str | os.PathLike | None = None) -> None:
+    """Raise :class:`OutputError` unless a report may be written to ``out`` (see the module's rules)."""
+    out = Path(out)
+    if not _existing_folder(out, params, "refusing to replace this folder"):
+        return
     foreign = foreign_entries(out)
     if foreign:
         raise OutputError(f"{out}: refusing to replace this folder: it holds {_listing(foreign)}, which derive did "
@@ -183,16 +190,8 @@ def sweep_foreign_entries(folder: Path) -> list[str]:
 def check_sweep_folder(out: Path, *, params: str | None = None) -> None:
     """``derive sweep --out`` may be new, empty, or a folder of derive sweep outputs (resumed or replaced)."""
     out = Path(out)
-    if out.is_symlink():
-        raise OutputError(f"{out}: is a symbolic link; derive follows none: give the real folder "
-                          f"({os.path.realpath(out)})")
-    if not out.exists():
+    if not _existing_folder(out, params, "refusing to write a sweep here"):
         return
-    if not out.is_dir():
-        raise OutputError(f"{out}: exists and is not a folder")
-    why = _protected(out, params)
-    if why:
-        raise OutputError(f"{out}: refusing to write a sweep here: {why}")
     foreign = sweep_foreign_entries(out)
     if foreign:
         raise OutputError(f"{out}: refusing to write a sweep here: it holds {_listing(foreign)}, which derive "

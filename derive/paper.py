@@ -519,42 +519,7 @@ def _reduced(model: Model, pairs: dict, point: dict) -> tuple[Fraction, Fraction
     ``pairs`` maps a node pair to ("par" | "ser", elements); a series spring and damper is a Maxwell element.
     Exact arithmetic; Gaussian elimination of every coordinate but the output one (dynamic condensation).
     """
-    w = point["omega"]
-    idx = {m: i for i, m in enumerate(model.mass_names)}
-    n = model.n
-    K = [[_G(0) for _ in range(n)] for _ in range(n)]
-    for i, (mname, _) in enumerate(model.masses):
-        K[i][i] = K[i][i] - _G(w * w * point[mname])
-    for key, (mode, els) in pairs.items():
-        zs = [_G(0, w * point[e.name]) if e.kind == "damper" else _G(point[e.name]) for e in els]
-        if mode == "par":
-            z = zs[0]
-            for x in zs[1:]:
-                z = z + x
-        else:
-            acc = zs[0].inv()
-            for x in zs[1:]:
-                acc = acc + x.inv()
-            z = acc.inv()
-        a, b = tuple(key)
-        ia, ib = idx.get(a), idx.get(b)
-        for i in (ia, ib):
-            if i is not None:
-                K[i][i] = K[i][i] + z
-        if ia is not None and ib is not None:
-            K[ia][ib] = K[ia][ib] - z
-            K[ib][ia] = K[ib][ia] - z
-    o = model.mass_names.index(model.impedance.output)
-    keep = list(range(n))
-    for p in [i for i in range(n) if i != o]:  # eliminate p: K_ij -= K_ip K_pj / K_pp
-        keep.remove(p)
-        piv = K[p][p].inv()
-        for i in keep:
-            f = K[i][p] * piv
-            for j in keep:
-                K[i][j] = K[i][j] - f * K[p][j]
-    ks = K[o][o] + _G(w * w * point[model.impedance.output])
-    return ks.re, ks.im / w
+    return _condensed(model, list(model.mass_names), pairs, set(model.mass_names), point, _G)
 
 
 def _arrangement_search(model: Model, pc: sp.Expr, pb: sp.Expr) -> str | None:
@@ -685,14 +650,19 @@ def _imp(e, w, point: dict, G) -> "_G":
 def _reduced_nodes(model: Model, arr: dict, mass_kept: bool, point: dict, exact: bool = True) -> tuple:
     """(c, b) onto the output mass for an arrangement over {base, masses, n}; massless junctions condensed.
     Exact (Fractions) or, with ``exact=False``, in floats for the screen."""
-    G = _G if exact else _F
+    massive = set(model.mass_names) if mass_kept else {model.impedance.output}
+    return _condensed(model, [*model.mass_names, NODE], arr, massive, point, _G if exact else _F)
+
+
+def _condensed(model: Model, names: list, arr: dict, massive: set, point: dict, G) -> tuple:
+    """(c, b) of the condensation onto the output mass of the junctions ``names`` joined as ``arr`` (node pair
+    -> ("par" | "ser", elements)); ``massive`` carry their masses. A zero pivot is a ZeroDivisionError."""
     w = point["omega"]
-    names = [*model.mass_names, NODE]
     idx = {m: i for i, m in enumerate(names)}
     n = len(names)
     K = [[G(0) for _ in range(n)] for _ in range(n)]
     for mname, _ in model.masses:
-        if mass_kept or mname == model.impedance.output:
+        if mname in massive:
             K[idx[mname]][idx[mname]] = K[idx[mname]][idx[mname]] - G(w * w * point[mname])
     for key, (mode, els) in arr.items():
         zs = [_imp(e, w, point, G) for e in els]

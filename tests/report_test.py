@@ -219,23 +219,7 @@ def test_committed_hydromount_report_is_current(tmp_path):
 
 def test_committed_paper_report_is_current(tmp_path):
     """Regenerates reports/paper and compares every committed file (PDF by its text)."""
-    out = tmp_path / "paper"
-    res = subprocess.run([sys.executable, "-m", "derive.cli", "report", "--out", str(out)], capture_output=True,
-                         text=True, cwd=ROOT)
-    assert res.returncode == 0, res.stderr
-    committed = ROOT / "reports" / "paper"
-    for p in sorted(out.rglob("*")):
-        if p.is_dir() or p.suffix == ".ipynb":
-            continue
-        rel = p.relative_to(out)
-        ref = committed / rel
-        assert ref.exists(), f"reports/paper/{rel} is missing: regenerate with 'derive report'"
-        if p.suffix == ".pdf" and rel.parent == Path("."):
-            got = subprocess.run(["pdftotext", str(p), "-"], capture_output=True, text=True).stdout
-            want = subprocess.run(["pdftotext", str(ref), "-"], capture_output=True, text=True).stdout
-            assert got == want, f"reports/paper/{rel} text differs from a fresh report"
-        else:
-            assert p.read_bytes() == ref.read_bytes(), f"reports/paper/{rel} differs from a fresh 'derive report'"
+    out = _committed_is_current(tmp_path, "paper")
     text = subprocess.run(["pdftotext", str(out / "report.pdf"), "-"], capture_output=True, text=True).stdout
     flat = re.sub(r"\s+", " ", text)
     for key in ("17882500", "312571.4286", "764.885", "50896.8", "82.1062", "9.3158", "5463.49",
