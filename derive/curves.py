@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["Channel", "FrequencyResponse", "ReductionCurve", "GeneralSolution", "StiffnessCurve",
-           "SchemeComparison", "RegionMap"]
+           "SchemeComparison", "RegionMap", "Scatter"]
 
 
 @dataclass(frozen=True)
@@ -143,3 +143,13 @@ class RegionMap:
     ratio: np.ndarray  # b / (2 sqrt(c m)): its level 1 is the boundary of criterion (11)
     peak: np.ndarray  # peak transmissibility
     point: tuple[float, float]  # the file's design
+
+
+@dataclass(frozen=True)
+class Scatter:
+    """Metrics of a Monte-Carlo tolerance run, with their values at the nominal design."""
+
+    names: tuple[str, ...]  # metric columns
+    values: tuple[np.ndarray, ...]
+    nominal: tuple[float, ...]
+    limits: tuple[float | None, ...]  # the verdict's threshold on each (None: none)

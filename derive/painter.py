@@ -18,7 +18,7 @@ from .stopping import deferred
 __all__ = ["Painter"]
 
 _COST = {"afc": 9, "phase_response": 9, "transmissibility": 7, "phase": 6, "reduction": 6, "time": 4,
-         "criterion": 4, "schematic": 1, "stiffness": 5, "schemes": 5, "sweep_map": 5}  # relative drawing times, measured on the paper's figures
+         "criterion": 4, "schematic": 1, "stiffness": 5, "schemes": 5, "sweep_map": 5, "tolerance": 4}  # relative drawing times, measured on the paper's figures
 
 _DRAWERS: set[int] = set()  # the pids of this process's drawers, while they run (for _stop_drawers)
 

@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from .curves import (FrequencyResponse, GeneralSolution, ReductionCurve, RegionMap, SchemeComparison,
+from .curves import (FrequencyResponse, GeneralSolution, ReductionCurve, RegionMap, Scatter, SchemeComparison,
                      StiffnessCurve)
 from .errors import STORAGE, RenderError
 
@@ -472,11 +472,30 @@ def plot_region(rm: RegionMap, f: Frame, plt):
     return fig
 
 
+def plot_scatter(sc: Scatter, f: Frame, plt):
+    """Histograms of the metrics of a tolerance run: the nominal design and each verdict's threshold marked."""
+    fig, axes = plt.subplots(len(sc.names), 1, figsize=(6.2, 1.9 * len(sc.names) + 0.6))
+    axes = np.atleast_1d(axes)
+    for ax, name, v, x0, lim in zip(axes, sc.names, sc.values, sc.nominal, sc.limits):
+        v = v[np.isfinite(v)]
+        if v.size:
+            ax.hist(v, bins=50, color="C0", alpha=0.75)
+        ax.axvline(x0, color="k", lw=1.2, label="nominal design")
+        if lim is not None:
+            ax.axvline(lim, color="C3", lw=1.0, ls="--", label=f"threshold {lim:g}")
+        ax.set_xlabel(name)
+        ax.set_ylabel("designs")
+        _legend(ax, loc="upper right")
+        _lean(ax)
+    _fit(fig, top=0.3, hspace=0.9)
+    return fig
+
+
 _PLOTS: dict[str, Callable] = {"schematic": lambda d, f, plt: plot_schematic(d, plt), "afc": plot_afc,
                                "phase_response": plot_phase_response, "transmissibility": plot_transmissibility,
                                "reduction": plot_reduction, "criterion": plot_criterion, "time": plot_time,
                                "phase": plot_phase_plane, "stiffness": plot_stiffness, "schemes": plot_schemes,
-                               "sweep_map": plot_region}
+                               "sweep_map": plot_region, "tolerance": plot_scatter}
 
 
 def _kind(name: str) -> str:

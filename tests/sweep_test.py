@@ -242,3 +242,16 @@ def test_a_stopped_sweep_keeps_whole_parts_and_resumes(tmp_path, sig, code):
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0 and "chunks kept from before" in res.stderr, res.stderr
     assert len(load_designs(out)["design"]) == 1_500_000
+
+
+def test_a_tolerance_study_scatters_around_the_design_point(tmp_path):
+    assert main(["sweep", "paper", "--tolerance", "c0=15", "--tolerance", "c1=10:uniform", "--samples", "4000",
+                 "--out", str(tmp_path / "t"), "--format", "md"]) == 0
+    cols = load_designs(tmp_path / "t")
+    base = derive.preset().values()
+    r0, r1 = cols["c0"] / float(base["c0"]), cols["c1"] / float(base["c1"])
+    assert len(r0) == 4000 and "b" not in cols  # the preset's [sweep] axes are not used by a tolerance study
+    assert abs(np.mean(r0) - 1) < 0.01 and abs(np.std(r0) - 0.15) < 0.01  # normal: 15 % is one sigma
+    assert r1.min() >= 0.9 - 1e-12 and r1.max() <= 1.1 + 1e-12 and r1.max() - r1.min() > 0.19  # uniform +-10 %
+    md = (tmp_path / "t" / "sweep.md").read_text()
+    assert "## Tolerances" in md and (tmp_path / "t" / "figures" / "tolerance.svg").exists()

@@ -128,6 +128,29 @@ def _study(cols: dict[str, np.ndarray], spec: SweepSpec, folder: Path, fmt: str)
     return name
 
 
+def _tolerance(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, folder: Path, fmt: str) -> str | None:
+    """Histograms of a tolerance run (no varied axes): criterion ratio, min W, peak transmissibility."""
+    from ..analysis import analyze
+    from ..curves import Scatter
+    from ..plots import Frame, draw
+
+    if not spec.tolerances or spec.axes:
+        return None
+    a = analyze(model)
+    W = [float(x) for x in a.stability.W if x is not None]
+    o = model.dofs.index(model.impedance.output)
+    from .run import grid_omega
+
+    peak = float(np.max(np.abs(a.frequency_response(grid_omega(model, spec.n_omega)).base_motion[o])))
+    ratio = a.reduction.damping_ratio
+    data = Scatter(("criterion_ratio", "W_min", "peak_transmissibility"),
+                   tuple(np.asarray(cols[k], float) for k in ("criterion_ratio", "W_min", "peak_transmissibility")),
+                   (float("nan") if ratio is None else ratio, min(W) if W else float("nan"), peak), (1.0, 3.0, None))
+    draw("tolerance", data, Frame(tuple(model.coordinates), (), float(model.impedance.omega), model.impedance.output),
+         folder, (fmt,))
+    return f"tolerance.{fmt}"
+
+
 def _texname(name: str) -> str:
     t = latex_name(name)
     return f"${t}$" if t else tex_escape(name)
@@ -159,6 +182,7 @@ def write_sweep_report(model: Model, spec: SweepSpec, cols: dict[str, np.ndarray
             continue
         ctx[f"region_{fmt}"] = region_map(cols, spec, model, figs, suffix)
         ctx[f"study_{fmt}"] = _study(cols, spec, figs, suffix)
+        ctx[f"tolerance_{fmt}"] = _tolerance(cols, spec, model, figs, suffix)
     common = dict(loader=jinja2.FileSystemLoader(str(templates_dir())), undefined=jinja2.StrictUndefined,
                   keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, autoescape=False)
     envs = {"md": jinja2.Environment(**common),

@@ -159,6 +159,8 @@ def spec_from(table: dict | None, known, *, source: str, vary=(), method=None, s
                                                          f" (allowed: {', '.join(_TABLE_KEYS)})"))
     if vary:
         axes = [axis(v, known) for v in vary]
+    elif tolerances:  # --tolerance alone on the command line: a tolerance study around the design point
+        axes = []
     else:
         items = table.get("vary", [])
         if not isinstance(items, list) or not all(isinstance(x, str) for x in items):
