@@ -150,9 +150,12 @@ def _sweep(args: argparse.Namespace) -> int:
         bad = [f for f in formats if f not in ("md", "tex", "pdf")]
         if bad:
             raise ParameterError("--format", "", f"unknown format {bad[0]!r} (allowed: md, tex, pdf)")
+    from .sweep.optimize import Goal
+
+    goal = Goal.parse(args.minimize, args.maximize, args.subject_to)
     try:
-        res = sweep(model, spec, out, workers=args.workers, scheduler=args.scheduler, formats=formats,
-                    progress=rate_printer(sys.stderr))
+        res, best = sweep(model, spec, out, workers=args.workers, scheduler=args.scheduler, formats=formats,
+                          progress=rate_printer(sys.stderr), goal=goal)
     except (KeyboardInterrupt, SystemExit) as exc:  # Ctrl-C, SIGTERM (143), SIGHUP (129)
         print(f"derive: stopped; the finished chunks in {out}/designs.parquet are kept: run the same command to "
               "resume", file=sys.stderr)
@@ -160,6 +163,11 @@ def _sweep(args: argparse.Namespace) -> int:
     more = f", {res.resumed} of {res.chunks} chunks kept from before" if res.resumed else ""
     print(f"derive: {res.designs} designs in {res.seconds:.1f} s ({res.designs / max(res.seconds, 1e-9):.3g}/s"
           f"{more}; {res.checked} checked against derive.analyze) -> {out}/", file=sys.stderr)
+    if best is not None:
+        r = best["refined"]
+        shown = ", ".join(f"{n} = {r[n]:.6g}" for n in best["names"])
+        print(f"derive: best design: {shown}: {goal.metric} = {r[goal.metric]:.6g} (refined from the best sampled "
+              f"{best['top'][0][goal.metric]:.6g}) -> {out}/best.toml (derive report {out}/best.toml)", file=sys.stderr)
     return 0
 
 
@@ -211,6 +219,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", type=int, help="start a local dask cluster of N worker processes")
     sw.add_argument("--scheduler", help="use an existing dask scheduler (ADDRESS, e.g. tcp://host:8786)")
     sw.add_argument("--format", default=None, help="report formats: md, tex, pdf (default: md,tex and pdf with TeX)")
+    sw.add_argument("--minimize", metavar="METRIC", help="the best designs by this metric (e.g. peak_transmissibility)")
+    sw.add_argument("--maximize", metavar="METRIC", help="the best designs by this metric, largest first")
+    sw.add_argument("--subject-to", metavar="CONSTRAINT,...",
+                    help='e.g. "stable,criterion_11,W_min>3" (verdicts, or NAME<op>NUMBER; never evaluated)')
     sw.set_defaults(func=_sweep)
 
     nb = command("notebook", "write a Jupyter notebook that re-derives everything live")

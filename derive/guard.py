@@ -162,7 +162,7 @@ def umask() -> int:
 
 
 SWEEP_MARKER = "sweep.json"
-SWEEP_FILES = frozenset({SWEEP_MARKER, "sweep.md", "sweep.tex", "sweep.pdf"})
+SWEEP_FILES = frozenset({SWEEP_MARKER, "sweep.md", "sweep.tex", "sweep.pdf", "best.toml"})
 
 
 def sweep_foreign_entries(folder: Path) -> list[str]:

@@ -255,3 +255,36 @@ def test_a_tolerance_study_scatters_around_the_design_point(tmp_path):
     assert r1.min() >= 0.9 - 1e-12 and r1.max() <= 1.1 + 1e-12 and r1.max() - r1.min() > 0.19  # uniform +-10 %
     md = (tmp_path / "t" / "sweep.md").read_text()
     assert "## Tolerances" in md and (tmp_path / "t" / "figures" / "tolerance.svg").exists()
+
+
+def test_the_best_design_is_refined_checked_and_written_as_a_file(tmp_path):
+    out = tmp_path / "o"
+    assert main(["sweep", "paper", "--vary", "b=2e3:2e4:9:log", "--vary", "c1=500:5000:7", "--minimize",
+                 "peak_transmissibility", "--subject-to", "stable, criterion_11, W_min>3", "--out", str(out),
+                 "--format", "md"]) == 0
+    cols = load_designs(out)
+    ok = cols["stable"] & cols["criterion_11"] & (cols["W_min"] > 3)
+    best_sampled = float(np.min(cols["peak_transmissibility"][ok]))
+    m = derive.load(out / "best.toml")
+    a = derive.analyze(m)
+    assert a.spectrum.stable and a.reduction.holds and min(float(w) for w in a.stability.W) > 3
+    cp = compile_model(m, grid_omega(derive.preset(), 200))
+    mine = cp.evaluate({"b": np.array([float(m.values()["b"])])})["peak_transmissibility"][0]
+    assert mine <= best_sampled * (1 + 1e-9)  # refined: no worse than any feasible sampled design
+    assert 2e3 <= float(m.values()["b"]) <= 2e4 and "## Best designs" in (out / "sweep.md").read_text()
+    assert main(["report", str(out / "best.toml"), "--out", str(tmp_path / "r"), "--format", "md"]) == 0
+
+
+@pytest.mark.parametrize("args,rule", [
+    (["--minimize", "peak_transmissibility", "--subject-to", "__import__('os').system('true')"], "is not a constraint"),
+    (["--minimize", "peak_transmissibility", "--subject-to", "W_min=3"], "is not a constraint"),
+    (["--minimize", "bogus"], "unknown metric 'bogus'"),
+    (["--subject-to", "stable"], "needs --minimize METRIC or --maximize METRIC"),
+    (["--minimize", "W_min", "--maximize", "W_min"], "not both"),
+])
+def test_bad_goals_are_refused_before_any_work(tmp_path, capsys, args, rule):
+    out = tmp_path / "s"
+    assert main(["sweep", "paper", *args, "--out", str(out), "--format", "md"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert rule in err and "\n" not in err, err
+    assert not out.exists()

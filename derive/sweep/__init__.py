@@ -21,12 +21,46 @@ def load_designs(out: Path) -> dict:
     return {name: table.column(name).to_numpy()[order] for name in table.column_names}
 
 
-def sweep(model, spec, out: Path, *, workers=None, scheduler=None, formats=("md", "tex", "pdf"), progress=None):
-    """Run the sweep into ``out`` (resuming its finished chunks) and write its report; returns the result."""
+def sweep(model, spec, out: Path, *, workers=None, scheduler=None, formats=("md", "tex", "pdf"), progress=None,
+          goal=None):
+    """Run the sweep into ``out`` (resuming its finished chunks) and write its report; returns the result.
+    With a ``goal`` (:class:`.optimize.Goal`) also the best designs, the refined one written as ``best.toml``."""
     from .report import write_sweep_report
     from .run import run
 
     result = run(model, spec, Path(out), workers=workers, scheduler=scheduler, progress=progress)
+    cols = load_designs(out)
+    best = _best(model, spec, goal, cols, Path(out)) if goal is not None else None
     if formats:
-        write_sweep_report(model, spec, load_designs(out), Path(out), result, formats)
-    return result
+        write_sweep_report(model, spec, cols, Path(out), result, formats, best=best)
+    return result, best
+
+
+def _best(model, spec, goal, cols, out: Path) -> dict:
+    import numpy as np
+
+    from ..errors import ModelError
+    from ..model import with_values
+    from .compiled import check, compile_model
+    from .optimize import best_designs, feasible, model_toml, refine
+    from .run import grid_omega
+
+    names = [a.name for a in spec.axes]
+    top = best_designs(cols, goal, names)
+    if not top:
+        raise ModelError(f"no sampled design satisfies {', '.join(c[0] + (c[1] + str(c[2]) if c[1] else '') for c in goal.constraints)}: "
+                         "widen the ranges or relax the constraints")
+    cp = compile_model(model, grid_omega(model, spec.n_omega))
+    refined = refine(cp, spec, goal, top[0]) if spec.axes else dict(top[0])
+    vals = {n: refined[n] for n in names}
+    metrics = cp.evaluate({k: np.array([v]) for k, v in vals.items()})
+    metrics["design"] = np.array([0])
+    check(cp, {k: np.array([v]) for k, v in vals.items()}, metrics, [0])  # exact, or it raises
+    if not feasible(metrics, goal.constraints)[0]:  # the optimizer never returns an infeasible point
+        raise ModelError("the refined design breaks a constraint (a bug: please report it)")
+    best_model = with_values(model, vals, source="sweep")
+    text = model_toml(best_model)
+    (out / "best.toml").write_text(f"# derive sweep: the best design, {goal.sense}imize {goal.metric}"
+                                   f" subject to {', '.join(c[0] + (c[1] + str(c[2]) if c[1] else '') for c in goal.constraints) or 'nothing'}\n"
+                                   + text, encoding="utf-8")
+    return {"goal": goal, "top": top, "refined": refined, "names": names, "file": "best.toml"}

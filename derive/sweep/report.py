@@ -157,7 +157,7 @@ def _texname(name: str) -> str:
 
 
 def write_sweep_report(model: Model, spec: SweepSpec, cols: dict[str, np.ndarray], out: Path, result,
-                       formats: tuple[str, ...] = ("md", "tex", "pdf")) -> list[Path]:
+                       formats: tuple[str, ...] = ("md", "tex", "pdf"), best: dict | None = None) -> list[Path]:
     """sweep.md / sweep.tex / sweep.pdf and their figures in ``out``."""
     import jinja2
 
@@ -175,6 +175,11 @@ def write_sweep_report(model: Model, spec: SweepSpec, cols: dict[str, np.ndarray
         "tolerances": [{"name": t.name, "tex": _texname(t.name), "pct": t.pct, "dist": t.dist} for t in spec.tolerances],
         "summary": summary(cols), "sens": sensitivities(model, names) if names else [], "sens_names": names,
         "sens_tex": [_texname(n) for n in names],
+        "best": None if best is None else {
+            "metric": best["goal"].metric, "sense": best["goal"].sense, "names": best["names"],
+            "names_tex": [_texname(n) for n in best["names"]],
+            "constraints": ", ".join(c[0] + (f" {c[1]} {c[2]:g}" if c[1] else "") for c in best["goal"].constraints)
+            or "none", "top": best["top"], "refined": best["refined"], "file": best["file"]},
     }
     made = []
     for fmt, suffix in (("md", "svg"), ("tex", "pdf")):

@@ -1,0 +1,165 @@
+"""Best designs: ``--minimize METRIC`` (or ``--maximize``) ``--subject-to "CONSTRAINT,..."`` over a sweep.
+
+Constraints come from a fixed vocabulary, parsed, never evaluated: a verdict column (``stable``, ``aperiodic``,
+``paper_W_margin``, ``hutchinson_kurtz``, ``paper_W_necessary``, ``criterion_11``), or a numeric column, a
+comparison and a number (``W_min>3``, ``peak_transmissibility<=1.5``). The best sampled designs are listed; the
+best one is refined with scipy.optimize (bounded, in log coordinates on log axes) on the compiled metrics, checked
+exactly with ``derive.analyze``, and written as a parameter file ``best.toml`` that ``derive report`` takes.
+
+>>> parse_constraints("stable, W_min > 3,criterion_ratio>=1.2", "--subject-to")
+[('stable', None, None), ('W_min', '>', 3.0), ('criterion_ratio', '>=', 1.2)]
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..model import Model
+from .compiled import METRICS
+
+__all__ = ["parse_constraints", "Goal", "feasible", "best_designs", "refine", "model_toml"]
+
+VERDICT_COLUMNS = ("stable", "aperiodic", "paper_W_margin", "hutchinson_kurtz", "paper_W_necessary", "criterion_11")
+NUMERIC_COLUMNS = ("W_min", "Omega_min", "decay_rate", "damping_ratio_min", "criterion_ratio",
+                   "peak_transmissibility", "peak_omega")
+_CMP = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=|<|>)\s*([-+0-9.eE]+)\s*$")
+
+
+def parse_constraints(text: str | None, source: str) -> list[tuple[str, str | None, float | None]]:
+    out = []
+    for part in (text or "").split(","):
+        part = part.strip()
+        if not part:
+            continue
+        if part in VERDICT_COLUMNS:
+            out.append((part, None, None))
+            continue
+        m = _CMP.match(part)
+        if not m or m.group(1) not in NUMERIC_COLUMNS:
+            raise ParameterError(source, "", f"{part!r} is not a constraint: give a verdict "
+                                             f"({', '.join(VERDICT_COLUMNS)}) or NAME<op>NUMBER with NAME one of "
+                                             f"{', '.join(NUMERIC_COLUMNS)} and op one of < <= > >=")
+        try:
+            value = float(m.group(3))
+        except ValueError:
+            raise ParameterError(source, "", f"{part!r}: {m.group(3)!r} is not a number") from None
+        out.append((m.group(1), m.group(2), value))
+    return out
+
+
+@dataclass(frozen=True)
+class Goal:
+    metric: str
+    sense: str  # "min" or "max"
+    constraints: tuple
+
+    @staticmethod
+    def parse(minimize: str | None, maximize: str | None, subject_to: str | None) -> "Goal | None":
+        if minimize and maximize:
+            raise ParameterError("--minimize", "", "give --minimize or --maximize, not both")
+        name = minimize or maximize
+        if name is None:
+            if subject_to:
+                raise ParameterError("--subject-to", "", "needs --minimize METRIC or --maximize METRIC")
+            return None
+        flag = "--minimize" if minimize else "--maximize"
+        if name not in NUMERIC_COLUMNS:
+            raise ParameterError(flag, "", f"unknown metric {name!r} (one of {', '.join(NUMERIC_COLUMNS)})")
+        return Goal(name, "min" if minimize else "max", tuple(parse_constraints(subject_to, "--subject-to")))
+
+
+def feasible(cols: dict, constraints) -> np.ndarray:
+    ok = np.ones(len(cols["design"]), dtype=bool)
+    for name, op, value in constraints:
+        x = np.asarray(cols[name])
+        if op is None:
+            ok &= x.astype(bool)
+        else:
+            with np.errstate(invalid="ignore"):
+                ok &= {"<": x < value, "<=": x <= value, ">": x > value, ">=": x >= value}[op] & np.isfinite(x)
+    return ok
+
+
+def best_designs(cols: dict, goal: Goal, names: list[str], k: int = 10) -> list[dict]:
+    """The ``k`` best feasible sampled designs (parameter values and the metric)."""
+    ok = feasible(cols, goal.constraints) & np.isfinite(np.asarray(cols[goal.metric], float))
+    idx = np.nonzero(ok)[0]
+    vals = np.asarray(cols[goal.metric], float)[idx]
+    order = idx[np.argsort(vals if goal.sense == "min" else -vals, kind="stable")][:k]
+    return [{"design": int(cols["design"][i]), goal.metric: float(cols[goal.metric][i]),
+             **{n: float(cols[n][i]) for n in names}} for i in order]
+
+
+def refine(cp, spec, goal: Goal, start: dict) -> dict:
+    """scipy.optimize from the best sampled design, within the axes' bounds; constraints as an infinite
+    penalty (a step outside them is refused). Returns the refined parameter values and the metric."""
+    from scipy.optimize import minimize
+
+    axes = spec.axes
+    sign = 1.0 if goal.sense == "min" else -1.0
+
+    def to_x(vals):
+        return np.array([math.log(vals[a.name]) if a.log else vals[a.name] for a in axes])
+
+    def to_vals(x):
+        return {a.name: (math.exp(v) if a.log else v) for a, v in zip(axes, x)}
+
+    def f(x):
+        vals = to_vals(x)
+        cols = cp.evaluate({k: np.array([v]) for k, v in vals.items()})
+        cols["design"] = np.array([0])
+        if not feasible(cols, goal.constraints)[0] or not np.isfinite(cols[goal.metric][0]):
+            return 1e300
+        return sign * float(cols[goal.metric][0])
+
+    bounds = [((math.log(a.lo), math.log(a.hi)) if a.log else (a.lo, a.hi)) for a in axes]
+    x0 = to_x(start)
+    res = minimize(f, x0, method="Powell", bounds=bounds, options={"xtol": 1e-6, "ftol": 1e-10, "maxfev": 4000})
+    x = res.x if res.fun <= f(x0) else x0
+    return {**to_vals(x), goal.metric: sign * float(f(x))}
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return repr(float(v))
+
+
+def model_toml(model: Model) -> str:
+    """A parameter file of ``model`` (its values as they stand): what ``derive report`` reads back."""
+    d = model.as_dict()
+    lines = [f"title = {_toml_value(d['title'])}"]
+    if model.nodes:
+        lines.append("nodes = [" + ", ".join(_toml_value(n) for n in model.nodes) + "]")
+    lines.append("[masses]")
+    lines += [f"{_toml_value(n)} = {_toml_value(v)}" for n, v in d["masses"].items()]
+    for e in d["elements"]:
+        lines += ["[[elements]]", f"name = {_toml_value(e['name'])}", f"kind = {_toml_value(e['kind'])}",
+                  f"between = [{_toml_value(e['between'][0])}, {_toml_value(e['between'][1])}]",
+                  f"value = {_toml_value(e['value'])}"]
+        if "ratio" in e:
+            lines.append(f"ratio = {_toml_value(e['ratio'])}")
+    for v in d["variants"]:
+        loads = ", ".join("{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in ld.items() if x is not None
+                                           and not (k == "phase" and x == 0)) + " }" for ld in v["loads"])
+        lines += ["[[variants]]", f"name = {_toml_value(v['name'])}", f"loads = [ {loads} ]",
+                  "initial = { x = [" + ", ".join(map(_toml_value, v["initial"]["x"])) + "], v = ["
+                  + ", ".join(map(_toml_value, v["initial"]["v"])) + "] }"]
+    lines += ["[impedance]", f"output = {_toml_value(d['impedance']['output'])}",
+              f"omega = {_toml_value(d['impedance']['omega'])}"]
+    st = model.settings
+    an = {k: getattr(st, k) for k in ("t_end", "omega_min", "omega_max") if getattr(st, k) is not None}
+    if an or st.samples != 2001 or st.n_omega != 801:
+        lines.append("[analysis]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in an.items()]
+        if st.samples != 2001:
+            lines.append(f"samples = {st.samples}")
+        if st.n_omega != 801:
+            lines.append(f"n_omega = {st.n_omega}")
+    return "\n".join(lines) + "\n"
