@@ -28,25 +28,26 @@ def sweep(model, spec, out: Path, *, workers=None, scheduler=None, formats=("md"
     from .report import write_sweep_report
     from .run import run
 
+    from .report import digest
+
     result = run(model, spec, Path(out), workers=workers, scheduler=scheduler, progress=progress)
-    cols = load_designs(out)
-    best = _best(model, spec, goal, cols, Path(out)) if goal is not None else None
+    dig = digest(Path(out), spec, goal)  # one streamed pass: memory stays bounded for any number of designs
+    best = _best(model, spec, goal, dig["top"], Path(out)) if goal is not None else None
     if formats:
-        write_sweep_report(model, spec, cols, Path(out), result, formats, best=best)
+        write_sweep_report(model, spec, dig, Path(out), result, formats, best=best)
     return result, best
 
 
-def _best(model, spec, goal, cols, out: Path) -> dict:
+def _best(model, spec, goal, top: list, out: Path) -> dict:
     import numpy as np
 
     from ..errors import ModelError
     from ..model import with_values
     from .compiled import check, compile_model
-    from .optimize import best_designs, feasible, model_toml, refine
+    from .optimize import feasible, model_toml, refine
     from .run import grid_omega
 
     names = [a.name for a in spec.axes]
-    top = best_designs(cols, goal, names)
     if not top:
         raise ModelError(f"no sampled design satisfies {', '.join(c[0] + (c[1] + str(c[2]) if c[1] else '') for c in goal.constraints)}: "
                          "widen the ranges or relax the constraints")

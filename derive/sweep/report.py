@@ -21,6 +21,56 @@ VERDICTS = (("stable", "stable"), ("paper_W_margin", "margin W > 3"), ("aperiodi
             ("criterion_11", "(11) holds"))
 
 
+PLANE = ("stable", "paper_W_margin", "criterion_11", "criterion_ratio", "peak_transmissibility")
+TOLERANCE = ("criterion_ratio", "W_min", "peak_transmissibility")
+MAX_SAMPLE = 1_000_000  # rows a histogram is drawn from (a uniform subsample beyond)
+
+
+def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
+    """What the report needs of a sweep's dataset, in one streamed pass (memory bounded whatever its size):
+    the verdict counts, the rows of the region map's plane, the 1-D study's rows, a subsample for the
+    tolerance histograms, and the best feasible designs."""
+    import pyarrow.dataset as ds
+
+    from .optimize import feasible
+
+    data = ds.dataset(str(Path(out) / "designs.parquet"), format="parquet")
+    names = [a.name for a in spec.axes] + [t.name for t in spec.tolerances if t.name not in [a.name for a in spec.axes]]
+    total = data.count_rows()
+    counts = {k: 0 for k, _ in VERDICTS}
+    keep: dict[str, list] = {}
+    step = max(1, total // MAX_SAMPLE)
+    rest = int(np.prod([a.n for a in spec.axes[2:]], dtype=np.int64)) if spec.method == "grid" else 1
+    plane = spec.method == "grid" and len(spec.axes) >= 2
+    study = spec.method == "grid" and len(spec.axes) == 1
+    top: list = []
+    for batch in data.to_batches(batch_size=1 << 20):
+        cols = {n: batch.column(n).to_numpy(zero_copy_only=False) for n in batch.schema.names}
+        for k in counts:
+            counts[k] += int(np.sum(cols[k]))
+        d = cols["design"]
+        sel = (d % rest == 0) if plane else (np.ones(d.size, bool) if study else (d % step == 0))
+        for n in set(PLANE) | set(TOLERANCE) | {"design", "W_min", *names}:
+            keep.setdefault(n, []).append(cols[n][sel])
+        if goal is not None:
+            ok = feasible(cols, goal.constraints) & np.isfinite(cols[goal.metric])
+            idx = np.nonzero(ok)[0]
+            v = cols[goal.metric][idx]
+            best = idx[np.argsort(v if goal.sense == "min" else -v, kind="stable")][:10]
+            top += [{"design": int(d[i]), goal.metric: float(cols[goal.metric][i]),
+                     **{n: float(cols[n][i]) for n in names}} for i in best]
+    picked = {n: np.concatenate(v) if v else np.array([]) for n, v in keep.items()}
+    order = np.argsort(picked["design"], kind="stable")
+    picked = {n: v[order] for n, v in picked.items()}
+    if goal is not None:
+        top.sort(key=lambda r: (r[goal.metric] if goal.sense == "min" else -r[goal.metric], r["design"]))
+        top = top[:10]
+    shares = [{"key": k, "label": lbl, "count": counts[k], "share": counts[k] / total if total else 0.0}
+              for k, lbl in VERDICTS]
+    return {"total": total, "summary": shares, "cols": picked, "top": top,
+            "sampled": None if step == 1 or plane or study else int(picked["design"].size)}
+
+
 def summary(cols: dict[str, np.ndarray]) -> list[dict]:
     """What share of the designs passes each verdict."""
     n = len(cols["design"])
@@ -73,7 +123,10 @@ def region_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
     first = (slice(None), slice(None), *([0] * len(rest)))
 
     def grid(k):
-        return np.asarray(cols[k]).reshape(shape)[first].T  # rows: axis 2, columns: axis 1
+        x = np.asarray(cols[k])
+        if x.size == ax1.n * ax2.n:  # the plane's rows only (a digest of a large sweep)
+            return x.reshape(ax1.n, ax2.n).T
+        return x.reshape(shape)[first].T  # rows: axis 2, columns: axis 1
 
     code = grid("stable").astype(int) + (grid("stable") & grid("paper_W_margin")).astype(int) \
         + (grid("stable") & grid("criterion_11")).astype(int)
@@ -156,8 +209,10 @@ def _texname(name: str) -> str:
     return f"${t}$" if t else tex_escape(name)
 
 
-def write_sweep_report(model: Model, spec: SweepSpec, cols: dict[str, np.ndarray], out: Path, result,
+def write_sweep_report(model: Model, spec: SweepSpec, dig: dict, out: Path, result,
                        formats: tuple[str, ...] = ("md", "tex", "pdf"), best: dict | None = None) -> list[Path]:
+    """``dig`` is :func:`digest` of the dataset."""
+    cols = dig["cols"]
     """sweep.md / sweep.tex / sweep.pdf and their figures in ``out``."""
     import jinja2
 
@@ -167,13 +222,13 @@ def write_sweep_report(model: Model, spec: SweepSpec, cols: dict[str, np.ndarray
     figs.mkdir(parents=True, exist_ok=True)
     names = [a.name for a in spec.axes] + [t.name for t in spec.tolerances if t.name not in [a.name for a in spec.axes]]
     ctx: dict[str, Any] = {
-        "title": model.title, "source": Path(model.source).name, "designs": len(cols["design"]),
-        "method": spec.method, "seconds": result.seconds, "rate": len(cols["design"]) / max(result.seconds, 1e-9),
+        "title": model.title, "source": Path(model.source).name, "designs": dig["total"],
+        "method": spec.method, "sampled": dig["sampled"],
         "checked": result.checked,
         "axes": [{"name": a.name, "tex": _texname(a.name), "lo": a.lo, "hi": a.hi, "n": a.n, "scale": "log" if a.log else "linear"}
                  for a in spec.axes],
         "tolerances": [{"name": t.name, "tex": _texname(t.name), "pct": t.pct, "dist": t.dist} for t in spec.tolerances],
-        "summary": summary(cols), "sens": sensitivities(model, names) if names else [], "sens_names": names,
+        "summary": dig["summary"], "sens": sensitivities(model, names) if names else [], "sens_names": names,
         "sens_tex": [_texname(n) for n in names],
         "best": None if best is None else {
             "metric": best["goal"].metric, "sense": best["goal"].sense, "names": best["names"],
