@@ -24,6 +24,7 @@ VERDICTS = (("stable", "stable"), ("paper_W_margin", "margin W > 3"), ("aperiodi
 PLANE = ("stable", "paper_W_margin", "criterion_11", "criterion_ratio", "peak_transmissibility")
 TOLERANCE = ("criterion_ratio", "W_min", "peak_transmissibility")
 MAX_SAMPLE = 1_000_000  # rows a histogram is drawn from (a uniform subsample beyond)
+MAP_CELLS = 500  # points along each axis of the region map at most (every s-th grid point beyond)
 
 
 def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
@@ -42,6 +43,8 @@ def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
     step = max(1, total // MAX_SAMPLE)
     rest = int(np.prod([a.n for a in spec.axes[2:]], dtype=np.int64)) if spec.method == "grid" else 1
     plane = spec.method == "grid" and len(spec.axes) >= 2
+    n2 = spec.axes[1].n if plane else 1
+    s1, s2 = ((-(-spec.axes[0].n // MAP_CELLS), -(-spec.axes[1].n // MAP_CELLS)) if plane else (1, 1))
     study = spec.method == "grid" and len(spec.axes) == 1
     top: list = []
     for batch in data.to_batches(batch_size=1 << 20):
@@ -49,7 +52,11 @@ def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
         for k in counts:
             counts[k] += int(np.sum(cols[k]))
         d = cols["design"]
-        sel = (d % rest == 0) if plane else (np.ones(d.size, bool) if study else (d % step == 0))
+        if plane:  # the map's plane (other axes at their first value), every s-th point along each axis
+            pidx = d // rest
+            sel = (d % rest == 0) & ((pidx // n2) % s1 == 0) & ((pidx % n2) % s2 == 0)
+        else:
+            sel = np.ones(d.size, bool) if study else (d % step == 0)
         for n in set(PLANE) | set(TOLERANCE) | {"design", "W_min", *names}:
             keep.setdefault(n, []).append(cols[n][sel])
         if goal is not None:
@@ -67,7 +74,7 @@ def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
         top = top[:10]
     shares = [{"key": k, "label": lbl, "count": counts[k], "share": counts[k] / total if total else 0.0}
               for k, lbl in VERDICTS]
-    return {"total": total, "summary": shares, "cols": picked, "top": top,
+    return {"total": total, "summary": shares, "cols": picked, "top": top, "stride": (s1, s2),
             "sampled": None if step == 1 or plane or study else int(picked["design"].size)}
 
 
@@ -110,7 +117,7 @@ def sensitivities(model: Model, names: list[str]) -> list[dict]:
     return rows
 
 
-def region_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
+def region_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, stride: tuple[int, int] = (1, 1)):
     """The data twin of the region map: the first two varied parameters of a grid sweep (the others at their
     first value), or None."""
     from ..curves import RegionMap
@@ -122,25 +129,28 @@ def region_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
     shape = (ax1.n, ax2.n, *rest)
     first = (slice(None), slice(None), *([0] * len(rest)))
 
+    p1, p2 = ax1.points()[:: stride[0]], ax2.points()[:: stride[1]]
+
     def grid(k):
         x = np.asarray(cols[k])
-        if x.size == ax1.n * ax2.n:  # the plane's rows only (a digest of a large sweep)
-            return x.reshape(ax1.n, ax2.n).T
+        if x.size == p1.size * p2.size:  # the plane's rows only (a digest of a large sweep)
+            return x.reshape(p1.size, p2.size).T
         return x.reshape(shape)[first].T  # rows: axis 2, columns: axis 1
 
     code = grid("stable").astype(int) + (grid("stable") & grid("paper_W_margin")).astype(int) \
         + (grid("stable") & grid("criterion_11")).astype(int)
     vals = model.values()
-    return RegionMap(ax1.name, ax2.name, ax1.points(), ax2.points(), ax1.log, ax2.log, code,
+    return RegionMap(ax1.name, ax2.name, p1, p2, ax1.log, ax2.log, code,
                      grid("criterion_ratio"), grid("peak_transmissibility"),
                      (float(vals[ax1.name]), float(vals[ax2.name])))
 
 
-def region_map(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, folder: Path, fmt: str) -> str | None:
+def region_map(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, folder: Path, fmt: str,
+               stride: tuple[int, int] = (1, 1)) -> str | None:
     """Draw the region map (:func:`derive.plots.plot_region`) into ``folder``; its file name, or None."""
     from ..plots import Frame, draw
 
-    data = region_data(cols, spec, model)
+    data = region_data(cols, spec, model, stride)
     if data is None:
         return None
     name = f"region_{spec.axes[0].name}_{spec.axes[1].name}"
@@ -240,7 +250,7 @@ def write_sweep_report(model: Model, spec: SweepSpec, dig: dict, out: Path, resu
     for fmt, suffix in (("md", "svg"), ("tex", "pdf")):
         if fmt not in formats and not (fmt == "tex" and "pdf" in formats):
             continue
-        ctx[f"region_{fmt}"] = region_map(cols, spec, model, figs, suffix)
+        ctx[f"region_{fmt}"] = region_map(cols, spec, model, figs, suffix, dig.get("stride", (1, 1)))
         ctx[f"study_{fmt}"] = _study(cols, spec, figs, suffix)
         ctx[f"tolerance_{fmt}"] = _tolerance(cols, spec, model, figs, suffix)
     common = dict(loader=jinja2.FileSystemLoader(str(templates_dir())), undefined=jinja2.StrictUndefined,
