@@ -123,9 +123,10 @@ def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None,
     resumed = len(bounds) - len(todo)
     done = total - sum(bounds[k][1] - bounds[k][0] for k in todo)
 
-    def finished(k: int, cols: dict) -> None:
+    def finished(k: int, cols: dict | None) -> None:
         nonlocal done
-        _write(pq, _table(cols), names[k])
+        if cols is not None:  # None: a local worker wrote the part itself
+            _write(pq, _table(cols), names[k])
         done += bounds[k][1] - bounds[k][0]
         if progress:
             progress(done, total, time.perf_counter() - t0)
@@ -141,7 +142,7 @@ def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None,
         checked = check(cp, {a: cols[a] for a in varied}, cols, picks)
         finished(k, cols)
     if scheduler or workers:
-        _on_dask(cp, spec, bounds, todo, finished, workers=workers, scheduler=scheduler)
+        _on_dask(cp, spec, bounds, todo, finished, workers=workers, scheduler=scheduler, names=names)
     else:
         for k in todo:
             finished(k, _chunk(cp, spec, *bounds[k]))
@@ -154,7 +155,7 @@ def _write(pq, table, path: Path) -> None:
     os.replace(tmp, path)  # a part is whole or absent
 
 
-def _on_dask(cp: Compiled, spec: SweepSpec, bounds, todo, finished, *, workers, scheduler) -> None:
+def _on_dask(cp: Compiled, spec: SweepSpec, bounds, todo, finished, *, workers, scheduler, names) -> None:
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -169,7 +170,11 @@ def _on_dask(cp: Compiled, spec: SweepSpec, bounds, todo, finished, *, workers, 
             client = Client(cluster)
         try:
             model, omega = cp.model, cp.omega
-            futures = {client.submit(_remote_chunk, model, spec, omega, *bounds[k], pure=False): k for k in todo}
+            # a local cluster shares this file system: its workers write their parts themselves (the client
+            # converting every table would be a third process on two cores); a remote one sends them back
+            local = cluster is not None
+            futures = {client.submit(_remote_chunk, model, spec, omega, *bounds[k],
+                                     str(names[k]) if local else None, pure=False): k for k in todo}
             for fut in as_completed(futures):
                 finished(futures[fut], fut.result())
         finally:
@@ -182,11 +187,19 @@ def _on_dask(cp: Compiled, spec: SweepSpec, bounds, todo, finished, *, workers, 
 _REMOTE: dict = {}
 
 
-def _remote_chunk(model: Model, spec: SweepSpec, omega: np.ndarray, lo: int, hi: int) -> dict:
-    """A chunk on a dask worker: the topology is compiled once per worker process."""
+def _remote_chunk(model: Model, spec: SweepSpec, omega: np.ndarray, lo: int, hi: int, path: str | None = None
+                  ) -> dict | None:
+    """A chunk on a dask worker: the topology is compiled once per worker process; with ``path`` the worker
+    writes the part (whole, then renamed) and returns None."""
     key = (model.topology(), tuple(sorted((k, str(v)) for k, v in model.values().items())), omega.tobytes())
     cp = _REMOTE.get(key)
     if cp is None:
         _REMOTE.clear()
         cp = _REMOTE[key] = compile_model(model, omega)
-    return _chunk(cp, spec, lo, hi)
+    cols = _chunk(cp, spec, lo, hi)
+    if path is None:
+        return cols
+    import pyarrow.parquet as pq
+
+    _write(pq, _table(cols), Path(path))
+    return None
