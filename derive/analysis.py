@@ -59,12 +59,6 @@ class Analysis:
         w = frequency_grid(self) if omega is None else omega
         return imp.reduction_curve(self.model, self.numeric.network, w)
 
-    @property
-    def has_general_solution(self) -> bool:
-        """Whether :meth:`general_solution` is available: always (a singular M through the minimal
-        realisation)."""
-        return True
-
     def time_grid(self, variant: str) -> np.ndarray:
         return sol.default_time_grid(self.model, self.spectrum.roots, self.steady.get(variant))
 

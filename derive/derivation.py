@@ -443,6 +443,8 @@ def _mpoly_characteristic(net: Network, syms: Mapping[str, sp.Symbol]) -> Charac
 
     K = [[conv(net.M[i, j]) * lam**2 + conv(net.B[i, j]) * lam + conv(net.C[i, j]) for j in range(n)]
          for i in range(n)]
+    if len(_MPOLY_K) > 64:  # as many as the topology cache holds
+        _MPOLY_K.clear()
     _MPOLY_K[id(net)] = (net, ctx, K)
     det = bareiss_det(K)
     if det == 0:

@@ -81,7 +81,7 @@ def figure_data(a: Analysis) -> dict[str, object]:
         if sec is not None and sec["map"] is not None:
             data["sweep_map"] = sec["map"]
     for k, v in enumerate(a.model.variants, 1):
-        if a.steady.get(v.name) is not None and a.has_general_solution:
+        if a.steady.get(v.name) is not None:
             gs = a.general_solution(v.name)
             data[f"time_v{k}"] = gs
             data[f"phase_v{k}"] = gs

@@ -246,7 +246,7 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
                 xterms = _trig_terms(L, ss.for_coordinate(c), lambda e: _n(e, 10),
                                      lambda t: num_tex(t.omega, SIG))
                 entry["solution"].append(_lines(rf"{cx(c, 0)}(t)", xterms, per_line=2))
-            entry["figures"] = {"time": f"time_v{vi}", "phase": f"phase_v{vi}"} if a.has_general_solution else None
+            entry["figures"] = {"time": f"time_v{vi}", "phase": f"phase_v{vi}"}
         variants.append(entry)
     ctx["variants"] = variants
     # roots and stability
