@@ -323,7 +323,6 @@ def _general_characteristic(net: Network) -> Characteristic:
     With inerters, massless nodes or ratios there is no per-mass form (a node has no mass to divide by):
     every coordinate obeys ``Q(D) x_i = sum_j adj_ij(D) F_j`` with the forces F_j themselves.
     """
-    n = net.n
     if net.is_numeric:
         from .exact import poly_det, rational
 
@@ -415,7 +414,6 @@ def _mpoly_characteristic(net: Network, syms: Mapping[str, sp.Symbol]) -> Charac
     (:func:`derive.trees.bareiss_det`); every quotient is reduced by an exact gcd. Converted on first use."""
     import flint
 
-    from .errors import ModelError
     from .trees import bareiss_adjugate, bareiss_det, mpoly_to_expr
 
     n = net.n
@@ -443,13 +441,13 @@ def _mpoly_characteristic(net: Network, syms: Mapping[str, sp.Symbol]) -> Charac
 
     K = [[conv(net.M[i, j]) * lam**2 + conv(net.B[i, j]) * lam + conv(net.C[i, j]) for j in range(n)]
          for i in range(n)]
-    if len(_MPOLY_K) > 64:  # as many as the topology cache holds
-        _MPOLY_K.clear()
-    _MPOLY_K[id(net)] = (net, ctx, K)
     det = bareiss_det(K)
     if det == 0:
         raise _static(0)
     by = _by_lambda(det, ctx)
+    if len(_MPOLY_DET) > 64:  # as many as the topology cache holds
+        _MPOLY_DET.clear()
+    _MPOLY_DET[id(net)] = (net, by)
     deg = max(by)
     if deg < 1:
         raise _static(1)
@@ -476,19 +474,16 @@ def _mpoly_characteristic(net: Network, syms: Mapping[str, sp.Symbol]) -> Charac
     return Characteristic(delta, adj)
 
 
-_MPOLY_K: dict[int, tuple] = {}  # the FLINT K(lambda) of each symbolic network derived (for term_counts)
+_MPOLY_DET: dict[int, tuple] = {}  # det K of each symbolic network derived, by power of lambda (term_counts)
 
 
 def _mpoly_term_counts(model: Model) -> tuple[int, ...]:
     """Terms of each Delta_k's numerator (det K by Bareiss, reduced by the leading coefficient's gcd)."""
-    from .trees import bareiss_det
-
     d = derive(model)
-    net, ctx, K = _MPOLY_K.get(id(d.network), (None, None, None))
-    if net is not d.network:  # derived before this cache existed, or evicted: nothing lazy was built
+    net, by = _MPOLY_DET.get(id(d.network), (None, None))
+    if net is not d.network:  # evicted: derive the determinant again
         _mpoly_characteristic(d.network, d.symbols)
-        net, ctx, K = _MPOLY_K[id(d.network)]
-    by = _by_lambda(bareiss_det(K), ctx)
+        net, by = _MPOLY_DET[id(d.network)]
     deg = max(by)
     lc = by[deg]
     return tuple(len(by[k] / by[k].gcd(lc)) if k in by else 0 for k in range(deg + 1))

@@ -47,6 +47,7 @@ __all__ = [
     "PRESETS",
     "MAX_FILE_BYTES",
     "check_title",
+    "dumps",
 ]
 
 MAX_FILE_BYTES = 1_000_000
@@ -260,6 +261,53 @@ def check_title(title: str) -> str:
     'Гидроопора'
     """
     return _Reader("--title").text(title, "", limit=200)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return repr(float(v))
+
+
+def dumps(model: Model) -> str:
+    """A parameter file of ``model`` (its values as they stand, without its ``[sweep]``): :func:`loads` reads it
+    back to the same model.
+
+    >>> loads(dumps(preset()), source="x").values() == preset().values()
+    True
+    """
+    d = model.as_dict()
+    lines = [f"title = {_toml_value(d['title'])}"]
+    if model.nodes:
+        lines.append("nodes = [" + ", ".join(_toml_value(n) for n in model.nodes) + "]")
+    lines.append("[masses]")
+    lines += [f"{_toml_value(n)} = {_toml_value(v)}" for n, v in d["masses"].items()]
+    for e in d["elements"]:
+        lines += ["[[elements]]", f"name = {_toml_value(e['name'])}", f"kind = {_toml_value(e['kind'])}",
+                  f"between = [{_toml_value(e['between'][0])}, {_toml_value(e['between'][1])}]",
+                  f"value = {_toml_value(e['value'])}"]
+        if "ratio" in e:
+            lines.append(f"ratio = {_toml_value(e['ratio'])}")
+    for v in d["variants"]:
+        loads = ", ".join("{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in ld.items() if x is not None
+                                           and not (k == "phase" and x == 0)) + " }" for ld in v["loads"])
+        lines += ["[[variants]]", f"name = {_toml_value(v['name'])}", f"loads = [ {loads} ]",
+                  "initial = { x = [" + ", ".join(map(_toml_value, v["initial"]["x"])) + "], v = ["
+                  + ", ".join(map(_toml_value, v["initial"]["v"])) + "] }"]
+    lines += ["[impedance]", f"output = {_toml_value(d['impedance']['output'])}",
+              f"omega = {_toml_value(d['impedance']['omega'])}"]
+    st = model.settings
+    an = {k: getattr(st, k) for k in ("t_end", "omega_min", "omega_max") if getattr(st, k) is not None}
+    if an or st.samples != 2001 or st.n_omega != 801:
+        lines.append("[analysis]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in an.items()]
+        if st.samples != 2001:
+            lines.append(f"samples = {st.samples}")
+        if st.n_omega != 801:
+            lines.append(f"n_omega = {st.n_omega}")
+    return "\n".join(lines) + "\n"
 
 
 # --------------------------------------------------------------------------- reading

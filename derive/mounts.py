@@ -20,15 +20,9 @@ import sympy as sp
 from .analysis import Analysis, frequency_grid
 from .curves import SchemeComparison, StiffnessCurve
 from .model import Model
+from .verdicts import extremum_indices
 
 __all__ = ["stiffness_curve", "mass_only_model", "scheme_comparison", "has_base_inerters"]
-
-
-def _extrema(y: np.ndarray) -> tuple[list[int], list[int]]:
-    d = np.diff(y)
-    s = np.sign(d)
-    idx = np.nonzero(s[:-1] * s[1:] < 0)[0] + 1
-    return [int(i) for i in idx if d[i - 1] < 0], [int(i) for i in idx if d[i - 1] > 0]
 
 
 def _refine(f: np.ndarray, y: np.ndarray, i: int) -> float:
@@ -44,7 +38,7 @@ def stiffness_curve(a: Analysis, omega: np.ndarray | None = None) -> StiffnessCu
     cur = a.reduction_curve(w)
     f = w / (2 * np.pi)
     mod, loss = cur.modulus, cur.loss_angle_deg
-    lows, highs = _extrema(np.log(mod))
+    highs, lows = extremum_indices(np.log(mod))
     li = int(np.argmax(loss))
     peak = (_refine(f, loss, li), float(loss[li])) if 0 < li < f.size - 1 else None
     return StiffnessCurve(cur.output, f, mod, loss, tuple(_refine(f, np.log(mod), i) for i in lows),

@@ -699,39 +699,31 @@ def _condensed(model: Model, names: list, arr: dict, massive: set, point: dict, 
 
 
 def _describe(model: Model, arr: dict, mass_kept: bool) -> dict:
-    """An arrangement in words and as a parameter file a user can run (``derive analyze FILE``)."""
+    """An arrangement in words and as a parameter file a user can run (``derive report FILE``): the paper's
+    loads too when its masses are kept."""
+    from .model import Element, dumps
+
     words = []
-    lines = [f'title = "The paper\'s elements rearranged with a massless node {NODE}"', f'nodes = ["{NODE}"]', "[masses]"]
     masses = dict(model.masses)
-    out = model.impedance.output
-    for mname, v in model.masses:
-        if mass_kept or mname == out:
-            lines.append(f"{mname} = {float(v)!r}")
-    elements = []
+    elements: list[Element] = []
     for key, (mode, els) in arr.items():
         a, b = sorted(key, key=lambda x: (x != "base", x))
         label = (" || " if mode == "par" else " -- ").join(e[1] + " (as an inerter)" if isinstance(e, tuple) else e.name
                                                           for e in els)
         words.append(f"{label} between {a} and {b}")
-        if mode == "ser" and len(els) > 1:  # a series chain through fresh massless nodes
-            chain = [a] + [f"{NODE}_{a}_{b}_{k}" for k in range(1, len(els))] + [b]
-            for e, (p, q) in zip(els, zip(chain, chain[1:])):
-                elements.append((e, p, q))
-        else:
-            for e in els:
-                elements.append((e, a, b))
-    extra = sorted({p for _, p, q in elements for p in (p, q)} - {"base", NODE, *masses})
-    if extra:
-        lines[1] = "nodes = [" + ", ".join(f'"{x}"' for x in [NODE, *extra]) + "]"
-    for e, p, q in elements:
-        if isinstance(e, tuple):
-            name, kind, value = e[1], "inerter", float(masses[e[1]])
-        else:
-            name, kind, value = e.name, e.kind, float(e.value)
-        lines += ["[[elements]]", f'name = "{name}"', f'kind = "{kind}"', f'between = ["{p}", "{q}"]', f"value = {value!r}"]
-    lines += ["[impedance]", f'output = "{out}"', f"omega = {float(model.impedance.omega)!r}"]
+        ends = ([a] + [f"{NODE}_{a}_{b}_{k}" for k in range(1, len(els))] + [b] if mode == "ser" and len(els) > 1
+                else None)  # a series chain runs through fresh massless nodes
+        for k, e in enumerate(els):
+            p, q = (ends[k], ends[k + 1]) if ends else (a, b)
+            elements.append(Element(e[1], "inerter", (p, q), masses[e[1]]) if isinstance(e, tuple)
+                            else Element(e.name, e.kind, (p, q), e.value))
+    kept = tuple((n, v) for n, v in model.masses if mass_kept or n == model.impedance.output)
+    extra = sorted({n for e in elements for n in e.nodes} - {"base", NODE, *dict(kept)})
+    found = replace(model, title=f"The paper's elements rearranged with a massless node {NODE}", masses=kept,
+                    nodes=(NODE, *extra), elements=tuple(elements), variants=model.variants if mass_kept else (),
+                    sweep=None)
     return {"text": f"the arrangement {'; '.join(words)} (|| parallel, -- series; {NODE} a massless node)",
-            "toml": "\n".join(lines) + "\n"}
+            "toml": dumps(found)}
 
 
 def closed_form_check(model: Model | None = None) -> dict[str, Any]:

@@ -9,12 +9,18 @@ from .notation import quote
 __all__ = ["peaks", "conclusions"]
 
 
-def _extrema(y: np.ndarray, w: np.ndarray) -> tuple[list[float], list[float]]:
-    """Interior local maxima and minima of a sampled curve (frequencies)."""
+def extremum_indices(y: np.ndarray) -> tuple[list[int], list[int]]:
+    """Grid indices of the interior local maxima and minima of a sampled curve."""
     d = np.diff(y)
     s = np.sign(d)
     idx = np.nonzero(s[:-1] * s[1:] < 0)[0] + 1
-    return [float(w[i]) for i in idx if d[i - 1] > 0], [float(w[i]) for i in idx if d[i - 1] < 0]
+    return [int(i) for i in idx if d[i - 1] > 0], [int(i) for i in idx if d[i - 1] < 0]
+
+
+def _extrema(y: np.ndarray, w: np.ndarray) -> tuple[list[float], list[float]]:
+    """Interior local maxima and minima of a sampled curve (frequencies)."""
+    highs, lows = extremum_indices(y)
+    return [float(w[i]) for i in highs], [float(w[i]) for i in lows]
 
 
 def peaks(a: Analysis) -> list[dict]:

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-import shutil
 import subprocess
 import sys
 import time
@@ -15,11 +14,11 @@ from hypothesis import strategies as st
 
 import derive
 from derive.cli import main
-from derive.model import loads, with_values
+from derive.model import with_values
 from derive.sweep import load_designs
 from derive.sweep.compiled import SweepMismatch, check, compile_model
 from derive.sweep.run import grid_omega, run
-from derive.sweep.spec import MAX_DESIGNS, axis, spec_from
+from derive.sweep.spec import axis, spec_from
 
 DATA = Path(__file__).parent / "data"
 

@@ -44,13 +44,13 @@ def _best(model, spec, goal, top: list, out: Path) -> dict:
     from ..errors import ModelError
     from ..model import with_values
     from .compiled import check, compile_model
-    from .optimize import feasible, model_toml, refine
+    from ..model import dumps
+    from .optimize import feasible, refine
     from .run import grid_omega
 
     names = [a.name for a in spec.axes]
     if not top:
-        raise ModelError(f"no sampled design satisfies {', '.join(c[0] + (c[1] + str(c[2]) if c[1] else '') for c in goal.constraints)}: "
-                         "widen the ranges or relax the constraints")
+        raise ModelError(f"no sampled design satisfies {goal.text}: widen the ranges or relax the constraints")
     cp = compile_model(model, grid_omega(model, spec.n_omega))
     refined = refine(cp, spec, goal, top[0]) if spec.axes else dict(top[0])
     vals = {n: refined[n] for n in names}
@@ -60,8 +60,7 @@ def _best(model, spec, goal, top: list, out: Path) -> dict:
     if not feasible(metrics, goal.constraints)[0]:  # the optimizer never returns an infeasible point
         raise ModelError("the refined design breaks a constraint (a bug: please report it)")
     best_model = with_values(model, vals, source="sweep")
-    text = model_toml(best_model)
-    (out / "best.toml").write_text(f"# derive sweep: the best design, {goal.sense}imize {goal.metric}"
-                                   f" subject to {', '.join(c[0] + (c[1] + str(c[2]) if c[1] else '') for c in goal.constraints) or 'nothing'}\n"
-                                   + text, encoding="utf-8")
+    text = dumps(best_model)
+    (out / "best.toml").write_text(f"# derive sweep: the best design, {goal.sense}imize {goal.metric} subject to "
+                                   f"{goal.text}\n" + text, encoding="utf-8")
     return {"goal": goal, "top": top, "refined": refined, "names": names, "file": "best.toml"}

@@ -89,19 +89,16 @@ class Compiled:
             bound = np.where(c > 0, 2.0 * np.sqrt(np.abs(c) * m), np.nan)
             out["criterion_ratio"] = b / bound
             out["criterion_11"] = np.nan_to_num(b - bound, nan=-1.0) > 0
-            if not responses:
-                if roots:
-                    out.update(_root_metrics(a, out["stable"]))
-                return out
-            num = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.tr_num])
-            # |N(i w)|^2 / |Q(i w)|^2: both polynomials in w^2 with real coefficients, evaluated for every
-            # design on the grid by one real matrix product each (no complex arrays of designs x frequencies)
-            peak, where = _peak(_abs2(num), _abs2(a), self.omega)
-            out["peak_transmissibility"], out["peak_omega"] = np.sqrt(peak), where
-            for col, w, parts_re, parts_im in self.amplitudes:
-                q = _horner(a, np.array([1j * w]))[:, 0]
-                x = sum(np.asarray(fr(*args)) + 1j * np.asarray(fi(*args)) for fr, fi in zip(parts_re, parts_im))
-                out[col] = np.abs(np.broadcast_to(x, (size,)) / q)
+            if responses:
+                num = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.tr_num])
+                # |N(i w)|^2 / |Q(i w)|^2: both polynomials in w^2 with real coefficients, evaluated for every
+                # design on the grid by one real matrix product each (no complex arrays of designs x frequencies)
+                peak, where = _peak(_abs2(num), _abs2(a), self.omega)
+                out["peak_transmissibility"], out["peak_omega"] = np.sqrt(peak), where
+                for col, w, parts_re, parts_im in self.amplitudes:
+                    q = _horner(a, np.array([1j * w]))[:, 0]
+                    x = sum(np.asarray(fr(*args)) + 1j * np.asarray(fi(*args)) for fr, fi in zip(parts_re, parts_im))
+                    out[col] = np.abs(np.broadcast_to(x, (size,)) / q)
             if roots:
                 out.update(_root_metrics(a, out["stable"]))
         return out

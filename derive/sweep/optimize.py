@@ -18,10 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from ..model import Model
-from .compiled import METRICS
 
-__all__ = ["parse_constraints", "Goal", "feasible", "best_designs", "refine", "model_toml"]
+__all__ = ["parse_constraints", "Goal", "feasible", "best_designs", "refine"]
 
 VERDICT_COLUMNS = ("stable", "aperiodic", "paper_W_margin", "hutchinson_kurtz", "paper_W_necessary", "criterion_11")
 NUMERIC_COLUMNS = ("W_min", "Omega_min", "decay_rate", "damping_ratio_min", "criterion_ratio",
@@ -56,6 +54,11 @@ class Goal:
     metric: str
     sense: str  # "min" or "max"
     constraints: tuple
+
+    @property
+    def text(self) -> str:
+        """The constraints in words: ``stable, W_min > 3``, or ``none``."""
+        return ", ".join(c[0] + (f" {c[1]} {c[2]:g}" if c[1] else "") for c in self.constraints) or "none"
 
     @staticmethod
     def parse(minimize: str | None, maximize: str | None, subject_to: str | None) -> "Goal | None":
@@ -121,45 +124,3 @@ def refine(cp, spec, goal: Goal, start: dict) -> dict:
     res = minimize(f, x0, method="Powell", bounds=bounds, options={"xtol": 1e-6, "ftol": 1e-10, "maxfev": 4000})
     x = res.x if res.fun <= f(x0) else x0
     return {**to_vals(x), goal.metric: sign * float(f(x))}
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    return repr(float(v))
-
-
-def model_toml(model: Model) -> str:
-    """A parameter file of ``model`` (its values as they stand): what ``derive report`` reads back."""
-    d = model.as_dict()
-    lines = [f"title = {_toml_value(d['title'])}"]
-    if model.nodes:
-        lines.append("nodes = [" + ", ".join(_toml_value(n) for n in model.nodes) + "]")
-    lines.append("[masses]")
-    lines += [f"{_toml_value(n)} = {_toml_value(v)}" for n, v in d["masses"].items()]
-    for e in d["elements"]:
-        lines += ["[[elements]]", f"name = {_toml_value(e['name'])}", f"kind = {_toml_value(e['kind'])}",
-                  f"between = [{_toml_value(e['between'][0])}, {_toml_value(e['between'][1])}]",
-                  f"value = {_toml_value(e['value'])}"]
-        if "ratio" in e:
-            lines.append(f"ratio = {_toml_value(e['ratio'])}")
-    for v in d["variants"]:
-        loads = ", ".join("{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in ld.items() if x is not None
-                                           and not (k == "phase" and x == 0)) + " }" for ld in v["loads"])
-        lines += ["[[variants]]", f"name = {_toml_value(v['name'])}", f"loads = [ {loads} ]",
-                  "initial = { x = [" + ", ".join(map(_toml_value, v["initial"]["x"])) + "], v = ["
-                  + ", ".join(map(_toml_value, v["initial"]["v"])) + "] }"]
-    lines += ["[impedance]", f"output = {_toml_value(d['impedance']['output'])}",
-              f"omega = {_toml_value(d['impedance']['omega'])}"]
-    st = model.settings
-    an = {k: getattr(st, k) for k in ("t_end", "omega_min", "omega_max") if getattr(st, k) is not None}
-    if an or st.samples != 2001 or st.n_omega != 801:
-        lines.append("[analysis]")
-        lines += [f"{k} = {_toml_value(v)}" for k, v in an.items()]
-        if st.samples != 2001:
-            lines.append(f"samples = {st.samples}")
-        if st.n_omega != 801:
-            lines.append(f"n_omega = {st.n_omega}")
-    return "\n".join(lines) + "\n"

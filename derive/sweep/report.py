@@ -4,7 +4,6 @@ probabilities and the symbolic sensitivities at the design point; every figure h
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +32,7 @@ def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
     tolerance histograms, and the best feasible designs."""
     import pyarrow.dataset as ds
 
-    from .optimize import feasible
+    from .optimize import best_designs
 
     data = ds.dataset(str(Path(out) / "designs.parquet"), format="parquet")
     names = [a.name for a in spec.axes] + [t.name for t in spec.tolerances if t.name not in [a.name for a in spec.axes]]
@@ -59,13 +58,8 @@ def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
             sel = np.ones(d.size, bool) if study else (d % step == 0)
         for n in set(PLANE) | set(TOLERANCE) | {"design", "W_min", *names}:
             keep.setdefault(n, []).append(cols[n][sel])
-        if goal is not None:
-            ok = feasible(cols, goal.constraints) & np.isfinite(cols[goal.metric])
-            idx = np.nonzero(ok)[0]
-            v = cols[goal.metric][idx]
-            best = idx[np.argsort(v if goal.sense == "min" else -v, kind="stable")][:10]
-            top += [{"design": int(d[i]), goal.metric: float(cols[goal.metric][i]),
-                     **{n: float(cols[n][i]) for n in names}} for i in best]
+        if goal is not None:  # the best of each batch; the best of those at the end
+            top += best_designs(cols, goal, names)
     picked = {n: np.concatenate(v) if v else np.array([]) for n, v in keep.items()}
     order = np.argsort(picked["design"], kind="stable")
     picked = {n: v[order] for n, v in picked.items()}
@@ -243,8 +237,7 @@ def write_sweep_report(model: Model, spec: SweepSpec, dig: dict, out: Path, resu
         "best": None if best is None else {
             "metric": best["goal"].metric, "sense": best["goal"].sense, "names": best["names"],
             "names_tex": [_texname(n) for n in best["names"]],
-            "constraints": ", ".join(c[0] + (f" {c[1]} {c[2]:g}" if c[1] else "") for c in best["goal"].constraints)
-            or "none", "top": best["top"], "refined": best["refined"], "file": best["file"]},
+            "constraints": best["goal"].text, "top": best["top"], "refined": best["refined"], "file": best["file"]},
     }
     made = []
     for fmt, suffix in (("md", "svg"), ("tex", "pdf")):

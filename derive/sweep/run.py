@@ -8,7 +8,6 @@ and the same command resumes after them (the run's description is kept beside th
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from dataclasses import asdict, dataclass
