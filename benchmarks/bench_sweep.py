@@ -25,18 +25,18 @@ import derive
 from derive.model import with_values
 from derive.sweep.compiled import compile_model
 from derive.sweep.run import grid_omega, run
-from derive.sweep.spec import spec_from
+from derive.sweep.spec import SweepSpec, spec_from
 
 
 def rates(n: int) -> None:
     m = derive.preset()
-    cp = compile_model(m, grid_omega(m, 200))
+    cp = compile_model(m, grid_omega(m, SweepSpec(()).n_omega))
     rng = np.random.default_rng(0)
     params = {"b": rng.uniform(1e3, 1e5, n), "c1": rng.uniform(500, 5000, n)}
     cp.evaluate({k: v[:100] for k, v in params.items()})
-    for label, kw in (("coefficient tests only", dict(roots=False, responses=False)),
-                      ("+ peak transmissibility and amplitudes", dict(roots=False)),
-                      ("+ roots (all metrics)", dict())):
+    for label, kw in (("coefficient tests only", dict(roots=False, amplitudes=False)),
+                      ("+ steady-state amplitudes (all without roots)", dict(roots=False)),
+                      ("+ roots, peak transmissibility (all metrics)", dict())):
         t = time.perf_counter()
         cp.evaluate(params, **kw)
         dt = time.perf_counter() - t

@@ -126,6 +126,14 @@ class _Version(argparse.Action):
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    from .painter import Painter
+
+    # forked before SymPy loads: the figure process imports matplotlib while this one compiles and sweeps
+    with Painter().start() as painter:
+        return _sweep_with(args, painter)
+
+
+def _sweep_with(args: argparse.Namespace, painter) -> int:
     import json
     import shutil
 
@@ -155,7 +163,7 @@ def _sweep(args: argparse.Namespace) -> int:
     goal = Goal.parse(args.minimize, args.maximize, args.subject_to)
     try:
         res, best = sweep(model, spec, out, workers=args.workers, scheduler=args.scheduler, formats=formats,
-                          progress=rate_printer(sys.stderr), goal=goal)
+                          progress=rate_printer(sys.stderr), goal=goal, painter=painter if formats else None)
     except (KeyboardInterrupt, SystemExit) as exc:  # Ctrl-C, SIGTERM (143), SIGHUP (129)
         print(f"derive: stopped; the finished chunks in {out}/designs.parquet are kept: run the same command to "
               "resume", file=sys.stderr)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["Channel", "FrequencyResponse", "ReductionCurve", "GeneralSolution", "StiffnessCurve",
-           "SchemeComparison", "RegionMap", "Scatter"]
+           "SchemeComparison", "RegionMap", "Boundary", "Study", "Scatter"]
 
 
 @dataclass(frozen=True)
@@ -143,6 +143,32 @@ class RegionMap:
     ratio: np.ndarray  # b / (2 sqrt(c m)): its level 1 is the boundary of criterion (11)
     peak: np.ndarray  # peak transmissibility
     point: tuple[float, float]  # the file's design
+    curves: tuple["Boundary", ...] = ()  # the verdicts' boundaries from their closed forms
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """One verdict's boundary in the plane of a region map: points along its branches, NaN between them."""
+
+    label: str  # words with $maths$ (derive.notation), for the report
+    text: str  # the same in plain Unicode, for the figure (the drawing process does not load SymPy)
+    key: str  # criterion_11, margin, aperiodic, stable
+    x: np.ndarray
+    y: np.ndarray
+
+
+@dataclass(frozen=True)
+class Study:
+    """A one-parameter grid sweep: margins, the criterion ratio, the peak and every root of Q against it."""
+
+    name: str
+    log: bool
+    x: np.ndarray
+    W_min: np.ndarray
+    criterion_ratio: np.ndarray
+    peak: np.ndarray
+    roots: np.ndarray  # (designs, degree), complex
+    point: float  # the file's value
 
 
 @dataclass(frozen=True)

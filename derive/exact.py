@@ -16,7 +16,7 @@ from typing import Sequence
 
 import flint
 
-__all__ = ["fmpq", "frac", "rational", "stiffness_parts", "charpoly_coeffs", "poly_det", "leading_minors",
+__all__ = ["fmpq", "frac", "rational", "stiffness_parts", "charpoly_coeffs", "poly_det", "leading_minors", "parts_at_i_omega",
            "complex_solve", "integer_poly", "rank_mod", "poly_eval_i"]
 
 
@@ -156,22 +156,29 @@ def complex_solve(K_re, K_im, rhs_re, rhs_im) -> list[tuple[Fraction, Fraction]]
 
 def poly_eval_i(a: Sequence, w) -> tuple[Fraction, Fraction]:
     """(Re p(i w), Im p(i w)) exactly, for rational coefficients ``a`` (lowest first) and rational ``w``."""
-    re, im = Fraction(0), Fraction(0)
-    wk = Fraction(1)
-    w = Fraction(w)
+    return parts_at_i_omega([Fraction(c) for c in a], Fraction(w), Fraction(0), Fraction(1))
+
+
+def parts_at_i_omega(a: Sequence, w, zero, one):
+    """(Re p(i w), Im p(i w)) for real coefficients ``a`` (lowest first) in real arithmetic, i^k cycling
+    through 1, i, -1, -i: exact with Fractions, per design with numpy arrays of coefficients.
+
+    >>> parts_at_i_omega([1, 2, 3], 2, 0, 1)   # 1 + 2 (2i) + 3 (2i)^2 = -11 + 4i
+    (-11, 4)
+    """
+    re = im = zero
+    wk = one
     for k, c in enumerate(a):
-        c = Fraction(c)
-        if c:
-            t = c * wk
-            if k % 4 == 0:
-                re += t
-            elif k % 4 == 1:
-                im += t
-            elif k % 4 == 2:
-                re -= t
-            else:
-                im -= t
-        wk *= w
+        t = c * wk
+        if k % 4 == 0:
+            re = re + t
+        elif k % 4 == 1:
+            im = im + t
+        elif k % 4 == 2:
+            re = re - t
+        else:
+            im = im - t
+        wk = wk * w
     return re, im
 
 

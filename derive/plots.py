@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from .curves import (FrequencyResponse, GeneralSolution, ReductionCurve, RegionMap, Scatter, SchemeComparison,
+from .curves import (FrequencyResponse, GeneralSolution, ReductionCurve, RegionMap, Scatter, SchemeComparison, Study,
                      StiffnessCurve)
 from .errors import STORAGE, RenderError
 
@@ -458,6 +458,11 @@ def plot_region(rm: RegionMap, f: Frame, plt):
         if lv.size > 1:
             c2 = ax.contour(X, Y, rm.peak, levels=lv, colors="0.35", linewidths=0.7, linestyles="--")
             ax.clabel(c2, fontsize=6, fmt="%.3g")
+    styles = {"criterion_11": ("C1", "--", 1.2), "margin": ("C0", "-", 1.2), "aperiodic": ("C4", "-.", 1.2),
+              "stable": ("C3", ":", 1.4)}
+    for bd in rm.curves:  # the closed forms' curves over the sampled map (the (11) one on its contour)
+        color, ls, lw = styles.get(bd.key, ("k", "-", 1.0))
+        ax.plot(bd.x, bd.y, color=color, ls=ls, lw=lw, label=bd.text + " (closed form)")
     ax.plot([rm.point[0]], [rm.point[1]], "k*", ms=10, label="the file's design")
     if rm.x_log:
         ax.set_xscale("log")
@@ -491,15 +496,53 @@ def plot_scatter(sc: Scatter, f: Frame, plt):
     return fig
 
 
+def plot_study(sd: Study, f: Frame, plt):
+    """Margins, the criterion ratio, the peak and the roots of Q against the one varied parameter."""
+    fig, axes = plt.subplots(4, 1, figsize=(6.2, 8.0), sharex=True)
+    x = sd.x
+    for ax, y, label, lim in ((axes[0], sd.W_min, "min W", 3.0), (axes[1], sd.criterion_ratio, "b/(2√(cm))", 1.0),
+                              (axes[2], sd.peak, "peak |X/X0|", None)):
+        ax.plot(x, y, color="C0")
+        fin = y[np.isfinite(y)]
+        if fin.size and fin.min() > 0 and fin.max() > 100 * fin.min():  # e.g. W over decades of a damper
+            ax.set_yscale("log")
+        if lim is not None:
+            ax.axhline(lim, color="0.5", ls="--", lw=0.8, label=f"threshold {lim:g}")
+            _legend(ax, loc="best" if x.size < 2000 else "upper right")
+        ax.set_ylabel(label)
+    ax = axes[3]
+    lam = sd.roots
+    rate = -lam.real
+    osc = np.abs(lam.imag) > 1e-7 * np.abs(lam)
+    shown = rate > 0
+    xx = np.broadcast_to(x[:, None], lam.shape)
+    ax.scatter(xx[shown & ~osc], rate[shown & ~osc], s=3, color="C0", label="real root: −λ")
+    ax.scatter(xx[shown & osc], rate[shown & osc], s=3, color="C3", label="complex pair: −Re λ")
+    if np.any(shown):
+        ax.set_yscale("log")
+    ax.set_ylabel("decay rates (1/s)")
+    ax.set_xlabel(sd.name)
+    _legend(ax, loc="upper right")
+    for a in axes:
+        a.axvline(sd.point, color="k", lw=0.8, ls=":")
+        if sd.log:
+            a.set_xscale("log")
+    axes[0].set_title(f"dotted: the file's {sd.name}", loc="left", fontsize=8, parse_math=False)
+    _fit(fig, top=0.4, hspace=0.35)
+    return fig
+
+
 _PLOTS: dict[str, Callable] = {"schematic": lambda d, f, plt: plot_schematic(d, plt), "afc": plot_afc,
                                "phase_response": plot_phase_response, "transmissibility": plot_transmissibility,
                                "reduction": plot_reduction, "criterion": plot_criterion, "time": plot_time,
                                "phase": plot_phase_plane, "stiffness": plot_stiffness, "schemes": plot_schemes,
-                               "sweep_map": plot_region, "tolerance": plot_scatter}
+                               "sweep_map": plot_region, "tolerance": plot_scatter, "study": plot_study}
 
 
 def _kind(name: str) -> str:
     """``time_v2`` -> ``time``, ``phase_v1`` -> ``phase``; other names are their own kind."""
+    if name.startswith(("region_", "study_")):  # a sweep's figures, named after their parameters
+        return "sweep_map" if name.startswith("region_") else "study"
     return name.split("_v")[0] if name.startswith(("time_v", "phase_v")) else name
 
 

@@ -36,10 +36,13 @@ def _reference(model, vals: dict, omega: np.ndarray) -> dict:
     a = derive.analyze(with_values(model, vals, source="test"))
     st_, spc = a.stability, a.spectrum
     o = model.dofs.index(model.impedance.output)
-    H = np.abs(a.frequency_response(omega).base_motion[o])
-    j = int(np.argmax(H))
-    fine = np.geomspace(omega[max(j - 1, 0)], omega[min(j + 1, omega.size - 1)], 4001)
-    Hf = np.abs(a.frequency_response(fine).base_motion[o])
+    # the peak by brute force: 40001 log points over the band, then zoom twice around the best one
+    grid, peak = np.geomspace(omega[0], omega[-1], 40001), 0.0
+    for _ in range(3):
+        H = np.abs(a.frequency_response(grid).base_motion[o])
+        j = int(np.argmax(H))
+        peak = max(peak, float(H[j]))
+        grid = np.geomspace(grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)], 1001)
     W = [float(x) for x in st_.W if x is not None]
     Om = [float(x) for x in st_.Omega if x is not None]
     osc = [m.damping_ratio for m in spc.modes if m.kind in ("complex", "imaginary")]
@@ -48,7 +51,7 @@ def _reference(model, vals: dict, omega: np.ndarray) -> dict:
            "criterion_ratio": a.reduction.damping_ratio if a.reduction.damping_ratio is not None else math.nan,
            "criterion_11": a.reduction.holds, "decay_rate": -max(r.real for r in spc.roots),
            "damping_ratio_min": min(osc) if osc else math.nan,
-           "peak_transmissibility": max(float(H.max()), float(Hf.max()))}
+           "peak_transmissibility": peak}
     for c in st_.criteria:
         if c.key in ("paper_W_necessary", "paper_W_margin", "hutchinson_kurtz"):
             ref[c.key] = c.holds
@@ -84,6 +87,109 @@ def test_every_metric_agrees_with_the_single_design_analysis(compiled_paper, b, 
     ref = _reference(model, vals, cp.omega)
     for key, r in ref.items():
         _agree(out[key][0], r, key)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+@given(lb=st.floats(-1.0, 5.0), lb1=st.floats(-1.0, 4.0), lm1=st.floats(-3.0, 0.0), c1=st.floats(500.0, 5000.0))
+def test_sharp_resonances_are_found_between_the_coarse_grid_points(compiled_paper, lb, lb1, lm1, c1):
+    """Dampers down to 0.1 N s/m: resonances with damping ratios to 1e-5, far narrower than the 64-point
+    grid's spacing (the roots seed the search); the brute-force reference zooms in on its own."""
+    model, cp = compiled_paper
+    vals = {"b": 10.0**lb, "b1": 10.0**lb1, "m1": 10.0**lm1, "c1": c1}
+    out = cp.evaluate({k: np.array([v]) for k, v in vals.items()})
+    ref = _reference(model, vals, cp.omega)
+    for key in ("peak_transmissibility", "decay_rate", "damping_ratio_min", "aperiodic", "stable"):
+        _agree(out[key][0], ref[key], key)
+
+
+def test_a_sharp_peak_hidden_between_grid_points_behind_a_broad_one_is_found():
+    """Three masses, a 100x range of every value: one design in a hundred has a resonance so sharp that on the
+    64-point grid it looks lower than a broad maximum elsewhere (this one: 7848 against 20.8 at the grid); the
+    roots' frequencies find it. Checked against the brute-force single-design peak."""
+    model = derive.load(DATA / "three_mass.toml")
+    cp = compile_model(model, grid_omega(model, 64))
+    hidden = {"m1": 1.7325156297041617, "m2": 6.22637918603681, "m3": 501.73227492394165, "d": 309639.53984966065,
+              "d1": 55.111883916822485, "k1": 814.6788633744557, "k0": 5333084.656980676,
+              "k3": 73996959.75648968, "d3": 26.129171168930014}
+    rng = np.random.default_rng(8)
+    base = model.values()
+    designs = [hidden] + [{k: float(base[k]) * 10 ** rng.uniform(-2, 2) for k in hidden} for _ in range(8)]
+    out = cp.evaluate({k: np.array([d[k] for d in designs]) for k in hidden})
+    for i, d in enumerate(designs):
+        ref = _reference(model, d, cp.omega)
+        for key in ("peak_transmissibility", "decay_rate", "damping_ratio_min", "aperiodic"):
+            _agree(out[key][i], ref[key], key)
+    assert out["peak_transmissibility"][0] > 7000
+
+
+@pytest.mark.parametrize("plane", [(("b", 1e3, 1e5, True), ("c1", 500.0, 5000.0, False)),
+                                   (("b", 1.0, 1e5, True), ("b1", 1.0, 1e5, True))])
+def test_closed_form_boundaries_are_where_the_single_design_verdicts_change(plane):
+    """Points of each solved boundary, checked by derive.analyze: criterion ratio 1 on (11)'s, some W_i = 3
+    on a margin curve, two real roots meeting on the aperiodic one; and a verdict flips across each."""
+    from derive.sweep.boundary import boundaries
+
+    model = derive.preset()
+    found = boundaries(model, *plane, n=60)
+    keys = {b.key for b in found}
+    assert {"criterion_11", "aperiodic"} <= keys and ("margin" in keys) == (plane[1][0] == "b1")
+    rng = np.random.default_rng(11)
+    for bd in found:
+        ok = np.flatnonzero(np.isfinite(bd.x))
+        for i in rng.choice(ok, size=min(3, ok.size), replace=False):
+            vals = {plane[0][0]: float(bd.x[i]), plane[1][0]: float(bd.y[i])}
+            a = derive.analyze(with_values(model, vals, source="test"))
+            if bd.key == "criterion_11":
+                assert a.reduction.damping_ratio == pytest.approx(1.0, rel=1e-7)
+            elif bd.key == "margin":
+                assert min(abs(float(w) - 3) for w in a.stability.W if w is not None) < 1e-7
+            elif bd.key == "aperiodic":
+                r = np.sort(np.array(a.spectrum.roots, complex).real)
+                assert np.min(np.diff(r) / np.abs(r[1:])) < 1e-3  # a (numerically split) double root
+                side = [derive.analyze(with_values(model, {**vals, plane[0][0]: vals[plane[0][0]] * f},
+                                                   source="test")).spectrum.all_real for f in (0.97, 1.03)]
+                assert side[0] != side[1]
+
+
+def test_roots_agree_with_lapack_also_where_roots_are_multiple():
+    from derive.sweep.compiled import all_roots
+
+    rng = np.random.default_rng(5)
+    r = -(10.0 ** rng.uniform(-2, 6, (2000, 4))).astype(complex)  # real roots over eight decades
+    wd = 10.0 ** rng.uniform(-1, 4, 1000)
+    r[:1000, 0] = -1e-3 * wd + 1j * wd  # and lightly damped pairs
+    r[:1000, 1] = np.conj(r[:1000, 0])
+    r[-5:] = -3.0  # a quadruple root
+    a = np.stack([np.real(np.poly(x))[::-1] for x in r], axis=1)
+    lam = all_roots(a)
+    for k in range(a.shape[1]):
+        want = np.sort_complex(np.roots(a[::-1, k]))
+        got = np.sort_complex(lam[k])
+        tol = 1e-3 if k >= 1995 else 1e-8  # a quadruple root is defined to eps^(1/4) only
+        # pair roots by nearest: conjugates may come in either order
+        for g in got:
+            assert np.min(np.abs(want - g)) <= tol * max(abs(g), 1e-300), (k, got, want)
+
+
+def test_designs_the_iteration_does_not_settle_go_to_lapack(monkeypatch):
+    from derive.sweep import kernels
+    from derive.sweep.compiled import all_roots
+
+    a = np.stack([np.real(np.poly([-1.0, -2.0 + 3j, -2.0 - 3j, -50.0]))[::-1]] * 3, axis=1)
+    a[0, 2] = np.nan  # a design with a non-finite coefficient: NaN roots, not a LAPACK error
+    real = kernels.roots
+
+    def unsettled(A, out, ok):
+        real(A, out, ok)
+        out[:] = 0.0  # as if the iteration had stopped anywhere
+        ok[:] = False
+
+    monkeypatch.setattr(kernels, "roots", unsettled)
+    lam = all_roots(a)
+    assert np.all(np.isnan(lam[2]))
+    for k in range(2):
+        assert np.allclose(np.sort_complex(lam[k]), np.sort_complex(np.array([-50.0, -2 - 3j, -2 + 3j, -1.0])))
 
 
 @pytest.mark.parametrize("which", ["three", "hydromount"])

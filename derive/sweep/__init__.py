@@ -1,8 +1,9 @@
 """``derive sweep``: the paper's parameter-selection criterion as a design map over many designs.
 
 Stages: :mod:`.spec` (what varies, checked once), :mod:`.compiled` (the topology's closed forms as numpy,
-the metrics of a chunk), :mod:`.run` (designs in chunks, in-process or on dask, streamed to Parquet),
-:mod:`.report` (sweep.md / .tex / .pdf).
+the metrics of a chunk) with :mod:`.kernels` (roots and peaks, compiled loops), :mod:`.run` (designs in
+chunks, in threads or on dask, streamed to Parquet), :mod:`.boundary` (the verdicts' boundaries from their
+closed forms), :mod:`.report` (sweep.md / .tex / .pdf), :mod:`.optimize` (the best designs).
 """
 from __future__ import annotations
 
@@ -22,19 +23,17 @@ def load_designs(out: Path) -> dict:
 
 
 def sweep(model, spec, out: Path, *, workers=None, scheduler=None, formats=("md", "tex", "pdf"), progress=None,
-          goal=None):
+          goal=None, painter=None):
     """Run the sweep into ``out`` (resuming its finished chunks) and write its report; returns the result.
     With a ``goal`` (:class:`.optimize.Goal`) also the best designs, the refined one written as ``best.toml``."""
-    from .report import write_sweep_report
+    from .report import digest, write_sweep_report
     from .run import run
-
-    from .report import digest
 
     result = run(model, spec, Path(out), workers=workers, scheduler=scheduler, progress=progress)
     dig = digest(Path(out), spec, goal)  # one streamed pass: memory stays bounded for any number of designs
     best = _best(model, spec, goal, dig["top"], Path(out)) if goal is not None else None
     if formats:
-        write_sweep_report(model, spec, dig, Path(out), result, formats, best=best)
+        write_sweep_report(model, spec, dig, Path(out), result, formats, best=best, painter=painter)
     return result, best
 
 

@@ -2,10 +2,10 @@
 
 Every metric is the single-design analysis's, evaluated on arrays: the coefficients Delta_k of Q and the
 reduced c(w0), b(w0) are SymPy closed forms in the physical symbols (the topology's derivation) turned into
-numpy functions; the motion transmissibility is the ratio of two polynomials in lambda whose coefficients are
-such functions, evaluated at i w on one grid for every design; the verdicts are the same tests (Routh-Hurwitz,
-the paper's W and Omega, all roots real) on those numbers. :func:`check` compares random designs with
-``derive.analyze`` and raises on any disagreement.
+numpy functions; the verdicts are the same tests (Routh-Hurwitz, the paper's W and Omega) on those numbers.
+The roots of Q and the peak of the motion transmissibility (the ratio of two polynomials in lambda whose
+coefficients are such functions) come from the per-design loops of :mod:`.kernels`. :func:`check` compares
+random designs with ``derive.analyze`` and raises on any disagreement.
 """
 from __future__ import annotations
 
@@ -60,24 +60,33 @@ class Compiled:
     amplitudes: list[tuple[str, float, list[Callable], list[Callable]]]  # column, w, Re/Im of X_i(i w) parts
 
     def _args(self, params: dict[str, np.ndarray], size: int) -> list:
+        # a value not varied stays a scalar: what depends on it alone is computed once, not per design
         base = self.model.values()
-        return [np.asarray(params[k], dtype=float) if k in params else np.full(size, float(base[k]))
-                for k in self.names]
+        return [np.asarray(params[k], dtype=float) if k in params else float(base[k]) for k in self.names]
 
-    def evaluate(self, params: dict[str, np.ndarray], *, roots: bool = True, responses: bool = True,
+    def evaluate(self, params: dict[str, np.ndarray], *, roots: bool = True, amplitudes: bool = True,
                  block: int = 16384) -> dict[str, np.ndarray]:
         """The metric arrays of the designs ``params`` (name -> values; the rest at the file's values).
-        ``roots=False`` leaves out what needs the roots, ``responses=False`` the transmissibility peak and the
-        steady-state amplitudes (for a benchmark of the coefficient tests alone). Evaluated ``block`` designs
-        at a time, so that the arrays of every step stay in the processor's cache."""
+        ``roots=False`` leaves out what needs the roots (aperiodicity, decay, damping and the transmissibility
+        peak, whose sharp maxima the roots locate), ``amplitudes=False`` the steady-state amplitudes (for the
+        benchmark's groups). Evaluated ``block`` designs at a time, so that the arrays of every step stay in
+        the processor's cache."""
         size = len(next(iter(params.values()))) if params else 1
         if size <= block:
-            return self._evaluate(params, roots=roots, responses=responses)
-        parts = [self._evaluate({k: v[lo: lo + block] for k, v in params.items()}, roots=roots, responses=responses)
-                 for lo in range(0, size, block)]
+            return self._evaluate(params, roots=roots, amplitudes=amplitudes)
+        parts = [self._evaluate({k: v[lo: lo + block] for k, v in params.items()}, roots=roots,
+                                amplitudes=amplitudes) for lo in range(0, size, block)]
         return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
-    def _evaluate(self, params: dict[str, np.ndarray], *, roots: bool, responses: bool) -> dict[str, np.ndarray]:
+    def roots(self, params: dict[str, np.ndarray]) -> np.ndarray:
+        """Every root of Q for the designs ``params``: shape (designs, degree)."""
+        size = len(next(iter(params.values()))) if params else 1
+        args = self._args(params, size)
+        with np.errstate(all="ignore"):
+            a = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.delta])
+            return all_roots(a)
+
+    def _evaluate(self, params: dict[str, np.ndarray], *, roots: bool, amplitudes: bool) -> dict[str, np.ndarray]:
         size = len(next(iter(params.values()))) if params else 1
         args = self._args(params, size)
         with np.errstate(all="ignore"):
@@ -89,18 +98,20 @@ class Compiled:
             bound = np.where(c > 0, 2.0 * np.sqrt(np.abs(c) * m), np.nan)
             out["criterion_ratio"] = b / bound
             out["criterion_11"] = np.nan_to_num(b - bound, nan=-1.0) > 0
-            if responses:
-                num = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.tr_num])
-                # |N(i w)|^2 / |Q(i w)|^2: both polynomials in w^2 with real coefficients, evaluated for every
-                # design on the grid by one real matrix product each (no complex arrays of designs x frequencies)
-                peak, where = _peak(_abs2(num), _abs2(a), self.omega)
-                out["peak_transmissibility"], out["peak_omega"] = np.sqrt(peak), where
-                for col, w, parts_re, parts_im in self.amplitudes:
-                    q = _horner(a, np.array([1j * w]))[:, 0]
-                    x = sum(np.asarray(fr(*args)) + 1j * np.asarray(fi(*args)) for fr, fi in zip(parts_re, parts_im))
-                    out[col] = np.abs(np.broadcast_to(x, (size,)) / q)
             if roots:
-                out.update(_root_metrics(a, out["stable"]))
+                lam = all_roots(a)
+                out.update(_root_metrics(lam, out["stable"]))
+                num = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.tr_num])
+                out["peak_transmissibility"], out["peak_omega"] = _peak(_abs2(num), _abs2(a), self.omega, lam)
+            if amplitudes:
+                q2: dict[float, np.ndarray] = {}
+                for col, w, parts_re, parts_im in self.amplitudes:
+                    if w not in q2:  # |Q(i w)|^2 from the real and imaginary parts of Q(i w), once per frequency
+                        qr, qi = _at_i_omega(a, w)
+                        q2[w] = qr * qr + qi * qi
+                    xr = sum(np.asarray(f(*args), dtype=float) for f in parts_re)
+                    xi = sum(np.asarray(f(*args), dtype=float) for f in parts_im)
+                    out[col] = np.broadcast_to(np.sqrt((xr * xr + xi * xi) / q2[w]), (size,))
         return out
 
 
@@ -118,70 +129,45 @@ def _abs2(c: np.ndarray) -> np.ndarray:
     return out
 
 
-def _peak(P: np.ndarray, R: np.ndarray, omega: np.ndarray, block: int = 8192) -> tuple[np.ndarray, np.ndarray]:
-    """The largest P(u)/R(u), u = w^2, on [omega[0], omega[-1]] per design, and where: the grid's maximum (one
-    real matrix product per block of designs), then Newton's method on the stationarity condition
-    h(u) = P'(u) R(u) - P(u) R'(u) = 0 from there, kept between the grid point's neighbours (a step that
-    leaves them, or does not improve the value, falls back to the grid point)."""
-    size = P.shape[1]
-    F = omega.size
-    # the grid only chooses where Newton starts: single precision, scaled so that w^(2k) stays in range
-    scale = omega[-1] ** 2
-    V = ((omega[None, :] ** 2 / scale) ** np.arange(max(P.shape[0], R.shape[0]))[:, None]).astype(np.float32)
-    sp_ = scale ** np.arange(max(P.shape[0], R.shape[0]))
-    Ps = (P * sp_[: P.shape[0], None])
-    Rs = (R * sp_[: R.shape[0], None])
-    Ps = (Ps / np.maximum(np.max(np.abs(Ps), axis=0), 1e-300)).astype(np.float32)
-    norm = np.maximum(np.max(np.abs(Rs), axis=0), 1e-300)
-    Rs = (Rs / norm).astype(np.float32)
-    k = np.empty(size, dtype=np.int64)
-    for lo in range(0, size, block):  # a block's designs x frequencies stay in cache
-        sl = slice(lo, lo + block)
-        H2 = Ps[:, sl].T @ V[: P.shape[0]]
-        H2 /= Rs[:, sl].T @ V[: R.shape[0]]
-        H2[~np.isfinite(H2)] = -1.0
-        k[sl] = np.argmax(H2, axis=1)
-    u_lo, u_hi = omega[np.maximum(k - 1, 0)] ** 2, omega[np.minimum(k + 1, F - 1)] ** 2
-    u_grid = omega[k] ** 2
-    h = _polymul(_deriv(P), R) - _polymul(P, _deriv(R))
-    dh = _deriv(h)
-    u = u_grid.copy()
-    for _ in range(8):
-        step = _poly(h, u) / _poly(dh, u)
-        step[~np.isfinite(step)] = 0.0
-        u = np.clip(u - step, u_lo, u_hi)
-    best, grid = _poly(P, u) / _poly(R, u), _poly(P, u_grid) / _poly(R, u_grid)
-    use = ~(np.nan_to_num(best, nan=-1.0) >= np.nan_to_num(grid, nan=-1.0))
-    return np.where(use, grid, best), np.sqrt(np.where(use, u_grid, u))
+def _peak(P: np.ndarray, R: np.ndarray, omega: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The largest sqrt(P(u)/R(u)), u = w^2, on [omega[0], omega[-1]] per design, and its w (see
+    :func:`.kernels.peak`: the grid for the broad maxima, the roots ``lam`` for the sharp ones)."""
+    from . import kernels
+
+    value, where = np.empty(P.shape[1]), np.empty(P.shape[1])
+    kernels.peak(np.ascontiguousarray(P.T), np.ascontiguousarray(R.T), omega**2, lam, value, where)
+    return np.sqrt(value), np.sqrt(where)
 
 
-def _deriv(c: np.ndarray) -> np.ndarray:
-    """Coefficients of p' for rows c[k] of p (lowest first)."""
-    if c.shape[0] == 1:
-        return np.zeros_like(c)
-    return c[1:] * np.arange(1, c.shape[0])[:, None]
+def all_roots(a: np.ndarray) -> np.ndarray:
+    """The roots of every design's polynomial (coefficients ``a[k]`` of lambda^k, one column per design),
+    shape (designs, degree): Aberth's iteration, LAPACK's eigenvalues of the companion matrix for a design
+    it does not settle (none in the paper's plane); NaN rows for designs with non-finite coefficients."""
+    from . import kernels
+
+    n = a.shape[0] - 1
+    size = a.shape[1]
+    lam = np.empty((size, n), dtype=complex)
+    ok = np.empty(size, dtype=bool)
+    kernels.roots(np.ascontiguousarray(a.T), lam, ok)
+    finite = np.all(np.isfinite(a), axis=0) & (a[n] != 0)
+    redo = ~ok & finite
+    if np.any(redo):
+        sub = a[:, redo]
+        comp = np.zeros((sub.shape[1], n, n))
+        comp[:, 0, :] = -(sub[:n][::-1] / sub[n]).T
+        if n > 1:
+            comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+        lam[redo] = np.linalg.eigvals(comp)
+    lam[~finite] = np.nan
+    return lam
 
 
-def _polymul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.zeros((a.shape[0] + b.shape[0] - 1, a.shape[1]))
-    for i in range(a.shape[0]):
-        out[i: i + b.shape[0]] += a[i] * b
-    return out
+def _at_i_omega(coeffs: np.ndarray, w: float) -> tuple[np.ndarray, np.ndarray]:
+    """Re and Im of p(i w) for every design (column of ``coeffs``, lowest power first)."""
+    from ..exact import parts_at_i_omega
 
-
-def _poly(c: np.ndarray, u: np.ndarray) -> np.ndarray:
-    acc = np.zeros_like(u)
-    for row in c[::-1]:
-        acc = acc * u + row
-    return acc
-
-
-def _horner(coeffs: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    """p(lam) for every design (rows of ``coeffs.T``) and every lam: shape (designs, len(lam))."""
-    acc = np.zeros((coeffs.shape[1], lam.size), dtype=complex)
-    for c in coeffs[::-1]:
-        acc = acc * lam[None, :] + c[:, None]
-    return acc
+    return parts_at_i_omega(coeffs, float(w), np.zeros(coeffs.shape[1]), 1.0)
 
 
 def _coefficient_tests(a: np.ndarray) -> dict[str, np.ndarray]:
@@ -217,31 +203,34 @@ def _coefficient_tests(a: np.ndarray) -> dict[str, np.ndarray]:
             "hutchinson_kurtz": positive & every(Om, 4.0)}
 
 
-def _root_metrics(a: np.ndarray, stable: np.ndarray) -> dict[str, np.ndarray]:
-    """Roots of every design's Q by batched companion-matrix eigenvalues."""
-    n = a.shape[0] - 1
-    size = a.shape[1]
-    comp = np.zeros((size, n, n))
-    comp[:, 0, :] = -(a[:n][::-1] / a[n]).T
-    if n > 1:
-        comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
-    bad = ~np.all(np.isfinite(comp), axis=(1, 2))
-    comp[bad] = 0.0
-    lam = np.linalg.eigvals(comp)
+def _root_metrics(lam: np.ndarray, stable: np.ndarray) -> dict[str, np.ndarray]:
+    """Aperiodicity, slowest decay and smallest damping ratio from every design's roots."""
+    bad = ~np.all(np.isfinite(lam), axis=1)
     scale = np.maximum(np.abs(lam), 1e-300)
     real = np.abs(lam.imag) <= 1e-7 * scale
-    aperiodic = stable & np.all(real, axis=1)
     wn = np.abs(lam)
     zeta = np.where(real, np.inf, -lam.real / np.where(wn > 0, wn, 1.0))
     zmin = np.min(zeta, axis=1)
-    out = {"aperiodic": aperiodic & ~bad, "decay_rate": -np.max(lam.real, axis=1),
-           "damping_ratio_min": np.where(np.isinf(zmin), np.nan, zmin)}
-    out["decay_rate"][bad] = np.nan
-    return out
+    decay = -np.max(lam.real, axis=1)
+    decay[bad] = np.nan
+    return {"aperiodic": stable & np.all(real, axis=1) & ~bad, "decay_rate": decay,
+            "damping_ratio_min": np.where(np.isinf(zmin), np.nan, zmin)}
+
+
+_COMPILED: dict = {}
 
 
 def compile_model(model: Model, omega: np.ndarray) -> Compiled:
-    """Compile ``model``'s topology (its derivation) for the sweep; values not varied come from the model."""
+    """Compile ``model``'s topology (its derivation) for the sweep; values not varied come from the model.
+    The last one compiled is kept: a sweep's run, its report and its optimizer share it."""
+    key = (model, np.asarray(omega, float).tobytes())
+    if key not in _COMPILED:
+        _COMPILED.clear()
+        _COMPILED[key] = _compile(model, omega)
+    return _COMPILED[key]
+
+
+def _compile(model: Model, omega: np.ndarray) -> Compiled:
     from ..analysis import analyze
     from ..derivation import LAMBDA, OMEGA
     from ..impedance import reduction_symbolic
@@ -293,23 +282,33 @@ def compile_model(model: Model, omega: np.ndarray) -> Compiled:
                     float(w0), amplitudes)
 
 
+def analysis_peak(a, omega: np.ndarray) -> float:
+    """The single-design peak of |X/X0| of the impedance output on [omega[0], omega[-1]], by brute force on
+    the analysis's own frequency response (independent of the sweep's root-guided search): 20001 log points,
+    then twice 2001 between the best point's neighbours (a peak of damping ratio 1e-5 to 1e-9 relative)."""
+    o = a.model.dofs.index(a.model.impedance.output)
+    grid = np.geomspace(omega[0], omega[-1], 20001)
+    best = 0.0
+    for _ in range(3):
+        y = np.abs(a.frequency_response(grid).base_motion[o])
+        j = int(np.argmax(y))
+        best = max(best, float(y[j]))
+        grid = np.geomspace(grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)], 2001)
+    return best
+
+
 def check(cp: Compiled, params: dict[str, np.ndarray], metrics: dict[str, np.ndarray], picks) -> int:
     """Compare the designs at indices ``picks`` with ``derive.analyze`` of the same values; raise on any
     disagreement. Returns how many were checked."""
     from ..analysis import analyze
     from ..model import with_values
 
-    o = cp.model.dofs.index(cp.model.impedance.output)
     for k in picks:
         vals = {name: float(arr[k]) for name, arr in params.items()}
         a = analyze(with_values(cp.model, vals, source="sweep"))
         st, spc = a.stability, a.spectrum
         W = [float(x) for x in st.W if x is not None]
-        fr = a.frequency_response(cp.omega)
-        j = int(np.argmax(np.abs(fr.base_motion[o])))
-        fine = np.geomspace(cp.omega[max(j - 1, 0)], cp.omega[min(j + 1, cp.omega.size - 1)], 2001)
-        peak = max(float(np.max(np.abs(fr.base_motion[o]))),
-                   float(np.max(np.abs(a.frequency_response(fine).base_motion[o]))))
+        peak = analysis_peak(a, cp.omega)
         want = {"stable": spc.stable, "aperiodic": spc.stable and spc.all_real,
                 "paper_W_margin": (st.verdict("paper_W_margin")
                                    if any(c.key == "paper_W_margin" for c in st.criteria) else None),

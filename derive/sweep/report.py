@@ -10,11 +10,12 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from .. import notation
 from ..formatting import latex_name, md_escape, num_tex, tex_escape
 from ..model import Model
 from .spec import SweepSpec
 
-__all__ = ["summary", "sensitivities", "write_sweep_report", "region_map"]
+__all__ = ["summary", "sensitivities", "write_sweep_report", "region_data", "study_data", "tolerance_data"]
 
 VERDICTS = (("stable", "stable"), ("paper_W_margin", "margin W > 3"), ("aperiodic", "aperiodic"),
             ("criterion_11", "(11) holds"))
@@ -46,7 +47,9 @@ def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
     s1, s2 = ((-(-spec.axes[0].n // MAP_CELLS), -(-spec.axes[1].n // MAP_CELLS)) if plane else (1, 1))
     study = spec.method == "grid" and len(spec.axes) == 1
     top: list = []
-    for batch in data.to_batches(batch_size=1 << 20):
+    # only the columns the report shows (a goal's ranking may look at any metric: then all of them)
+    wanted = None if goal is not None else sorted(set(PLANE) | set(TOLERANCE) | {"design", "W_min", *names, *counts})
+    for batch in data.to_batches(columns=wanted, batch_size=1 << 20):
         cols = {n: batch.column(n).to_numpy(zero_copy_only=False) for n in batch.schema.names}
         for k in counts:
             counts[k] += int(np.sum(cols[k]))
@@ -133,79 +136,47 @@ def region_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, stri
 
     code = grid("stable").astype(int) + (grid("stable") & grid("paper_W_margin")).astype(int) \
         + (grid("stable") & grid("criterion_11")).astype(int)
+    from .boundary import boundaries
+
     vals = model.values()
+    curves = boundaries(model, (ax1.name, ax1.lo, ax1.hi, ax1.log), (ax2.name, ax2.lo, ax2.hi, ax2.log))
     return RegionMap(ax1.name, ax2.name, p1, p2, ax1.log, ax2.log, code,
                      grid("criterion_ratio"), grid("peak_transmissibility"),
-                     (float(vals[ax1.name]), float(vals[ax2.name])))
+                     (float(vals[ax1.name]), float(vals[ax2.name])), tuple(curves))
 
 
-def region_map(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, folder: Path, fmt: str,
-               stride: tuple[int, int] = (1, 1)) -> str | None:
-    """Draw the region map (:func:`derive.plots.plot_region`) into ``folder``; its file name, or None."""
-    from ..plots import Frame, draw
+def study_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
+    """The data twin of the one-parameter study (a 1-D grid), with every root of Q; or None."""
+    from ..curves import Study
+    from .compiled import compile_model
+    from .run import grid_omega
 
-    data = region_data(cols, spec, model, stride)
-    if data is None:
-        return None
-    name = f"region_{spec.axes[0].name}_{spec.axes[1].name}"
-    draw("sweep_map", data, Frame(tuple(model.coordinates), (), float(model.impedance.omega),
-                                  model.impedance.output), folder, (fmt,))
-    (folder / f"sweep_map.{fmt}").rename(folder / f"{name}.{fmt}")
-    return f"{name}.{fmt}"
-
-
-def _study(cols: dict[str, np.ndarray], spec: SweepSpec, folder: Path, fmt: str) -> str | None:
-    """Margins and the peak against the one varied parameter (a 1-D grid)."""
     if spec.method != "grid" or len(spec.axes) != 1:
         return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     ax0 = spec.axes[0]
-    x = np.asarray(cols[ax0.name])
-    fig, axes = plt.subplots(3, 1, figsize=(6.2, 6.0), sharex=True)
-    axes[0].plot(x, cols["W_min"], label="min W")
-    axes[0].axhline(3.0, color="0.5", ls="--", lw=0.8)
-    axes[0].set_ylabel("min W")
-    axes[1].plot(x, cols["criterion_ratio"], color="C2")
-    axes[1].axhline(1.0, color="0.5", ls="--", lw=0.8)
-    axes[1].set_ylabel("b/(2√(cm))")
-    axes[2].plot(x, cols["peak_transmissibility"], color="C3")
-    axes[2].set_ylabel("peak |X/X0|")
-    axes[2].set_xlabel(ax0.name)
-    if ax0.log:
-        for a in axes:
-            a.set_xscale("log")
-    fig.tight_layout()
-    name = f"study_{ax0.name}.{fmt}"
-    fig.savefig(folder / name, metadata={"Date": None} if fmt == "svg" else {"CreationDate": None})
-    plt.close(fig)
-    return name
+    x = np.asarray(cols[ax0.name], float)
+    lam = compile_model(model, grid_omega(model, spec.n_omega)).roots({ax0.name: x})
+    return Study(ax0.name, ax0.log, x, np.asarray(cols["W_min"], float), np.asarray(cols["criterion_ratio"], float),
+                 np.asarray(cols["peak_transmissibility"], float), lam, float(model.values()[ax0.name]))
 
 
-def _tolerance(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, folder: Path, fmt: str) -> str | None:
-    """Histograms of a tolerance run (no varied axes): criterion ratio, min W, peak transmissibility."""
+def tolerance_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
+    """The data twin of a tolerance run's histograms (no varied axes): criterion ratio, min W, peak; or None."""
     from ..analysis import analyze
     from ..curves import Scatter
-    from ..plots import Frame, draw
 
     if not spec.tolerances or spec.axes:
         return None
     a = analyze(model)
     W = [float(x) for x in a.stability.W if x is not None]
-    o = model.dofs.index(model.impedance.output)
+    from .compiled import analysis_peak
     from .run import grid_omega
 
-    peak = float(np.max(np.abs(a.frequency_response(grid_omega(model, spec.n_omega)).base_motion[o])))
+    peak = analysis_peak(a, grid_omega(model, spec.n_omega))
     ratio = a.reduction.damping_ratio
-    data = Scatter(("criterion_ratio", "W_min", "peak_transmissibility"),
+    return Scatter(("criterion_ratio", "W_min", "peak_transmissibility"),
                    tuple(np.asarray(cols[k], float) for k in ("criterion_ratio", "W_min", "peak_transmissibility")),
                    (float("nan") if ratio is None else ratio, min(W) if W else float("nan"), peak), (1.0, 3.0, None))
-    draw("tolerance", data, Frame(tuple(model.coordinates), (), float(model.impedance.omega), model.impedance.output),
-         folder, (fmt,))
-    return f"tolerance.{fmt}"
 
 
 def _texname(name: str) -> str:
@@ -214,16 +185,33 @@ def _texname(name: str) -> str:
 
 
 def write_sweep_report(model: Model, spec: SweepSpec, dig: dict, out: Path, result,
-                       formats: tuple[str, ...] = ("md", "tex", "pdf"), best: dict | None = None) -> list[Path]:
-    """``dig`` is :func:`digest` of the dataset."""
-    cols = dig["cols"]
-    """sweep.md / sweep.tex / sweep.pdf and their figures in ``out``."""
+                       formats: tuple[str, ...] = ("md", "tex", "pdf"), best: dict | None = None,
+                       painter=None) -> list[Path]:
+    """sweep.md / sweep.tex / sweep.pdf and their figures in ``out``; ``dig`` is :func:`digest` of the
+    dataset. The figures are drawn by ``painter`` (a started :class:`derive.painter.Painter`: the CLI forks
+    one before SymPy loads) while the text is written, else in this process."""
     import jinja2
 
+    from ..painter import Painter
+    from ..plots import Frame
     from ..report import _latexmk, templates_dir
 
+    cols = dig["cols"]
     figs = out / "figures"
     figs.mkdir(parents=True, exist_ok=True)
+    twins = {}
+    if (rm := region_data(cols, spec, model, dig.get("stride", (1, 1)))) is not None:
+        twins[f"region_{spec.axes[0].name}_{spec.axes[1].name}"] = rm
+    if (sd := study_data(cols, spec, model)) is not None:
+        twins[f"study_{spec.axes[0].name}"] = sd
+    if (sc := tolerance_data(cols, spec, model)) is not None:
+        twins["tolerance"] = sc
+    suffixes = tuple(suf for fmt, suf in (("md", "svg"), ("tex", "pdf"))
+                     if fmt in formats or (fmt == "tex" and "pdf" in formats))
+    own = painter is None
+    painter = Painter(workers=1) if own else painter
+    frame = Frame(tuple(model.coordinates), (), float(model.impedance.omega), model.impedance.output)
+    painter.paint(twins, frame, figs, suffixes)
     names = [a.name for a in spec.axes] + [t.name for t in spec.tolerances if t.name not in [a.name for a in spec.axes]]
     ctx: dict[str, Any] = {
         "title": model.title, "source": Path(model.source).name, "designs": dig["total"],
@@ -241,11 +229,10 @@ def write_sweep_report(model: Model, spec: SweepSpec, dig: dict, out: Path, resu
     }
     made = []
     for fmt, suffix in (("md", "svg"), ("tex", "pdf")):
-        if fmt not in formats and not (fmt == "tex" and "pdf" in formats):
-            continue
-        ctx[f"region_{fmt}"] = region_map(cols, spec, model, figs, suffix, dig.get("stride", (1, 1)))
-        ctx[f"study_{fmt}"] = _study(cols, spec, figs, suffix)
-        ctx[f"tolerance_{fmt}"] = _tolerance(cols, spec, model, figs, suffix)
+        for kind in ("region", "study", "tolerance"):
+            name = next((k for k in twins if k.startswith(kind)), None)
+            ctx[f"{kind}_{fmt}"] = f"{name}.{suffix}" if name else None
+        ctx["curves"] = [{"label": c.label, "key": c.key} for c in (rm.curves if rm is not None else ())]
     common = dict(loader=jinja2.FileSystemLoader(str(templates_dir())), undefined=jinja2.StrictUndefined,
                   keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, autoescape=False)
     envs = {"md": jinja2.Environment(**common),
@@ -254,6 +241,8 @@ def write_sweep_report(model: Model, spec: SweepSpec, dig: dict, out: Path, resu
                                       line_comment_prefix="%#", **common)}
     envs["md"].filters["text"] = md_escape
     envs["tex"].filters["text"] = tex_escape
+    envs["md"].filters["fmla"] = notation.md
+    envs["tex"].filters["fmla"] = notation.tex
     for env in envs.values():
         env.filters["num"] = lambda x, d=4: ("--" if x is None or (isinstance(x, float) and not math.isfinite(x))
                                              else num_tex(x, d))
@@ -262,6 +251,7 @@ def write_sweep_report(model: Model, spec: SweepSpec, dig: dict, out: Path, resu
             text = envs[fmt].get_template(f"sweep.{fmt}.j2").render(**ctx, fmt=fmt)
             (out / f"sweep.{fmt}").write_text(text, encoding="utf-8")
             made.append(out / f"sweep.{fmt}")
+    painter.wait()  # every figure is on disk before the PDF includes them
     if "pdf" in formats:
         _latexmk(out, "sweep")
         made.append(out / "sweep.pdf")

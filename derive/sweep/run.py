@@ -92,8 +92,11 @@ def _describe(spec: SweepSpec, model: Model) -> dict:
 
 
 def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None, scheduler: str | None = None,
-        progress: Callable[[int, int, float], None] | None = None, checks: int = 3) -> RunResult:
-    """Evaluate every design of ``spec`` into ``out/designs.parquet`` (a folder of part files)."""
+        progress: Callable[[int, int, float], None] | None = None, checks: int = 3,
+        threads: int | None = None) -> RunResult:
+    """Evaluate every design of ``spec`` into ``out/designs.parquet`` (a folder of part files): on a dask
+    cluster with ``workers`` or ``scheduler``, else in this process by ``threads`` threads (default: one per
+    core, at most 4; the compiled loops and numpy release the interpreter lock)."""
     import pyarrow.parquet as pq
 
     t0 = time.perf_counter()
@@ -143,14 +146,48 @@ def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None,
     if scheduler or workers:
         _on_dask(cp, spec, bounds, todo, finished, workers=workers, scheduler=scheduler, names=names)
     else:
+        _in_threads(cp, spec, bounds, todo, finished, names, threads or _cores())
+    return RunResult(Path(out), total, len(bounds), resumed, time.perf_counter() - t0, checked)
+
+
+def _cores() -> int:
+    try:
+        return max(1, min(4, len(os.sched_getaffinity(0))))
+    except AttributeError:  # not on Linux
+        return max(1, min(4, os.cpu_count() or 1))
+
+
+def _in_threads(cp: Compiled, spec: SweepSpec, bounds, todo, finished, names, threads: int) -> None:
+    """The chunks ``todo`` in this process; with several threads each writes its own part. A stop (Ctrl-C,
+    SIGTERM) lets the running chunks finish their parts and starts no other."""
+    if threads <= 1 or len(todo) <= 1:
         for k in todo:
             finished(k, _chunk(cp, spec, *bounds[k]))
-    return RunResult(Path(out), total, len(bounds), resumed, time.perf_counter() - t0, checked)
+        return
+    import pyarrow.parquet as pq
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+    def job(k: int) -> int:
+        _write(pq, _table(_chunk(cp, spec, *bounds[k])), names[k])
+        return k
+
+    ex = ThreadPoolExecutor(threads, thread_name_prefix="derive-sweep")
+    try:
+        queue, running = list(reversed(todo)), set()
+        while queue or running:
+            while queue and len(running) < threads:  # no more chunks in memory than threads
+                running.add(ex.submit(job, queue.pop()))
+            done, running = wait(running, return_when=FIRST_COMPLETED)
+            for fut in done:
+                finished(fut.result(), None)
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
 
 
 def _write(pq, table, path: Path) -> None:
     tmp = path.with_name(path.name + ".tmp")
-    pq.write_table(table, tmp)
+    # no dictionary pages: nearly every value of a metric is distinct, and trying costs 3x the write time
+    pq.write_table(table, tmp, use_dictionary=False)
     os.replace(tmp, path)  # a part is whole or absent
 
 

@@ -65,7 +65,7 @@ class SweepSpec:
     samples: int | None = None  # lhs / random: how many designs
     seed: int = 0
     tolerances: tuple[Tolerance, ...] = ()
-    n_omega: int = 200  # the transmissibility grid of every design
+    n_omega: int = 64  # the coarse grid of the transmissibility peak search (the roots find sharp peaks)
     chunk: int = 100_000
     extra: dict = field(default_factory=dict)
 
@@ -184,7 +184,7 @@ def spec_from(table: dict | None, known, *, source: str, vary=(), method=None, s
         if not isinstance(items, list):
             _fail(source, "sweep.tolerance", 'must be a list of "NAME=PCT[:normal|uniform]" strings')
         tols = tuple(tolerance(t, known, source, f"sweep.tolerance[{k}]") for k, t in enumerate(items))
-    n_omega = table.get("n_omega", 200)
+    n_omega = table.get("n_omega", 64)
     if isinstance(n_omega, bool) or not isinstance(n_omega, int) or not 11 <= n_omega <= 5000:
         _fail(source, "sweep.n_omega", f"must be an integer between 11 and 5000, got {n_omega!r}")
     chunk = table.get("chunk", 100_000)

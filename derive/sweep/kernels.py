@@ -1,0 +1,250 @@
+"""The sweep's per-design loops, compiled by numba: the roots of Q and the transmissibility peak.
+
+These are the two metrics numpy cannot batch well: LAPACK's eigenvalues of a companion matrix cost about
+1.6 us per small matrix (mostly its own set-up), and the peak search runs over a frequency grid per design.
+Here each design is one pass of plain floating-point arithmetic over its own coefficients. The functions are
+generic in the degree and compiled once per machine (numba's cache beside this file, or NUMBA_CACHE_DIR).
+
+* :func:`roots` -- every root of every design's polynomial by the Aberth-Ehrlich iteration started on the
+  Newton polygon of the coefficients' magnitudes (Bini 1996), which places one start near each root even when
+  the roots are many orders of magnitude apart (the paper's are 0.076 ... 3.1e5 1/s). A design that does not
+  converge is flagged; the caller gives it to LAPACK instead.
+* :func:`peak` -- the largest P(u)/R(u), u = w^2, on a grid, then Newton's method on the stationarity
+  condition between the grid point's neighbours.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["roots", "peak"]
+
+_EPS = 2.220446049250313e-16
+
+
+@njit(cache=True, nogil=True)
+def _starts(c, z, logs, hull):
+    """Aberth's starting points for the polynomial with coefficients c (lowest power first, c[n] != 0):
+    on the upper convex hull of (k, log|c_k|), an edge from i to j gives j - i points of modulus
+    (|c_i| / |c_j|)^(1 / (j - i)), spread in angle."""
+    n = c.size - 1
+    for k in range(n + 1):
+        logs[k] = math.log(abs(c[k])) if c[k] != 0.0 else -1e300
+    h = 0
+    for k in range(n + 1):  # Andrew's monotone chain, upper hull
+        if logs[k] == -1e300 and 0 < k < n:
+            continue
+        while h >= 2:
+            i, j = hull[h - 2], hull[h - 1]
+            if (logs[j] - logs[i]) * (k - i) <= (logs[k] - logs[i]) * (j - i):
+                h -= 1
+            else:
+                break
+        hull[h] = k
+        h += 1
+    m = 0
+    for e in range(h - 1):
+        i, j = hull[e], hull[e + 1]
+        d = j - i
+        if d <= 2 and logs[i] > -1e300:
+            # well separated from the rest: the edge's own terms c_i + ... + c_j lam^d nearly vanish there,
+            # so their roots start the iteration (nudged off the real axis: from real starts with real
+            # coefficients the iteration would stay real, also for a pair that is not)
+            if d == 1:
+                z[m] = -c[i] / c[j] * complex(math.cos(0.01), math.sin(0.01))
+                m += 1
+                continue
+            disc = c[i + 1] * c[i + 1] - 4.0 * c[i] * c[j]
+            if disc < 0.0:
+                re, im = -c[i + 1] / (2.0 * c[j]), math.sqrt(-disc) / (2.0 * abs(c[j]))
+                z[m], z[m + 1] = complex(re, im), complex(re, -im)
+            else:
+                q = -0.5 * (c[i + 1] + math.copysign(math.sqrt(disc), c[i + 1]))
+                r1 = q / c[j] if q != 0.0 else 0.0
+                r2 = c[i] / q if q != 0.0 else 0.0
+                z[m], z[m + 1] = r1 * complex(math.cos(0.01), math.sin(0.01)), r2 * complex(math.cos(0.02), -math.sin(0.02))
+            m += 2
+            continue
+        r = math.exp((logs[i] - logs[j]) / d) if logs[i] > -1e300 else 0.0
+        if r == 0.0 or not math.isfinite(r):
+            r = _EPS
+        for k in range(d):
+            ang = 2.0 * math.pi * k / d + 2.0 * math.pi * (e + 1) / n + 0.4
+            z[m] = r * complex(math.cos(ang), math.sin(ang))
+            m += 1
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _inv(z):
+    # 1/z without the overflow guards of complex division: |z| stays far inside the range here
+    x, y = z.real, z.imag
+    r = 1.0 / (x * x + y * y)
+    return complex(x * r, -y * r)
+
+
+@njit(cache=True, nogil=True)
+def _aberth(c, z, live, iterations):
+    """Refine the roots z of c in place; True when every correction fell below a few ulps of its root."""
+    n = c.size - 1
+    live[:] = True
+    for _ in range(iterations):
+        done = True
+        for i in range(n):
+            if not live[i]:
+                continue
+            zi = z[i]
+            p = complex(c[n], 0.0)
+            dp = complex(0.0, 0.0)
+            az = math.sqrt(zi.real * zi.real + zi.imag * zi.imag)
+            bound = abs(c[n])
+            for k in range(n - 1, -1, -1):
+                dp = dp * zi + p
+                p = p * zi + c[k]
+                bound = bound * az + abs(c[k])
+            if p.real * p.real + p.imag * p.imag <= (4.0 * _EPS * bound) ** 2:  # as small as rounding makes it: zi is a root to working precision
+                live[i] = False
+                continue
+            if dp == 0.0:
+                dp = complex(_EPS * bound, 0.0)
+            ratio = p * _inv(dp)
+            s = complex(0.0, 0.0)
+            for j in range(n):
+                if j != i:
+                    s += _inv(zi - z[j])
+            w = ratio * _inv(1.0 - ratio * s)
+            z[i] = zi - w
+            # Aberth's iteration converges cubically to a simple root: after a correction of 1e-6 the
+            # next one is below rounding, so the root is final (a multiple root converges linearly, but is only
+            # defined to about sqrt(eps) anyway)
+            zn = z[i]
+            if w.real * w.real + w.imag * w.imag > 1e-12 * (zn.real * zn.real + zn.imag * zn.imag):
+                done = False
+            else:
+                live[i] = False
+        if done:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def roots(a, out, ok):
+    """The roots of each design's polynomial: ``a`` has one row per design, coefficients lowest power first;
+    ``out[d]`` receives design d's roots, ``ok[d]`` whether the iteration converged (rows with a
+    non-finite or zero leading coefficient are not converged)."""
+    size, m = a.shape
+    n = m - 1
+    z = np.empty(n, dtype=np.complex128)
+    logs = np.empty(n + 1)
+    hull = np.empty(n + 1, dtype=np.int64)
+    live = np.empty(n, dtype=np.bool_)
+    for d in range(size):
+        c = a[d]
+        good = c[n] != 0.0
+        for k in range(m):
+            if not math.isfinite(c[k]):
+                good = False
+        if not good:
+            ok[d] = False
+            continue
+        _starts(c, z, logs, hull)
+        ok[d] = _aberth(c, z, live, 80)
+        for k in range(n):
+            out[d, k] = z[k]
+
+
+@njit(cache=True, nogil=True)
+def _horner(c, u):
+    acc = 0.0
+    for k in range(c.size - 1, -1, -1):
+        acc = acc * u + c[k]
+    return acc
+
+
+@njit(cache=True, nogil=True)
+def _derivative(c, out):
+    for k in range(1, c.size):
+        out[k - 1] = k * c[k]
+    if c.size == 1:
+        out[0] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def _refine(Pd, Rd, d1P, d2P, d1R, d2R, x, lo, hi):
+    """Newton's method on h = P'R - PR' (h' = P''R - PR'') from x, kept in [lo, hi]; returns (x, P(x)/R(x))."""
+    for _ in range(12):
+        pv, rv = _horner(Pd, x), _horner(Rd, x)
+        h = _horner(d1P, x) * rv - pv * _horner(d1R, x)
+        dh = _horner(d2P, x) * rv - pv * _horner(d2R, x)
+        if dh == 0.0:
+            break
+        step = h / dh
+        if not math.isfinite(step):
+            break
+        nx = min(max(x - step, lo), hi)
+        if abs(nx - x) <= 1e-15 * x:
+            x = nx
+            break
+        x = nx
+    return x, _horner(Pd, x) / _horner(Rd, x)
+
+
+@njit(cache=True, nogil=True)
+def peak(P, R, u, lam, value, where):
+    """For each design the largest P(u)/R(u), u = w^2, on [u[0], u[-1]] (rows of P and R: coefficients in u,
+    lowest first; ``u`` ascending): the grid's best point refined by Newton's method on the stationarity
+    condition between its neighbours, and, for every root of Q with a frequency in the band (row of ``lam``),
+    the same from that frequency within its half-power width: a peak narrower than the grid's spacing is a
+    lightly damped root's, so the grid finds the broad maxima and the roots the sharp ones.
+    ``value[d]`` = the largest value found, ``where[d]`` = its u."""
+    size = P.shape[0]
+    F = u.size
+    p, r = P.shape[1], R.shape[1]
+    accP, accR = np.empty(F), np.empty(F)
+    d1P, d2P = np.zeros(max(p - 1, 1)), np.zeros(max(p - 2, 1))
+    d1R, d2R = np.zeros(max(r - 1, 1)), np.zeros(max(r - 2, 1))
+    for d in range(size):
+        Pd, Rd = P[d], R[d]
+        # the grid: coefficients outside, frequencies inside (a loop the compiler vectorises)
+        accP[:] = Pd[p - 1]
+        for k in range(p - 2, -1, -1):
+            ck = Pd[k]
+            for f in range(F):
+                accP[f] = accP[f] * u[f] + ck
+        accR[:] = Rd[r - 1]
+        for k in range(r - 2, -1, -1):
+            ck = Rd[k]
+            for f in range(F):
+                accR[f] = accR[f] * u[f] + ck
+        best, kbest = -1.0, -1
+        for f in range(F):
+            t = accP[f] / accR[f]
+            if t > best and math.isfinite(t):  # NaN and inf never win
+                best, kbest = t, f
+        if kbest < 0:
+            value[d] = math.nan
+            where[d] = math.nan
+            continue
+        _derivative(Pd, d1P)
+        _derivative(d1P, d2P)
+        _derivative(Rd, d1R)
+        _derivative(d1R, d2R)
+        top, at = best, u[kbest]
+        x, t = _refine(Pd, Rd, d1P, d2P, d1R, d2R, u[kbest], u[max(kbest - 1, 0)], u[min(kbest + 1, F - 1)])
+        if math.isfinite(t) and t > top:
+            top, at = t, x
+        for k in range(lam.shape[1]):
+            z = lam[d, k]
+            if not z.imag > 0.0:
+                continue
+            wd = z.imag
+            us = wd * wd
+            if not u[0] < us < u[-1]:
+                continue
+            half = max(abs(z.real), 1e-9 * wd)  # the resonance's half-power half-width (rad/s)
+            lo, hi = max(wd - 2.0 * half, 0.5 * wd), wd + 2.0 * half
+            x, t = _refine(Pd, Rd, d1P, d2P, d1R, d2R, us, max(lo * lo, u[0]), min(hi * hi, u[-1]))
+            if math.isfinite(t) and t > top:
+                top, at = t, x
+        value[d], where[d] = top, at
