@@ -35,7 +35,7 @@ def chain(n: int) -> str:
 def main() -> None:
     import derive
     from derive import derivation as dv
-    from derive.solution import steady_state
+    from derive.core.solution import steady_state
 
     paper = derive.preset("paper")
     derive.analyze(paper)  # warm: imports, SymPy caches, the topology cache

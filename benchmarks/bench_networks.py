@@ -13,7 +13,7 @@ import time
 
 import derive
 from derive import derivation as dv
-from derive.model import loads
+from derive.core.model import loads
 
 NETWORK = """
 nodes = ["p", "q"]

@@ -93,7 +93,7 @@ def main() -> None:
             sym = f"{ts:.2f} s"
         else:
             import derive
-            from derive.derivation import term_counts
+            from derive.core.derivation import term_counts
 
             sym, terms = "-", sum(term_counts(derive.loads(text)))
         print(f"| {kind} | {n} | {t:.2f} s | {t / base:.1f} | {sym} | {terms} |", flush=True)

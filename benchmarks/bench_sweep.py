@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import derive
-from derive.model import with_values
+from derive.core.model import with_values
 from derive.sweep.compiled import compile_model
 from derive.sweep.run import grid_omega, run
 from derive.sweep.spec import SweepSpec, spec_from

@@ -24,7 +24,7 @@ EXIT_CODES = """exit codes:
 def _model(path: str | None):
     from pathlib import Path
 
-    from .model import PRESETS, load, preset
+    from .core.model import PRESETS, load, preset
 
     if path is None:
         return preset("paper")
@@ -34,9 +34,9 @@ def _model(path: str | None):
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from .analysis import analyze, to_json
+    from .core.analysis import analyze, to_json
     from .progress import Progress
-    from .summary import summary
+    from .outputs.summary import summary
 
     a = analyze(_model(args.params), Progress())
     sys.stdout.write(to_json(a) if args.json else summary(a))
@@ -46,7 +46,7 @@ def _analyze(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     import time
 
-    from .painter import Painter
+    from .outputs.painter import Painter
 
     t0 = time.perf_counter()
     # forked before SymPy loads: the figure process imports matplotlib while this one derives
@@ -58,14 +58,14 @@ def _report_with(args: argparse.Namespace, painter, t0: float) -> int:
     import shutil
     import time
 
-    from .analysis import analyze
+    from .core.analysis import analyze
     from .guard import check_report_folder
     from .progress import Progress
-    from .report import write_report
+    from .outputs.report import write_report
 
     model = _model(args.params)
     if args.title is not None:
-        from .model import check_title
+        from .core.model import check_title
 
         check_title(args.title)
 
@@ -95,7 +95,7 @@ def _report_with(args: argparse.Namespace, painter, t0: float) -> int:
 def _check_paper(args: argparse.Namespace) -> int:
     import json
 
-    from .paper import report_data, table
+    from .audit.paper import report_data, table
 
     data = report_data()
     if args.json:
@@ -106,7 +106,7 @@ def _check_paper(args: argparse.Namespace) -> int:
 
 
 def _notebook(args: argparse.Namespace) -> int:
-    from .notebook import write_notebook
+    from .outputs.notebook import write_notebook
 
     model = _model(args.params)
     out = Path(args.out) if args.out else Path("reports") / model.name / f"{model.name}.ipynb"
@@ -126,7 +126,7 @@ class _Version(argparse.Action):
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .painter import Painter
+    from .outputs.painter import Painter
 
     # forked before SymPy loads: the figure process imports matplotlib while this one compiles and sweeps
     with Painter().start() as painter:

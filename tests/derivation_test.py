@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from derive.derivation import (LAMBDA, OMEGA, assemble, derive, generic_characteristic, numeric,
+from derive.core.derivation import (LAMBDA, OMEGA, assemble, derive, generic_characteristic, numeric,
                                paper_determinant_forms)
-from derive.impedance import reduction_symbolic
+from derive.core.impedance import reduction_symbolic
 
 
 def _zero(expr) -> bool:
@@ -59,7 +59,7 @@ def test_symbolic_derivation_evaluates_to_the_numeric_one(paper, three_mass):
 
 def test_W1_is_Omega1_times_Omega2():
     a = sp.symbols("a0:5", positive=True)
-    from derive.stability import indices
+    from derive.core.stability import indices
 
     s, W, Om, alpha = indices(a)
     assert sp.cancel(W[0] - Om[0] * Om[1]) == 0

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 import derive
 from derive.cli import main
-from derive.model import preset_path
+from derive.core.model import preset_path
 
 PAPER = preset_path("paper").read_text(encoding="utf-8")
 
@@ -183,7 +183,7 @@ def test_every_command_has_help(capsys, cmd):
 
 
 def test_report_bytes_are_deterministic(tmp_path, three_analysis):
-    from derive.report import write_report
+    from derive.outputs.report import write_report
 
     a, b = tmp_path / "a", tmp_path / "b"
     write_report(three_analysis, a, ("md", "tex"))

@@ -15,10 +15,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import derive
-from derive.derivation import LAMBDA, numeric
-from derive.derivation import derive as derive_topology
+from derive.core.derivation import LAMBDA, numeric
+from derive.core.derivation import derive as derive_topology
 from derive.errors import ModelError, ParameterError
-from derive.model import loads
+from derive.core.model import loads
 
 # --------------------------------------------------------------------------- the oracle
 
@@ -115,7 +115,7 @@ def test_responses_and_reduction_agree_with_the_oracle(model):
 @given(networks())
 def test_the_steady_state_solves_the_coupled_equations_exactly(model):
     """K(i w) X = F over QQ(i), with F from the loads (a force on a node, a base acceleration)."""
-    from derive.solution import per_mass_amplitudes, steady_state
+    from derive.core.solution import per_mass_amplitudes, steady_state
 
     a_load = f'{{ kind = "force", on = "{model.dofs[-1]}", amplitude = 2.0, omega = 5.0 }}'
     text = open_text(model) + f'\n[[variants]]\nname = "v"\nloads = [ {a_load}, ' \
@@ -201,8 +201,8 @@ def test_a_massless_node_is_the_hand_condensed_maxwell_element():
     Kstar = k + k1 * b1 * sp.I * w / (k1 + b1 * sp.I * w)
     assert a.reduction.c == sp.re(Kstar) and a.reduction.b == sp.im(Kstar) / w
     # and symbolically: c(w) + i w b(w) is the Maxwell form in the symbols
-    from derive.derivation import OMEGA
-    from derive.impedance import reduction_symbolic
+    from derive.core.derivation import OMEGA
+    from derive.core.impedance import reduction_symbolic
 
     c_sym, b_sym = reduction_symbolic(model)
     ks, k1s, b1s = (sp.Symbol(x, positive=True) for x in ("k", "k1", "b1"))
@@ -307,8 +307,8 @@ def test_general_solution_with_inerters_agrees_with_an_ode_solver():
 def test_the_hydromount_preset_reproduces_the_closed_form_dynamic_stiffness():
     """K*(s) = k_r + b_r s + A_p^2 (I C2 s^2 + R C2 s + 1)/(I C1 C2 s^2 + R C1 C2 s + C1 + C2) (HYDROMOUNT.md),
     from the reduction of the preset (entered with a lever of ratio A_p/A_i), symbolically and in numbers."""
-    from derive.derivation import OMEGA
-    from derive.impedance import reduction_symbolic
+    from derive.core.derivation import OMEGA
+    from derive.core.impedance import reduction_symbolic
 
     model = derive.preset("hydromount")
     c_sym, b_sym = reduction_symbolic(model)
@@ -506,7 +506,7 @@ def test_the_json_of_a_network_keeps_its_keys_and_adds_the_nodes():
 
 def test_the_fraction_free_route_agrees_with_sympys_domain_matrix_determinant():
     """The symbolic Q of a network (FLINT Bareiss + exact gcds) against SymPy's DomainMatrix det / lc."""
-    from derive.derivation import characteristic
+    from derive.core.derivation import characteristic
 
     text = MAXWELL + ('[[elements]]\nname = "bi"\nkind = "inerter"\nbetween = ["base", "p"]\nvalue = 0.3\n'
                       'ratio = 2.5\n')

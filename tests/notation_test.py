@@ -15,11 +15,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import derive
-from derive.formatting import md_escape, tex_escape
-from derive.notation import md, parts, plain, quote, tex
-from derive.paper import check_paper, label, load_items
-from derive.report import write_report
-from derive.verdicts import conclusions
+from derive.core.formatting import md_escape, tex_escape
+from derive.core.notation import md, parts, plain, quote, tex
+from derive.audit.paper import check_paper, label, load_items
+from derive.outputs.report import write_report
+from derive.core.verdicts import conclusions
 
 # what the maths looked like as ASCII, and LaTeX that leaked into text
 ASCII_MATH = re.compile(r"W_i|W_\d|Omega_|alpha_|sqrt\(|\+-|\bl\^\d|\bs_\d|a_k|\bx:II?:|Q\(lambda\)")

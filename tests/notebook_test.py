@@ -9,8 +9,8 @@ import nbformat
 import pytest
 
 import derive
-from derive.model import with_values
-from derive.notebook import build, execute
+from derive.core.model import with_values
+from derive.outputs.notebook import build, execute
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 from scipy.linalg import matrix_balance
 
-from derive.solution import evaluate_terms, state_matrix
+from derive.core.solution import evaluate_terms, state_matrix
 
 
 def _sorted(z):
@@ -70,7 +70,7 @@ def test_general_solution_matches_solve_ivp(which, request):
 
 
 def test_expm_path_agrees_with_the_modal_path(paper_analysis):
-    import derive.solution as sol
+    import derive.core.solution as sol
 
     a = paper_analysis
     v = a.model.variants[1]

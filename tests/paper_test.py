@@ -9,8 +9,8 @@ from dataclasses import replace
 import pytest
 import sympy as sp
 
-from derive.model import preset
-from derive.paper import Item, _Eval, check_paper, closed_form_check, evaluate, load_items, typos
+from derive.core.model import preset
+from derive.audit.paper import Item, _Eval, check_paper, closed_form_check, evaluate, load_items, typos
 
 QUANTITIES = ["x:I:x1:eta:sin", "x:I:x1:mu:cos", "x:I:x2:mu:sin", "x:I:x2:eta:cos", "delta:1", "index:W:0"]
 
@@ -75,7 +75,7 @@ def test_recovers_a_load_swap_or_sign_flip(edit, expect):
 def test_recovers_rounded_intermediate_coefficients():
     paper = preset()
     items = [i for i in load_items() if i.quantity.startswith("coef:")]
-    rounded = next(ev for lvl, d, ev in __import__("derive.paper", fromlist=["_hypotheses"])._hypotheses(paper, items + [
+    rounded = next(ev for lvl, d, ev in __import__("derive.audit.paper", fromlist=["_hypotheses"])._hypotheses(paper, items + [
         Item("s", "delta:0", "1")]) if lvl == 1)
     synthetic = [Item("synthetic", q, f"{rounded(q):.9e}") for q in ("x:I:x2:mu:sin", "delta:2")]
     checks = check_paper(paper, items + synthetic)
@@ -122,8 +122,8 @@ def test_the_printed_closed_forms_belong_to_an_arrangement_with_a_massless_node(
     """Issue 11 item 5: the search with one extra massless node finds where the forms under (11) come from;
     its parameter file, derived by the network pipeline, gives the printed forms symbolically."""
     from derive import derivation as dv
-    from derive.impedance import paper_printed_reduction, reduction_symbolic
-    from derive.model import loads
+    from derive.core.impedance import paper_printed_reduction, reduction_symbolic
+    from derive.core.model import loads
 
     found = closed_form_check()["node_arrangement"]
     assert found is not None
@@ -138,8 +138,8 @@ def test_the_printed_closed_forms_belong_to_an_arrangement_with_a_massless_node(
 
 @pytest.mark.parametrize("element,nodes", [("b", ("base", "m2")), ("c1", ("base", "m1")), ("c0", ("m1", "m2"))])
 def test_arrangement_search_recovers_a_rewired_element(element, nodes):
-    from derive.impedance import reduction_symbolic
-    from derive.paper import _arrangement_search
+    from derive.core.impedance import reduction_symbolic
+    from derive.audit.paper import _arrangement_search
 
     paper = preset()
     es = [replace(e, nodes=nodes) if e.name == element else e for e in paper.elements]
@@ -151,7 +151,7 @@ def test_arrangement_search_recovers_a_rewired_element(element, nodes):
 def test_arrangement_search_recovers_a_series_pair():
     """Printed forms made from c1 and b1 in series (a Maxwell element) between m1 and m2."""
     from derive import derivation as dv
-    from derive.paper import _arrangement_search
+    from derive.audit.paper import _arrangement_search
 
     paper = preset()
     s = dv.derive(paper).symbols
@@ -181,7 +181,7 @@ def test_eval_rejects_unknown_locators():
 
 def test_the_typo_screen_agrees_with_exact_evaluation():
     """The vectorised float pre-filter of the digit-typo search, against the exact value of the same edits."""
-    from derive.paper import _hypotheses, _Screen
+    from derive.audit.paper import _hypotheses, _Screen
 
     paper = preset()
     hyps = [ev for lvl, d, ev in _hypotheses(paper, load_items()) if ev.edit is not None]
@@ -203,7 +203,7 @@ def test_the_typo_screen_agrees_with_exact_evaluation():
 
 def test_the_typo_screen_decides_nothing_itself():
     """check-paper with and without the screen gives the same findings (the screen only skips hopeless edits)."""
-    import derive.paper as P
+    import derive.audit.paper as P
 
     items = _printed(replace(preset(), elements=tuple(replace(e, value=e.value * 10) if e.name == "c1" else e
                                                       for e in preset().elements)), ["x:I:x1:eta:sin", "delta:1"])

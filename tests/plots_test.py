@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_the_drawing_side_does_not_load_sympy():
     """What the figure process is forked with (derive, its CLI, plots, curves) must not pull SymPy in."""
-    code = "import sys, derive, derive.cli, derive.painter, derive.plots, derive.curves; print('sympy' in sys.modules)"
+    code = "import sys, derive, derive.cli, derive.outputs.painter, derive.outputs.plots, derive.core.curves; print('sympy' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
 

@@ -7,7 +7,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import derive
-from derive.solution import state_matrix
+from derive.core.solution import state_matrix
 
 
 @st.composite

@@ -73,8 +73,8 @@ def test_verdicts_never_call_a_necessary_test_sufficient(paper_analysis):
 
 
 def test_model_md_counterexample_is_caught():
-    from derive.stability import assess
-    from derive.spectrum import spectrum
+    from derive.core.stability import assess
+    from derive.core.spectrum import spectrum
 
     a = [1, 1, sp.Rational(3, 2), 1, 1]
     st = assess(a)
@@ -84,8 +84,8 @@ def test_model_md_counterexample_is_caught():
 
 
 def test_hutchinson_converse_fails():
-    from derive.stability import assess
-    from derive.spectrum import spectrum
+    from derive.core.stability import assess
+    from derive.core.spectrum import spectrum
 
     a = [1, 4, 6, 4, 1]  # (l + 1)^4
     assert not assess(a).verdict("hutchinson_kurtz")

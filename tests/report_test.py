@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 import derive
-from derive.report import render, templates_dir, write_report
+from derive.outputs.report import render, templates_dir, write_report
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = Path(__file__).parent / "golden"
@@ -28,8 +28,8 @@ def test_every_template_resolves():
 
 def test_installed_templates_resolve_through_the_package(tmp_path):
     """Outside the checkout (cwd elsewhere), the installed package must carry and find its templates and preset."""
-    code = ("import derive, derive.report as r; p = r.templates_dir(); print(derive.__file__); print(p); "
-            "print(derive.model.preset_path('paper'))")
+    code = ("import derive, derive.outputs.report as r; p = r.templates_dir(); print(derive.__file__); print(p); "
+            "print(derive.core.model.preset_path('paper'))")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path,
                          env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
     if res.returncode != 0 and "No module named 'derive'" in res.stderr:
@@ -123,7 +123,7 @@ def test_report_refuses_a_foreign_folder_and_is_atomic(paper_analysis, tmp_path)
     out = tmp_path / "r"
     write_report(paper_analysis, out, ("md",))
     before = (out / "report.md").read_bytes()
-    import derive.report as rep
+    import derive.outputs.report as rep
 
     def boom(*a, **k):
         raise derive.RenderError("simulated failure")

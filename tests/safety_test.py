@@ -15,9 +15,9 @@ import pytest
 import derive
 from derive.cli import main
 from derive.guard import foreign_entries
-from derive.report import write_report
+from derive.outputs.report import write_report
 
-PRESET = Path(derive.model.preset_path("paper"))
+PRESET = Path(derive.core.model.preset_path("paper"))
 
 
 def _tree(folder: Path) -> dict[str, bytes]:
@@ -102,7 +102,7 @@ def test_a_file_put_into_a_report_is_kept_even_with_force(paper_analysis, report
 
 
 def test_a_file_put_into_the_report_while_it_is_built_is_not_deleted(paper_analysis, report, tmp_path, monkeypatch):
-    import derive.report as rep
+    import derive.outputs.report as rep
 
     out = report
     real = rep._build
@@ -149,7 +149,7 @@ def test_a_linked_out_is_refused_and_leaves_nothing(paper_analysis, report, tmp_
 
 
 def test_the_notebook_derive_wrote_is_kept_beside_a_regenerated_report(paper, paper_analysis, report):
-    from derive.notebook import write_notebook
+    from derive.outputs.notebook import write_notebook
 
     out = report
     write_notebook(paper, out / "paper.ipynb")
@@ -247,8 +247,8 @@ def test_no_live_html_or_broken_tables_from_names(tmp_path):
     title went raw into the notebook's first Markdown cell (a live <script> after nbconvert)."""
     import re
 
-    from derive.notebook import build
-    from derive.report import render
+    from derive.outputs.notebook import build
+    from derive.outputs.report import render
 
     model = derive.loads(HTML_NAMES, source="html.toml")
     md = render(derive.analyze(model), "md")
@@ -318,7 +318,7 @@ def test_cyrillic_and_greek_reach_every_output(tmp_path):
     """Before: a Russian title failed the whole report after all the work (LaTeX: Unicode character Г)."""
     import subprocess
 
-    from derive.notebook import build
+    from derive.outputs.notebook import build
 
     model = derive.loads(RUSSIAN, source=str(tmp_path / "гидроопора.toml"))
     a = derive.analyze(model)
@@ -358,14 +358,14 @@ def test_a_full_disk_is_one_line_and_exit_5(tmp_path, monkeypatch, capsys, targe
         monkeypatch.setattr(nbformat, "write", full)
         code = main(["notebook", "--out", str(tmp_path / "n.ipynb")])
     elif target == "figure":  # inside a forked figure drawer: before, exit 4 "figure afc: OSError: ..."
-        import derive.plots
+        import derive.outputs.plots
 
-        real_save = derive.plots._save
+        real_save = derive.outputs.plots._save
 
         def save(fig, folder, name, formats):
             return full() if name == "afc" else real_save(fig, folder, name, formats)
 
-        monkeypatch.setattr(derive.plots, "_save", save)
+        monkeypatch.setattr(derive.outputs.plots, "_save", save)
         code = main(["report", "--out", str(tmp_path / "r"), "--format", "md"])
     else:
         real = Path.write_text
@@ -384,7 +384,7 @@ def test_an_error_output_in_the_notebook_is_a_failure(paper):
     """Before: an error shown as an output without raising (a figure that failed) still exited 0."""
     import nbformat
 
-    from derive.notebook import build, execute
+    from derive.outputs.notebook import build, execute
 
     nb = build(paper)
     nb.cells = nb.cells[:2] + [nbformat.v4.new_code_cell(
@@ -396,7 +396,7 @@ def test_an_error_output_in_the_notebook_is_a_failure(paper):
 
 
 def test_stream_outputs_are_merged():
-    from derive.notebook import _merged
+    from derive.outputs.notebook import _merged
 
     outs = [{"output_type": "stream", "name": "stdout", "text": "a"}, {"output_type": "stream", "name": "stdout",
             "text": "b\n"}, {"output_type": "stream", "name": "stderr", "text": "w"}, {"output_type": "display_data"},
@@ -407,7 +407,7 @@ def test_stream_outputs_are_merged():
 
 def test_an_element_count_that_would_break_the_pdf_is_refused_when_read(capsys, tmp_path):
     """Before: 2000 parallel elements (a valid 164 kB file) failed in LaTeX ("Dimension too large")."""
-    from derive.model import MAX_ELEMENTS
+    from derive.core.model import MAX_ELEMENTS
 
     lines = ["[masses]", "m1 = 1.0"]
     for k in range(MAX_ELEMENTS + 1):
@@ -428,7 +428,7 @@ def test_dollars_in_names_are_literal_in_notebook_figures():
     import matplotlib.pyplot as plt
     from matplotlib.text import Text
 
-    from derive import figures
+    from derive.outputs import figures
 
     text = (PRESET.read_text(encoding="utf-8").replace('m1 = ', '"m$$1" = ', 1).replace('"m1"', '"m$$1"')
             .replace('name = "b1"', 'name = "k$^{x}$"'))

@@ -10,9 +10,9 @@ from hypothesis import strategies as st
 
 import derive
 from derive import derivation as dv
-from derive.response import _by_polynomials, _by_solves, polynomial_table
-from derive.solution import state_matrix
-from derive.spectrum import spectrum
+from derive.core.response import _by_polynomials, _by_solves, polynomial_table
+from derive.core.solution import state_matrix
+from derive.core.spectrum import spectrum
 
 
 def chain(n: int, *, dampers_only: bool = False) -> str:
@@ -144,7 +144,7 @@ def test_marginal_stability_is_decided_from_the_network(text, bounded):
     assert a.spectrum.marginal is bounded and not a.spectrum.stable
     assert a.spectrum.classification == ("marginally stable" if bounded else "unstable")
     if bounded:
-        w = derive.analysis.frequency_grid(a)
+        w = derive.core.analysis.frequency_grid(a)
         assert w[0] > 1e-6  # before: a grid from 1e-62 rad/s (a zero root taken for an oscillation)
 
 
@@ -180,8 +180,8 @@ def test_a_twelve_mass_chain_report_is_readable(tmp_path):
     import re
     import shutil
 
-    from derive.derivation import term_counts
-    from derive.report import write_report
+    from derive.core.derivation import term_counts
+    from derive.outputs.report import write_report
 
     model = derive.loads(chain(12), source=str(tmp_path / "chain12.toml"))
     a = derive.analyze(model)

@@ -4,10 +4,10 @@ from __future__ import annotations
 import pytest
 import sympy as sp
 
-from derive.derivation import T, derive, numeric
+from derive.core.derivation import T, derive, numeric
 from derive.errors import ResonanceError
-from derive.model import loads
-from derive.solution import per_mass_amplitudes, steady_state
+from derive.core.model import loads
+from derive.core.solution import per_mass_amplitudes, steady_state
 
 
 

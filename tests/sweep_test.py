@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 import derive
 from derive.cli import main
-from derive.model import with_values
+from derive.core.model import with_values
 from derive.sweep import load_designs
 from derive.sweep.compiled import SweepMismatch, check, compile_model
 from derive.sweep.run import grid_omega, run
@@ -309,7 +309,7 @@ def test_the_committed_paper_sweep_is_current(tmp_path):
 
 
 def test_a_report_keeps_the_sweep_folder_and_refuses_a_foreign_file_in_it(tmp_path):
-    from derive.report import write_report
+    from derive.outputs.report import write_report
 
     a = derive.analyze(derive.preset())
     out = tmp_path / "r"

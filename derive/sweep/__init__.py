@@ -41,9 +41,9 @@ def _best(model, spec, goal, top: list, out: Path) -> dict:
     import numpy as np
 
     from ..errors import ModelError
-    from ..model import with_values
+    from ..core.model import with_values
     from .compiled import check, compile_model
-    from ..model import dumps
+    from ..core.model import dumps
     from .optimize import feasible, refine
     from .run import grid_omega
 

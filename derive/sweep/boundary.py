@@ -19,9 +19,9 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from ..curves import Boundary
-from ..model import Model
-from ..notation import plain
+from ..core.curves import Boundary
+from ..core.model import Model
+from ..core.notation import plain
 from .compiled import all_roots
 
 __all__ = ["Boundary", "boundaries"]
@@ -31,9 +31,9 @@ MAX_DEGREE = 6  # the discriminant of Q: of higher degrees too large to be worth
 
 def boundaries(model: Model, ax1: tuple, ax2: tuple, n: int = 300) -> list[Boundary]:
     """The closed-form boundaries crossing the rectangle of ``ax1`` x ``ax2`` (each ``(name, lo, hi, log)``)."""
-    from ..analysis import analyze
-    from ..derivation import LAMBDA, OMEGA
-    from ..impedance import reduction_symbolic
+    from ..core.analysis import analyze
+    from ..core.derivation import LAMBDA, OMEGA
+    from ..core.impedance import reduction_symbolic
 
     d = analyze(model).derivation
     (n1, lo1, hi1, log1), (n2, lo2, hi2, log2) = ax1, ax2
@@ -54,7 +54,7 @@ def boundaries(model: Model, ax1: tuple, ax2: tuple, n: int = 300) -> list[Bound
     fb, fc = _fn(b, P1, P2), _fn(c, P1, P2)
     add("criterion_11", r"(11): $b = 2\sqrt{c m}$", b**2 - 4 * c * m,
         lambda x, y: (fb(x, y) > 0) & (fc(x, y) > 0))
-    # the paper's W_i = s_{i+1}/s_i, s_i = a_{i-1}/a_{i+1} (as derive.stability defines them)
+    # the paper's W_i = s_{i+1}/s_i, s_i = a_{i-1}/a_{i+1} (as derive.core.stability defines them)
     s = [a[i - 1] / a[i + 1] for i in range(1, deg)]
     coeffs = [_fn(x, P1, P2) for x in a]
 

@@ -16,7 +16,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import DeriveError
-from ..model import Model
+from ..core.model import Model
 
 __all__ = ["Compiled", "compile_model", "METRICS", "check", "SweepMismatch"]
 
@@ -165,7 +165,7 @@ def all_roots(a: np.ndarray) -> np.ndarray:
 
 def _at_i_omega(coeffs: np.ndarray, w: float) -> tuple[np.ndarray, np.ndarray]:
     """Re and Im of p(i w) for every design (column of ``coeffs``, lowest power first)."""
-    from ..exact import parts_at_i_omega
+    from ..core.exact import parts_at_i_omega
 
     return parts_at_i_omega(coeffs, float(w), np.zeros(coeffs.shape[1]), 1.0)
 
@@ -231,10 +231,10 @@ def compile_model(model: Model, omega: np.ndarray) -> Compiled:
 
 
 def _compile(model: Model, omega: np.ndarray) -> Compiled:
-    from ..analysis import analyze
-    from ..derivation import LAMBDA, OMEGA
-    from ..impedance import reduction_symbolic
-    from ..solution import per_mass_amplitudes
+    from ..core.analysis import analyze
+    from ..core.derivation import LAMBDA, OMEGA
+    from ..core.impedance import reduction_symbolic
+    from ..core.solution import per_mass_amplitudes
 
     a = analyze(model)
     d = a.derivation
@@ -300,8 +300,8 @@ def analysis_peak(a, omega: np.ndarray) -> float:
 def check(cp: Compiled, params: dict[str, np.ndarray], metrics: dict[str, np.ndarray], picks) -> int:
     """Compare the designs at indices ``picks`` with ``derive.analyze`` of the same values; raise on any
     disagreement. Returns how many were checked."""
-    from ..analysis import analyze
-    from ..model import with_values
+    from ..core.analysis import analyze
+    from ..core.model import with_values
 
     for k in picks:
         vals = {name: float(arr[k]) for name, arr in params.items()}

@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from .. import notation
-from ..formatting import latex_name, md_escape, num_tex, tex_escape
-from ..model import Model
+from ..core import notation
+from ..core.formatting import latex_name, md_escape, num_tex, tex_escape
+from ..core.model import Model
 from .spec import SweepSpec
 
 __all__ = ["summary", "sensitivities", "write_sweep_report", "region_data", "study_data", "tolerance_data"]
@@ -87,10 +87,10 @@ def sensitivities(model: Model, names: list[str]) -> list[dict]:
 
     Metrics: the reduction's criterion ratio b/(2 sqrt(c m)), the paper's W_i and Omega_i.
     """
-    from ..analysis import analyze
-    from ..derivation import OMEGA
-    from ..impedance import reduction_symbolic
-    from ..stability import indices
+    from ..core.analysis import analyze
+    from ..core.derivation import OMEGA
+    from ..core.impedance import reduction_symbolic
+    from ..core.stability import indices
 
     a = analyze(model)
     d = a.derivation
@@ -117,7 +117,7 @@ def sensitivities(model: Model, names: list[str]) -> list[dict]:
 def region_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, stride: tuple[int, int] = (1, 1)):
     """The data twin of the region map: the first two varied parameters of a grid sweep (the others at their
     first value), or None."""
-    from ..curves import RegionMap
+    from ..core.curves import RegionMap
 
     if spec.method != "grid" or len(spec.axes) < 2:
         return None
@@ -147,7 +147,7 @@ def region_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, stri
 
 def study_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
     """The data twin of the one-parameter study (a 1-D grid), with every root of Q; or None."""
-    from ..curves import Study
+    from ..core.curves import Study
     from .compiled import compile_model
     from .run import grid_omega
 
@@ -162,8 +162,8 @@ def study_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
 
 def tolerance_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
     """The data twin of a tolerance run's histograms (no varied axes): criterion ratio, min W, peak; or None."""
-    from ..analysis import analyze
-    from ..curves import Scatter
+    from ..core.analysis import analyze
+    from ..core.curves import Scatter
 
     if not spec.tolerances or spec.axes:
         return None
@@ -188,13 +188,13 @@ def write_sweep_report(model: Model, spec: SweepSpec, dig: dict, out: Path, resu
                        formats: tuple[str, ...] = ("md", "tex", "pdf"), best: dict | None = None,
                        painter=None) -> list[Path]:
     """sweep.md / sweep.tex / sweep.pdf and their figures in ``out``; ``dig`` is :func:`digest` of the
-    dataset. The figures are drawn by ``painter`` (a started :class:`derive.painter.Painter`: the CLI forks
+    dataset. The figures are drawn by ``painter`` (a started :class:`derive.outputs.painter.Painter`: the CLI forks
     one before SymPy loads) while the text is written, else in this process."""
     import jinja2
 
-    from ..painter import Painter
-    from ..plots import Frame
-    from ..report import _latexmk, templates_dir
+    from ..outputs.painter import Painter
+    from ..outputs.plots import Frame
+    from ..outputs.report import _latexmk, templates_dir
 
     cols = dig["cols"]
     figs = out / "figures"

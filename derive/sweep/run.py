@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import OutputError, ParameterError
-from ..model import Model
+from ..core.model import Model
 from .compiled import Compiled, check, compile_model
 from .spec import SweepSpec
 
@@ -28,7 +28,7 @@ PARTS = "designs.parquet"
 
 def grid_omega(model: Model, n: int) -> np.ndarray:
     """The transmissibility grid of every design: the design point's analysis band, ``n`` log points."""
-    from ..analysis import analyze, frequency_grid
+    from ..core.analysis import analyze, frequency_grid
 
     w = frequency_grid(analyze(model))
     return np.geomspace(w[0], w[-1], n)

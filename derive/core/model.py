@@ -30,7 +30,7 @@ from typing import Any
 
 import sympy as sp
 
-from .errors import ModelError, ParameterError
+from ..errors import ModelError, ParameterError
 
 __all__ = [
     "Element",
@@ -449,7 +449,7 @@ class _Reader:
         if "sweep" in data:  # checked now, with the names it may vary; parsed again by derive sweep
             import json
 
-            from .sweep.spec import spec_from
+            from ..sweep.spec import spec_from
 
             known = {n for n, _ in masses} | {e.name for e in elements}
             if not isinstance(data["sweep"], dict):

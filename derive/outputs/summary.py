@@ -1,9 +1,9 @@
 """Plain-text summary of an analysis for the terminal (``derive analyze``)."""
 from __future__ import annotations
 
-from .analysis import Analysis
-from .model import UNITS
-from .notation import plain
+from ..core.analysis import Analysis
+from ..core.model import UNITS
+from ..core.notation import plain
 
 __all__ = ["summary"]
 

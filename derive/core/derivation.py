@@ -12,7 +12,7 @@ Determinants and adjugates are fraction-free over a polynomial ring (``DomainMat
 ``K(lambda) = lambda^2 M + lambda B + C``; then ``Q = det K / prod(m)`` and ``adj Z = adj(K) M / prod(m)``
 (because ``adj(M^-1 K) = adj(K) adj(M^-1)``). The same code runs on symbols and on exact numbers.
 
->>> from derive.model import preset
+>>> from derive.core.model import preset
 >>> d = derive(preset())
 >>> b, b1, m1, m2 = (d.symbols[k] for k in ("b", "b1", "m1", "m2"))
 >>> d.char.delta[3] == b/m1 + b1/m1 + b1/m2
@@ -102,7 +102,7 @@ class Network:
 
     @property
     def is_numeric(self) -> bool:
-        """Exact numbers throughout (no symbols): the FLINT routes of :mod:`derive.exact` apply."""
+        """Exact numbers throughout (no symbols): the FLINT routes of :mod:`derive.core.exact` apply."""
         return not (self.M.free_symbols or self.B.free_symbols or self.C.free_symbols)
 
 
@@ -252,7 +252,7 @@ def coefficients(net: Network) -> dict[str, sp.Expr]:
 def characteristic(net: Network) -> Characteristic:
     """Q and adj Z of a network by fraction-free determinants of K(lambda) over a polynomial ring.
 
-    With exact numbers, Q comes from FLINT at once (:func:`derive.exact.charpoly_coeffs`) and the adjugate,
+    With exact numbers, Q comes from FLINT at once (:func:`derive.core.exact.charpoly_coeffs`) and the adjugate,
     over QQ[lambda], only when first used.
     """
     n = net.n
@@ -343,7 +343,7 @@ def _general_characteristic(net: Network) -> Characteristic:
 
 
 def _static(det) -> Exception:
-    from .errors import ModelError
+    from ..errors import ModelError
 
     if det == 0:
         return ModelError("det K(lambda) is identically zero: some coordinate's motion is not determined by the "
@@ -411,7 +411,7 @@ def _derive_general(topology: tuple) -> Derivation:
 
 def _mpoly_characteristic(net: Network, syms: Mapping[str, sp.Symbol]) -> Characteristic:
     """Q = det K / lc and adj K / lc in the symbols, by fraction-free elimination over FLINT polynomials
-    (:func:`derive.trees.bareiss_det`); every quotient is reduced by an exact gcd. Converted on first use."""
+    (:func:`derive.core.trees.bareiss_det`); every quotient is reduced by an exact gcd. Converted on first use."""
     import flint
 
     from .trees import bareiss_adjugate, bareiss_det, mpoly_to_expr
@@ -499,7 +499,7 @@ def _by_lambda(p, ctx) -> dict[int, object]:
 
 
 def _tree_characteristic(mass_names: tuple, elements: tuple, syms: Mapping[str, sp.Symbol]) -> Characteristic:
-    """Q and adj Z of a topology by the matrix-tree theorem (:mod:`derive.trees`), each converted on first use."""
+    """Q and adj Z of a topology by the matrix-tree theorem (:mod:`derive.core.trees`), each converted on first use."""
     from .trees import to_expr, tree_sums
 
     n = len(mass_names)
@@ -529,11 +529,11 @@ def _tree_characteristic(mass_names: tuple, elements: tuple, syms: Mapping[str, 
 def term_counts(model: Model) -> tuple[int, ...]:
     """How many terms each Delta_k has in the physical symbols, without deriving them.
 
-    Every monomial of det K is one spanning tree with one element chosen per edge (:mod:`derive.trees`), so
+    Every monomial of det K is one spanning tree with one element chosen per edge (:mod:`derive.core.trees`), so
     the same determinant with every element and mass weighing 1 counts them: the charpoly of the state matrix
     with M = I and B, C the Laplacians of the damper and spring counts.
 
-    >>> from derive.model import preset
+    >>> from derive.core.model import preset
     >>> term_counts(preset())          # the paper: Delta_0 .. Delta_4
     (1, 3, 4, 3, 1)
     """

@@ -16,12 +16,12 @@ from pathlib import Path
 import nbformat
 from nbformat import v4
 
-from . import __version__
-from .errors import RenderError, writing
-from .formatting import md_escape
-from .guard import check_notebook_file, umask
-from .model import Model, preset_path
-from .stopping import checkpoint, note_stop, stop_asked
+from .. import __version__
+from ..errors import RenderError, writing
+from ..core.formatting import md_escape
+from ..guard import check_notebook_file, umask
+from ..core.model import Model, preset_path
+from ..stopping import checkpoint, note_stop, stop_asked
 
 __all__ = ["build", "execute", "write_notebook"]
 
@@ -51,7 +51,7 @@ def build(model: Model) -> nbformat.NotebookNode:
         _code(f"params = {params!r}  # a parameter file, or \"paper\" for the paper's preset\n"
               "overrides = {}  # e.g. {\"c0\": 30000.0}: masses or element values by name", tags=["parameters"]),
         _code("import json\n\nimport matplotlib.pyplot as plt\nimport sympy as sp\n\nimport derive\n"
-              "from derive import figures\nfrom derive.model import with_values\n\n"
+              "from derive.outputs import figures\nfrom derive.core.model import with_values\n\n"
               "model = derive.preset(\"paper\") if params == \"paper\" else derive.load(params)\n"
               "if isinstance(overrides, str):  # papermill -p passes values as text\n"
               "    overrides = json.loads(overrides)\n"
@@ -66,7 +66,7 @@ def build(model: Model) -> nbformat.NotebookNode:
               "for k, expr in d.coefficients.items():\n    print(f\"{k} = {expr} = {float(num.coefficients[k]):.10g}\")"),
         _md("## Determinants and the characteristic polynomial\n\n$Q(\\lambda) = \\det(\\lambda^2 I + \\lambda\\tilde B + "
             "\\tilde C) = \\sum_k \\Delta_k \\lambda^k$ (the paper's (5))."),
-        _code("from derive.derivation import term_counts\n"
+        _code("from derive.core.derivation import term_counts\n"
               "# terms of each Delta_k in the symbols: counted without deriving them (a network with inerters,\n"
               "# nodes or levers is derived to count, so only up to 6 coordinates)\n"
               "counts = term_counts(model) if model.is_plain or len(model.dofs) <= 6 else None\n"
@@ -78,7 +78,7 @@ def build(model: Model) -> nbformat.NotebookNode:
         _md("## Decoupled equations\n\nEach coordinate obeys $Q(D)\\,x_i = \\sum_j \\operatorname{adj}Z(D)_{ij}\\,g_j$ "
             "(the paper's (3)-(4)); for each variant, with the numbers and the load frequencies as symbols "
             "((7), (9))."),
-        _code("from derive.solution import steady_state\n"
+        _code("from derive.core.solution import steady_state\n"
               "D = sp.Symbol('D')\n"
               "for i, c in enumerate(model.coordinates if full else ()):\n"
               "    print(c, ':', [sp.factor(d.char.adj_entry(i, j, D)) for j in range(len(model.dofs))])\n"
@@ -111,7 +111,7 @@ def build(model: Model) -> nbformat.NotebookNode:
     if is_paper:
         cells += [_md("## The paper's printed numbers\n\nEach reproduced, or its error found by a search "
                       "(`derive check-paper`)."),
-                  _code("from derive.paper import report_data, table\n"
+                  _code("from derive.audit.paper import report_data, table\n"
                         "if params == 'paper' and not overrides:\n    print(table(report_data(a)))")]
     cells += [_md("## The results document\n\nThe same JSON as `derive analyze --json`."),
               _code("print(derive.to_json(a))", tags=["results"])]

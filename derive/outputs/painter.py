@@ -2,7 +2,7 @@
 
 ``derive report`` spends a third of a second importing SymPy and a third importing matplotlib, and most
 of its time drawing; :class:`Painter` overlaps the two imports and draws with every core while the
-report's text is built. It sends only plain data (:mod:`derive.curves`, :class:`~derive.plots.Frame`).
+report's text is built. It sends only plain data (:mod:`derive.core.curves`, :class:`~derive.outputs.plots.Frame`).
 """
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import STORAGE, DeriveError, RenderError
+from ..errors import STORAGE, DeriveError, RenderError
 from .plots import Frame, _finish, _kind, _mpl, draw
-from .stopping import deferred
+from ..stopping import deferred
 
 __all__ = ["Painter"]
 

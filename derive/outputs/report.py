@@ -20,17 +20,18 @@ from typing import Any, Callable
 import jinja2
 import sympy as sp
 
-from . import __version__, notation
-from .analysis import Analysis, to_json
-from .derivation import LAMBDA, paper_determinant_forms, term_counts
-from .errors import OutputError, RenderError, writing
-from .guard import MARKER, check_report_folder, foreign_entries, is_derive_notebook, umask
-from .formatting import Latexer, md_escape, num_tex, tex_escape
-from .model import UNITS
-from .impedance import reduction_symbolic
-from .solution import steady_state
-from .stopping import checkpoint, deferred
-from .verdicts import conclusions, peaks
+from .. import __version__
+from ..core import notation
+from ..core.analysis import Analysis, to_json
+from ..core.derivation import LAMBDA, paper_determinant_forms, term_counts
+from ..errors import OutputError, RenderError, writing
+from ..guard import MARKER, check_report_folder, foreign_entries, is_derive_notebook, umask
+from ..core.formatting import Latexer, md_escape, num_tex, tex_escape
+from ..core.model import UNITS
+from ..core.impedance import reduction_symbolic
+from ..core.solution import steady_state
+from ..stopping import checkpoint, deferred
+from ..core.verdicts import conclusions, peaks
 
 __all__ = ["context", "render", "write_report", "templates_dir", "FORMATS", "MARKER"]
 
@@ -45,7 +46,7 @@ MATRIX_BUDGET = 6
 
 def templates_dir() -> Path:
     """The templates: installed as ``derive.templates``, or ``templates/`` beside the package in a checkout."""
-    here = Path(__file__).resolve().parent
+    here = Path(__file__).resolve().parent.parent  # the derive package
     for cand in (here / "templates", here.parent / "templates"):
         if (cand / "report.md.j2").is_file():
             return cand
@@ -273,7 +274,7 @@ def context(a: Analysis, *, title: str | None = None) -> tuple[dict[str, Any], L
     ctx["reduction"] = red
     ctx["mount"] = _mount(a) if network else None
     if m.sweep:
-        from .sweep.report import report_section
+        from ..sweep.report import report_section
 
         sec = report_section(m)
         ctx["sweep"] = {k: sec[k] for k in ("summary", "designs", "axes", "command")} | {"map": sec["map"] is not None}
@@ -288,7 +289,7 @@ def _mount(a: Analysis) -> dict[str, Any]:
     """The dynamic-stiffness section of a network: notch, peak, loss angle; the mass-only scheme's errors."""
     import numpy as np
 
-    from .mounts import has_base_inerters, scheme_comparison, stiffness_curve
+    from ..core.mounts import has_base_inerters, scheme_comparison, stiffness_curve
 
     sc = stiffness_curve(a)
     out: dict[str, Any] = {"f_lo": float(sc.f_hz[0]), "f_hi": float(sc.f_hz[-1]), "notches": list(sc.notches_hz),
@@ -307,7 +308,7 @@ def _mount(a: Analysis) -> dict[str, Any]:
 def _light_derivation(model) -> SimpleNamespace:
     """What the report shows of the symbolic derivation when Q is too long to print: the network matrices and
     the per-mass coefficients in the symbols (no determinant, no adjugate)."""
-    from .derivation import assemble, coefficients, symbols_of
+    from ..core.derivation import assemble, coefficients, symbols_of
 
     net = assemble(model, symbols_of(model))
     return SimpleNamespace(network=net, coefficients=coefficients(net))
@@ -315,8 +316,8 @@ def _light_derivation(model) -> SimpleNamespace:
 
 def _errata(a: Analysis) -> dict | None:
     """check-paper's findings, for the paper preset only (the printed numbers belong to its parameters)."""
-    from .model import preset_path
-    from .paper import report_data
+    from ..core.model import preset_path
+    from ..audit.paper import report_data
 
     if Path(a.model.source).resolve() != preset_path("paper").resolve():
         return None
@@ -475,7 +476,7 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
     ``out`` may be new, empty or a report derive wrote (``force``: also one without the marker); anything
     else is refused before any work (see :mod:`derive.guard`).
 
-    ``painter`` is a started :class:`derive.painter.Painter` (the CLI starts one before loading SymPy); without
+    ``painter`` is a started :class:`derive.outputs.painter.Painter` (the CLI starts one before loading SymPy); without
     one the figures get their own, drawing while the text is built.
     """
     from .painter import Painter

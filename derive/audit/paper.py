@@ -24,12 +24,12 @@ from typing import Any, Callable, Iterator
 
 import sympy as sp
 
-from . import derivation as dv
-from .impedance import paper_printed_reduction, reduction, reduction_symbolic
-from .formatting import latex_name, num_tex
-from .model import Load, Model, preset
-from .notation import plain, quote
-from .solution import steady_state
+from ..core import derivation as dv
+from ..core.impedance import paper_printed_reduction, reduction, reduction_symbolic
+from ..core.formatting import latex_name, num_tex
+from ..core.model import Load, Model, preset
+from ..core.notation import plain, quote
+from ..core.solution import steady_state
 
 __all__ = ["Item", "Check", "load_items", "check_paper", "evaluate", "typos"]
 
@@ -75,7 +75,7 @@ class Check:
 
     def as_dict(self, notation: bool = False) -> dict:
         """Plain data: ``quantity`` the machine key, ``label`` what it is in words; the texts with their maths in
-        Unicode, or as :mod:`derive.notation` strings with ``notation`` (for the report's own typesetting)."""
+        Unicode, or as :mod:`derive.core.notation` strings with ``notation`` (for the report's own typesetting)."""
         text = (lambda x: x) if notation else (lambda x: None if x is None else plain(x))
         return {"where": self.item.where, "quantity": self.item.quantity, "label": text(label(self.item.quantity)),
                 "printed": self.item.printed, "printed_value": self.item.value, "derived": self.derived,
@@ -192,7 +192,7 @@ class _Eval:
         if kind == "delta":
             return self.char.delta[int(a[0])]
         if kind == "index":
-            from .stability import indices
+            from ..core.stability import indices
 
             s, W, Om, _ = indices(self.char.delta)
             return {"s": s, "W": W, "Omega": Om}[a[0]][int(a[1])]
@@ -701,7 +701,7 @@ def _condensed(model: Model, names: list, arr: dict, massive: set, point: dict, 
 def _describe(model: Model, arr: dict, mass_kept: bool) -> dict:
     """An arrangement in words and as a parameter file a user can run (``derive report FILE``): the paper's
     loads too when its masses are kept."""
-    from .model import Element, dumps
+    from ..core.model import Element, dumps
 
     words = []
     masses = dict(model.masses)
@@ -767,8 +767,8 @@ def _closed_form_check(model: Model) -> dict[str, Any]:
 
 def claims(analysis=None) -> list[dict]:
     """The paper's qualitative claims with verdicts from the core's criteria."""
-    from .analysis import analyze
-    from .verdicts import peaks
+    from ..core.analysis import analyze
+    from ..core.verdicts import peaks
 
     a = analysis or analyze(preset("paper"))
     st = a.stability
@@ -806,7 +806,7 @@ def claims(analysis=None) -> list[dict]:
 
 def report_data(analysis=None, notation: bool = False) -> dict[str, Any]:
     """Everything check-paper says, as plain data (the JSON document and the report section); the texts in
-    Unicode, or as :mod:`derive.notation` strings with ``notation``."""
+    Unicode, or as :mod:`derive.core.notation` strings with ``notation``."""
     checks = check_paper()
     text = (lambda x: x) if notation else plain
     cls = [{**c, "claim": text(c["claim"]), "verdict": text(c["verdict"])} for c in claims(analysis)]
@@ -819,7 +819,7 @@ def report_data(analysis=None, notation: bool = False) -> dict[str, Any]:
 
 def table(data: dict[str, Any], fmt: str = "text") -> str:
     """The check-paper findings as a terminal table (``text``) or Markdown (``md``)."""
-    from .formatting import md_escape
+    from ..core.formatting import md_escape
 
     rows = [(c["where"], c["quantity"], c["printed"], f"{c['derived']:.10g}", f"{c['digits']:.1f}",
              c["verdict"], c["explanation"] or "") for c in data["items"]]

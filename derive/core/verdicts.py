@@ -41,7 +41,7 @@ def peaks(a: Analysis) -> list[dict]:
 
 def conclusions(a: Analysis) -> list[str]:
     """Sentences that state what the numbers support, including where the paper's reasoning does not hold
-    (notation strings: :mod:`derive.notation` renders them per format)."""
+    (notation strings: :mod:`derive.core.notation` renders them per format)."""
     st, spc = a.stability, a.spectrum
     out = []
     if spc.stable:

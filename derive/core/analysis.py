@@ -20,10 +20,10 @@ from . import derivation as dv
 from . import impedance as imp
 from . import response as rsp
 from . import solution as sol
-from .errors import ResonanceError
+from ..errors import ResonanceError
 from .formatting import json_number
 from .model import Model
-from .progress import NO_PROGRESS, Progress
+from ..progress import NO_PROGRESS, Progress
 from .spectrum import Spectrum, spectrum
 from .stability import Stability, assess
 

@@ -1,8 +1,8 @@
 """Numeric results over a grid (frequency or time): the data the figures draw.
 
 Plain frozen dataclasses of numpy arrays, importable without SymPy, so that a drawing process needs
-nothing but numpy and matplotlib. They are computed in :mod:`derive.response`, :mod:`derive.impedance`
-and :mod:`derive.solution` (which re-export them).
+nothing but numpy and matplotlib. They are computed in :mod:`derive.core.response`, :mod:`derive.core.impedance`
+and :mod:`derive.core.solution` (which re-export them).
 """
 from __future__ import annotations
 
@@ -150,7 +150,7 @@ class RegionMap:
 class Boundary:
     """One verdict's boundary in the plane of a region map: points along its branches, NaN between them."""
 
-    label: str  # words with $maths$ (derive.notation), for the report
+    label: str  # words with $maths$ (derive.core.notation), for the report
     text: str  # the same in plain Unicode, for the figure (the drawing process does not load SymPy)
     key: str  # criterion_11, margin, aperiodic, stable
     x: np.ndarray

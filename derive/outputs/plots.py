@@ -1,7 +1,7 @@
 """Drawing (matplotlib, Agg): every figure from its plain data twin.
 
-Nothing here needs SymPy: the data are :mod:`derive.curves` arrays, a :class:`Schematic` and a :class:`Frame`
-(the few model facts a plot labels), so the figure process (:mod:`derive.painter`) can be forked before
+Nothing here needs SymPy: the data are :mod:`derive.core.curves` arrays, a :class:`Schematic` and a :class:`Frame`
+(the few model facts a plot labels), so the figure process (:mod:`derive.outputs.painter`) can be forked before
 the caller loads SymPy. Output is deterministic: a fixed SVG hash salt, no dates in SVG/PDF metadata, fixed
 fonts, sizes and margins; the same data give the same bytes, drawn in one process or several.
 """
@@ -14,9 +14,9 @@ from typing import Callable
 
 import numpy as np
 
-from .curves import (FrequencyResponse, GeneralSolution, ReductionCurve, RegionMap, Scatter, SchemeComparison, Study,
+from ..core.curves import (FrequencyResponse, GeneralSolution, ReductionCurve, RegionMap, Scatter, SchemeComparison, Study,
                      StiffnessCurve)
-from .errors import STORAGE, RenderError
+from ..errors import STORAGE, RenderError
 
 __all__ = ["Frame", "Schematic", "figure", "draw", "plot_schematic", "plot_afc", "plot_phase_response",
            "plot_transmissibility", "plot_reduction", "plot_criterion", "plot_time", "plot_phase_plane"]

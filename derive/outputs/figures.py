@@ -1,5 +1,5 @@
-"""Figures: the data twin of every plot (computed here from an :class:`~derive.analysis.Analysis`) and
-their rendering by :mod:`derive.plots` in the figure process of :mod:`derive.painter`; both need nothing
+"""Figures: the data twin of every plot (computed here from an :class:`~derive.core.analysis.Analysis`) and
+their rendering by :mod:`derive.outputs.plots` in the figure process of :mod:`derive.outputs.painter`; both need nothing
 but numpy and matplotlib.
 
 >>> from derive import analyze, preset
@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .analysis import Analysis
-from .model import Model
+from ..core.analysis import Analysis
+from ..core.model import Model
 from .painter import Painter
 from .plots import (Frame, Schematic, plot_afc, plot_criterion, plot_phase_plane, plot_phase_response,
                     plot_reduction, plot_schematic, plot_time, plot_transmissibility)
@@ -69,13 +69,13 @@ def figure_data(a: Analysis) -> dict[str, object]:
     data: dict[str, object] = {"schematic": schematic_data(a.model), "afc": fr, "phase_response": fr,
                                "transmissibility": fr, "reduction": cur, "criterion": cur}
     if not a.model.is_plain:  # a mount's own figures: |K*| with notch and peak; the mass-only scheme
-        from .mounts import has_base_inerters, scheme_comparison, stiffness_curve
+        from ..core.mounts import has_base_inerters, scheme_comparison, stiffness_curve
 
         data["stiffness"] = stiffness_curve(a)
         if has_base_inerters(a.model):
             data["schemes"] = scheme_comparison(a)
     if a.model.sweep:  # the [sweep] table's design map (derive sweep writes the full dataset)
-        from .sweep.report import report_section
+        from ..sweep.report import report_section
 
         sec = report_section(a.model)
         if sec is not None and sec["map"] is not None:

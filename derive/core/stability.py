@@ -34,7 +34,7 @@ STAB, APER = "asymptotic stability", "aperiodicity (all roots real, simple, nega
 
 @dataclass(frozen=True)
 class Criterion:
-    """One test: its values, threshold, outcome and what the outcome proves (texts in :mod:`derive.notation`)."""
+    """One test: its values, threshold, outcome and what the outcome proves (texts in :mod:`derive.core.notation`)."""
 
     key: str
     name: str
@@ -52,7 +52,7 @@ class Criterion:
 
     def as_dict(self) -> dict:
         """Plain data; the texts with their maths in Unicode (``name``, ``threshold``, ... hold notation
-        strings, see :mod:`derive.notation`)."""
+        strings, see :mod:`derive.core.notation`)."""
         return {
             "key": self.key, "name": plain(self.name), "property": self.property, "logic": self.logic,
             "quantity": plain(self.quantity), "values": [_f(v) for v in self.values],

@@ -183,7 +183,7 @@ def paper_printed_reduction(m1, b, b1, c0, c1, w):
     """The closed forms for c and b printed under the paper's eq. (11), transcribed term by term.
 
     Works on numbers or SymPy symbols; returns ``(c, b)``. This is data from the paper, not a derivation:
-    :mod:`derive.paper` compares it with the condensation.
+    :mod:`derive.audit.paper` compares it with the condensation.
     """
     D = 2 * b * b1 * m1**2 * w**5 + m1**2 * w**3 * (c1**2 + b1**2 * w**2) + b**2 * w * (
         c1**2 + b1**2 * w**2 - 2 * c1 * m1 * w**2 + m1**2 * w**4)

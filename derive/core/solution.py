@@ -21,7 +21,7 @@ import sympy as sp
 
 from .curves import GeneralSolution
 from .derivation import Characteristic, Network
-from .errors import ResonanceError
+from ..errors import ResonanceError
 from .model import Load, Model, Variant
 
 __all__ = [
@@ -161,8 +161,8 @@ def steady_state(model: Model, net: Network, char: Characteristic, variant: Vari
                  symbolic_frequency: bool = False) -> SteadyState:
     """Steady state of ``variant``: one term per coordinate and frequency.
 
-    With the numeric ``net``/``char`` of :func:`derive.derivation.numeric` the terms are exact numbers; with a
-    :class:`~derive.derivation.Derivation`'s symbolic ones they are closed forms in the physical symbols.
+    With the numeric ``net``/``char`` of :func:`derive.core.derivation.numeric` the terms are exact numbers; with a
+    :class:`~derive.core.derivation.Derivation`'s symbolic ones they are closed forms in the physical symbols.
     ``symbolic_frequency=True`` keeps each frequency as its symbol (the paper's eta, mu, omega), as in the
     paper's decoupled equations (7) and (9).
     """
@@ -225,7 +225,7 @@ def _psd_split(S: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
 
 def realisation(net: Network, degree: int) -> Realisation:
     """The minimal realisation of a network's free motion (any M, singular ones included)."""
-    from .errors import ModelError
+    from ..errors import ModelError
 
     M, B, C = (np.array(x.tolist(), dtype=float) for x in (net.M, net.B, net.C))
     n = M.shape[0]
@@ -362,7 +362,7 @@ def general_solution(model: Model, net: Network, steady: SteadyState, variant: V
 def _check_initial(model: Model, net: Network, R: Realisation, variant: Variant, yh0: np.ndarray) -> None:
     """A value given for a coordinate that is not a state (a springs-only node's position, a massless node's
     velocity) must be the one the network imposes: otherwise a clear error, not a silent change."""
-    from .errors import ModelError
+    from ..errors import ModelError
 
     n = net.n
     s0 = R.from_x @ yh0[:n] + R.from_v @ yh0[n:]
