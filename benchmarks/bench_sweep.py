@@ -2,10 +2,12 @@
 
 Run: python benchmarks/bench_sweep.py [--designs N] [--dask N]
 
-* the paper's topology, one core: designs/s of the coefficient tests alone (Routh-Hurwitz, W, Omega, the
-  criterion ratio), with the transmissibility peak and the amplitudes, and with the roots too;
-* the whole `derive sweep` command on a 1000 x 1000 grid (process start included) against calling
-  `derive.analyze` once per design (timed on 50 designs);
+* the paper's topology, one core (Compiled.evaluate, no threads): designs/s of the coefficient tests alone
+  (Routh-Hurwitz, W, Omega, the criterion ratio), with the steady-state amplitudes (everything that needs no
+  roots), and with the roots and the transmissibility peak (all metrics);
+* the whole `derive sweep` command on a 1000 x 1000 grid (process start, report and figures included)
+  against calling `derive.analyze` once per design (timed on 50 designs), and what of it is paid once per run
+  (interpreter, SymPy, numba) against what each further design costs (a 2000 x 1000 grid in the same run);
 * two local dask workers against one on the same designs;
 * peak RSS of an in-process run (chunks stream to Parquet: memory stays bounded).
 """
@@ -37,10 +39,27 @@ def rates(n: int) -> None:
     for label, kw in (("coefficient tests only", dict(roots=False, amplitudes=False)),
                       ("+ steady-state amplitudes (all without roots)", dict(roots=False)),
                       ("+ roots, peak transmissibility (all metrics)", dict())):
+        dt = 1e9
+        for _ in range(3):  # the best of three: a shared machine's other work only ever slows a run
+            t = time.perf_counter()
+            cp.evaluate(params, **kw)
+            dt = min(dt, time.perf_counter() - t)
+        print(f"  {label:46s} {n / dt:10.3g} designs/s")
+
+
+def _command(n1: int, n2: int) -> float:
+    with tempfile.TemporaryDirectory() as d:
         t = time.perf_counter()
-        cp.evaluate(params, **kw)
-        dt = time.perf_counter() - t
-        print(f"  {label:42s} {n / dt:10.3g} designs/s")
+        subprocess.run([sys.executable, "-m", "derive.cli", "sweep", "--vary", f"b=1e3:1e5:{n1}:log", "--vary",
+                        f"c1=500:5000:{n2}", "--out", str(Path(d) / "s"), "--format", "md"], check=True,
+                       capture_output=True)
+        return time.perf_counter() - t
+
+
+def _cold(code: str) -> float:
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+    return time.perf_counter() - t
 
 
 def command_ratio() -> None:
@@ -49,15 +68,20 @@ def command_ratio() -> None:
     for k in range(50):
         derive.analyze(with_values(m, {"b": 1000.0 + 37 * k}))
     per = (time.perf_counter() - t) / 50
-    with tempfile.TemporaryDirectory() as d:
-        t = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "derive.cli", "sweep", "--vary", "b=1e3:1e5:1000:log", "--vary",
-                        "c1=500:5000:1000", "--out", str(Path(d) / "s"), "--format", "md"], check=True,
-                       capture_output=True)
-        whole = time.perf_counter() - t
+    whole = min(_command(1000, 1000) for _ in range(2))
     rate = 1e6 / whole
-    print(f"  derive sweep 1000 x 1000 (process start included): {whole:.1f} s, {rate:.3g} designs/s; "
+    print(f"  derive sweep 1000 x 1000 (process start included): {whole:.2f} s, {rate:.3g} designs/s; "
           f"derive.analyze per design {per * 1e3:.2f} ms = {1 / per:.3g} designs/s; ratio {rate * per:.0f}x")
+    # where the time goes: what every run pays once, and what each further design costs
+    twice = min(_command(2000, 1000) for _ in range(2))
+    marginal = (twice - whole) / 1e6
+    bare = _cold("pass")
+    sym = _cold("import derive.core.model") - bare
+    nb = _cold("import numpy as np\nfrom derive.sweep import kernels\n"
+               "kernels.roots(np.ones((1, 5)), np.empty((1, 4), complex), np.empty(1, bool))") - bare
+    print(f"  of which once per run: python {bare:.2f} s, SymPy (the model) {sym:.2f} s, numba's first call of a "
+          f"cached loop {nb:.2f} s; each further design {marginal * 1e6:.2f} us "
+          f"({1 / marginal:.3g} designs/s, {per / marginal:.0f}x derive.analyze)")
 
 
 def dask_ratio(n: int) -> None:

@@ -74,9 +74,15 @@ class Compiled:
         size = len(next(iter(params.values()))) if params else 1
         if size <= block:
             return self._evaluate(params, roots=roots, amplitudes=amplitudes)
-        parts = [self._evaluate({k: v[lo: lo + block] for k, v in params.items()}, roots=roots,
-                                amplitudes=amplitudes) for lo in range(0, size, block)]
-        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+        out: dict[str, np.ndarray] = {}
+        for lo in range(0, size, block):  # each block into its place (no list of blocks to concatenate)
+            part = self._evaluate({k: v[lo: lo + block] for k, v in params.items()}, roots=roots,
+                                  amplitudes=amplitudes)
+            if not out:
+                out = {k: np.empty(size, dtype=v.dtype) for k, v in part.items()}
+            for k, v in part.items():
+                out[k][lo: lo + v.size] = v
+        return out
 
     def roots(self, params: dict[str, np.ndarray]) -> np.ndarray:
         """Every root of Q for the designs ``params``: shape (designs, degree)."""
@@ -104,14 +110,15 @@ class Compiled:
                 num = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.tr_num])
                 out["peak_transmissibility"], out["peak_omega"] = _peak(_abs2(num), _abs2(a), self.omega, lam)
             if amplitudes:
-                q2: dict[float, np.ndarray] = {}
+                qabs: dict[float, np.ndarray] = {}  # 1/|Q(i w)|
                 for col, w, parts_re, parts_im in self.amplitudes:
-                    if w not in q2:  # |Q(i w)|^2 from the real and imaginary parts of Q(i w), once per frequency
+                    if w not in qabs:  # 1/|Q(i w)| from the real and imaginary parts of Q(i w), once per frequency
                         qr, qi = _at_i_omega(a, w)
-                        q2[w] = qr * qr + qi * qi
+                        qabs[w] = 1.0 / np.sqrt(qr * qr + qi * qi)  # (np.hypot: 8x slower, its range not needed)
+                    # the numerator's parts are often scalars (they depend on values not varied)
                     xr = sum(np.asarray(f(*args), dtype=float) for f in parts_re)
                     xi = sum(np.asarray(f(*args), dtype=float) for f in parts_im)
-                    out[col] = np.broadcast_to(np.sqrt((xr * xr + xi * xi) / q2[w]), (size,))
+                    out[col] = np.broadcast_to(np.sqrt(xr * xr + xi * xi) * qabs[w], (size,))
         return out
 
 
