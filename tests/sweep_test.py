@@ -172,6 +172,32 @@ def test_roots_agree_with_lapack_also_where_roots_are_multiple():
             assert np.min(np.abs(want - g)) <= tol * max(abs(g), 1e-300), (k, got, want)
 
 
+@pytest.mark.parametrize("deg", range(1, 13))
+def test_roots_of_any_degree_are_as_accurate_as_lapacks(deg):
+    """Polynomials built from known roots over nine decades, half of them with lightly damped pairs
+    (damping ratios to 1e-4): the worst relative error of every root, against the known roots, is no worse
+    than that of numpy.roots (LAPACK's eigenvalues of the companion matrix)."""
+    from derive.sweep.compiled import all_roots
+
+    rng = np.random.default_rng(100 + deg)
+    N = 400
+    r = -(10.0 ** rng.uniform(-3, 6, (N, deg))).astype(complex)
+    for k in range(deg // 2):
+        sel = rng.random(N) < 0.5
+        wd, z = 10.0 ** rng.uniform(-2, 5, N), 10.0 ** rng.uniform(-4, 0, N)
+        r[sel, 2 * k] = -z[sel] * wd[sel] + 1j * wd[sel]
+        r[sel, 2 * k + 1] = np.conj(r[sel, 2 * k])
+    a = np.stack([np.real(np.poly(x))[::-1] for x in r], axis=1)
+    lam = all_roots(a)
+
+    def worst(got, true):
+        return max(np.min(np.abs(got - t)) / abs(t) for t in true)
+
+    ours = max(worst(lam[k], r[k]) for k in range(N))
+    lapack = max(worst(np.roots(a[::-1, k]), r[k]) for k in range(N))
+    assert ours <= max(2 * lapack, 1e-12), (ours, lapack)
+
+
 def test_designs_the_iteration_does_not_settle_go_to_lapack(monkeypatch):
     from derive.sweep import kernels
     from derive.sweep.compiled import all_roots
