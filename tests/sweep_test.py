@@ -83,10 +83,11 @@ def compiled_paper():
 def test_every_metric_agrees_with_the_single_design_analysis(compiled_paper, b, c1, m2):
     model, cp = compiled_paper
     vals = {"b": b, "c1": c1, "m2": m2}
-    out = cp.evaluate({k: np.array([v, v]) for k, v in vals.items()})
-    ref = _reference(model, vals, cp.omega)
-    for key, r in ref.items():
-        _agree(out[key][0], r, key)
+    for loops in (False, True):  # numpy (small runs) and the compiled loops (large ones)
+        out = cp.evaluate({k: np.array([v, v]) for k, v in vals.items()}, loops=loops)
+        ref = _reference(model, vals, cp.omega)
+        for key, r in ref.items():
+            _agree(out[key][0], r, key)
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow,
@@ -97,13 +98,15 @@ def test_sharp_resonances_are_found_between_the_coarse_grid_points(compiled_pape
     grid's spacing (the roots seed the search); the brute-force reference zooms in on its own."""
     model, cp = compiled_paper
     vals = {"b": 10.0**lb, "b1": 10.0**lb1, "m1": 10.0**lm1, "c1": c1}
-    out = cp.evaluate({k: np.array([v]) for k, v in vals.items()})
     ref = _reference(model, vals, cp.omega)
-    for key in ("peak_transmissibility", "decay_rate", "damping_ratio_min", "aperiodic", "stable"):
-        _agree(out[key][0], ref[key], key)
+    for loops in (False, True):
+        out = cp.evaluate({k: np.array([v]) for k, v in vals.items()}, loops=loops)
+        for key in ("peak_transmissibility", "decay_rate", "damping_ratio_min", "aperiodic", "stable"):
+            _agree(out[key][0], ref[key], key)
 
 
-def test_a_sharp_peak_hidden_between_grid_points_behind_a_broad_one_is_found():
+@pytest.mark.parametrize("loops", [False, True])
+def test_a_sharp_peak_hidden_between_grid_points_behind_a_broad_one_is_found(loops):
     """Three masses, a 100x range of every value: one design in a hundred has a resonance so sharp that on the
     64-point grid it looks lower than a broad maximum elsewhere (this one: 7848 against 20.8 at the grid); the
     roots' frequencies find it. Checked against the brute-force single-design peak."""
@@ -115,7 +118,7 @@ def test_a_sharp_peak_hidden_between_grid_points_behind_a_broad_one_is_found():
     rng = np.random.default_rng(8)
     base = model.values()
     designs = [hidden] + [{k: float(base[k]) * 10 ** rng.uniform(-2, 2) for k in hidden} for _ in range(8)]
-    out = cp.evaluate({k: np.array([d[k] for d in designs]) for k in hidden})
+    out = cp.evaluate({k: np.array([d[k] for d in designs]) for k in hidden}, loops=loops)
     for i, d in enumerate(designs):
         ref = _reference(model, d, cp.omega)
         for key in ("peak_transmissibility", "decay_rate", "damping_ratio_min", "aperiodic"):
@@ -162,7 +165,7 @@ def test_roots_agree_with_lapack_also_where_roots_are_multiple():
     r[:1000, 1] = np.conj(r[:1000, 0])
     r[-5:] = -3.0  # a quadruple root
     a = np.stack([np.real(np.poly(x))[::-1] for x in r], axis=1)
-    lam = all_roots(a)
+    lam = all_roots(a, loops=True)
     for k in range(a.shape[1]):
         want = np.sort_complex(np.roots(a[::-1, k]))
         got = np.sort_complex(lam[k])
@@ -188,7 +191,7 @@ def test_roots_of_any_degree_are_as_accurate_as_lapacks(deg):
         r[sel, 2 * k] = -z[sel] * wd[sel] + 1j * wd[sel]
         r[sel, 2 * k + 1] = np.conj(r[sel, 2 * k])
     a = np.stack([np.real(np.poly(x))[::-1] for x in r], axis=1)
-    lam = all_roots(a)
+    lam = all_roots(a, loops=True)
 
     def worst(got, true):
         return max(np.min(np.abs(got - t)) / abs(t) for t in true)
@@ -196,6 +199,23 @@ def test_roots_of_any_degree_are_as_accurate_as_lapacks(deg):
     ours = max(worst(lam[k], r[k]) for k in range(N))
     lapack = max(worst(np.roots(a[::-1, k]), r[k]) for k in range(N))
     assert ours <= max(2 * lapack, 1e-12), (ours, lapack)
+
+
+def test_the_compiled_loops_and_numpy_give_the_same_metrics():
+    """Small runs use numpy (LAPACK roots, the peak search vectorised), large ones the compiled loops: the
+    same algorithms, so the same numbers over a 100x range of every value of the three-mass chain."""
+    model = derive.load(DATA / "three_mass.toml")
+    cp = compile_model(model, grid_omega(model, 64))
+    rng = np.random.default_rng(12)
+    base = model.values()
+    params = {k: float(base[k]) * 10 ** rng.uniform(-2, 2, 3000) for k in base}
+    a, b = cp.evaluate(params, loops=False), cp.evaluate(params, loops=True)
+    assert list(a) == list(b)
+    for key in a:
+        if a[key].dtype == bool:
+            assert np.mean(a[key] != b[key]) < 1e-3, key  # a verdict may flip only at its boundary
+        else:
+            assert np.allclose(a[key], b[key], rtol=1e-8, atol=0, equal_nan=True), key
 
 
 def test_designs_the_iteration_does_not_settle_go_to_lapack(monkeypatch):
@@ -212,21 +232,22 @@ def test_designs_the_iteration_does_not_settle_go_to_lapack(monkeypatch):
         ok[:] = False
 
     monkeypatch.setattr(kernels, "roots", unsettled)
-    lam = all_roots(a)
+    lam = all_roots(a, loops=True)
     assert np.all(np.isnan(lam[2]))
     for k in range(2):
         assert np.allclose(np.sort_complex(lam[k]), np.sort_complex(np.array([-50.0, -2 - 3j, -2 + 3j, -1.0])))
 
 
+@pytest.mark.parametrize("loops", [False, True])
 @pytest.mark.parametrize("which", ["three", "hydromount"])
-def test_metrics_agree_on_a_three_mass_network_and_the_hydromount(which):
+def test_metrics_agree_on_a_three_mass_network_and_the_hydromount(which, loops):
     model = derive.load(DATA / "three_mass.toml") if which == "three" else derive.preset("hydromount")
     cp = compile_model(model, grid_omega(model, 48))
     names = [e.name for e in model.elements][:2]
     rng = np.random.default_rng(3)
     base = model.values()
     params = {n: float(base[n]) * rng.uniform(0.5, 2.0, 4) for n in names}
-    out = cp.evaluate(params)
+    out = cp.evaluate(params, loops=loops)
     for k in range(4):
         ref = _reference(model, {n: params[n][k] for n in names}, cp.omega)
         for key, r in ref.items():

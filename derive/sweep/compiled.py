@@ -65,19 +65,21 @@ class Compiled:
         return [np.asarray(params[k], dtype=float) if k in params else float(base[k]) for k in self.names]
 
     def evaluate(self, params: dict[str, np.ndarray], *, roots: bool = True, amplitudes: bool = True,
-                 block: int = 16384) -> dict[str, np.ndarray]:
+                 block: int = 16384, loops: bool | None = None) -> dict[str, np.ndarray]:
         """The metric arrays of the designs ``params`` (name -> values; the rest at the file's values).
         ``roots=False`` leaves out what needs the roots (aperiodicity, decay, damping and the transmissibility
         peak, whose sharp maxima the roots locate), ``amplitudes=False`` the steady-state amplitudes (for the
         benchmark's groups). Evaluated ``block`` designs at a time, so that the arrays of every step stay in
-        the processor's cache."""
+        the processor's cache. ``loops``: the roots and peaks by the compiled loops (default: from
+        ``LOOPS_FROM`` designs on; a run decides by its total)."""
         size = len(next(iter(params.values()))) if params else 1
+        loops = size >= LOOPS_FROM if loops is None else loops
         if size <= block:
-            return self._evaluate(params, roots=roots, amplitudes=amplitudes)
+            return self._evaluate(params, roots=roots, amplitudes=amplitudes, loops=loops)
         out: dict[str, np.ndarray] = {}
         for lo in range(0, size, block):  # each block into its place (no list of blocks to concatenate)
             part = self._evaluate({k: v[lo: lo + block] for k, v in params.items()}, roots=roots,
-                                  amplitudes=amplitudes)
+                                  amplitudes=amplitudes, loops=loops)
             if not out:
                 out = {k: np.empty(size, dtype=v.dtype) for k, v in part.items()}
             for k, v in part.items():
@@ -90,9 +92,10 @@ class Compiled:
         args = self._args(params, size)
         with np.errstate(all="ignore"):
             a = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.delta])
-            return all_roots(a)
+            return all_roots(a, size >= LOOPS_FROM)
 
-    def _evaluate(self, params: dict[str, np.ndarray], *, roots: bool, amplitudes: bool) -> dict[str, np.ndarray]:
+    def _evaluate(self, params: dict[str, np.ndarray], *, roots: bool, amplitudes: bool, loops: bool
+                  ) -> dict[str, np.ndarray]:
         size = len(next(iter(params.values()))) if params else 1
         args = self._args(params, size)
         with np.errstate(all="ignore"):
@@ -105,10 +108,11 @@ class Compiled:
             out["criterion_ratio"] = b / bound
             out["criterion_11"] = np.nan_to_num(b - bound, nan=-1.0) > 0
             if roots:
-                lam = all_roots(a)
+                lam = all_roots(a, loops)
                 out.update(_root_metrics(lam, out["stable"]))
                 num = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.tr_num])
-                out["peak_transmissibility"], out["peak_omega"] = _peak(_abs2(num), _abs2(a), self.omega, lam)
+                out["peak_transmissibility"], out["peak_omega"] = _peak(_abs2(num), _abs2(a), self.omega, lam,
+                                                                        loops)
             if amplitudes:
                 qabs: dict[float, np.ndarray] = {}  # 1/|Q(i w)|
                 for col, w, parts_re, parts_im in self.amplitudes:
@@ -136,9 +140,19 @@ def _abs2(c: np.ndarray) -> np.ndarray:
     return out
 
 
-def _peak(P: np.ndarray, R: np.ndarray, omega: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+#: designs in a run from which the compiled loops (numba) are used: their one-time start (about 0.7 s)
+#: costs what LAPACK's and numpy's slower per-design work costs on ~500,000 designs. Below it (the report's
+#: design map, small sweeps) the same algorithms run in numpy; the tests hold the two to each other.
+LOOPS_FROM = 200_000
+
+
+def _peak(P: np.ndarray, R: np.ndarray, omega: np.ndarray, lam: np.ndarray, loops: bool
+          ) -> tuple[np.ndarray, np.ndarray]:
     """The largest sqrt(P(u)/R(u)), u = w^2, on [omega[0], omega[-1]] per design, and its w (see
     :func:`.kernels.peak`: the grid for the broad maxima, the roots ``lam`` for the sharp ones)."""
+    if not loops:
+        value, where = _peak_numpy(P, R, omega**2, lam)
+        return np.sqrt(value), np.sqrt(where)
     from . import kernels
 
     value, where = np.empty(P.shape[1]), np.empty(P.shape[1])
@@ -146,17 +160,78 @@ def _peak(P: np.ndarray, R: np.ndarray, omega: np.ndarray, lam: np.ndarray) -> t
     return np.sqrt(value), np.sqrt(where)
 
 
-def all_roots(a: np.ndarray) -> np.ndarray:
-    """The roots of every design's polynomial (coefficients ``a[k]`` of lambda^k, one column per design),
-    shape (designs, degree): Aberth's iteration, LAPACK's eigenvalues of the companion matrix for a design
-    it does not settle (none in the paper's plane); NaN rows for designs with non-finite coefficients."""
-    from . import kernels
+def _poly_rows(c: np.ndarray, x: np.ndarray) -> np.ndarray:
+    acc = np.zeros(np.broadcast_shapes(c.shape[1:], x.shape))
+    for row in c[::-1]:
+        acc = acc * x + row
+    return acc
 
+
+def _deriv_rows(c: np.ndarray) -> np.ndarray:
+    return c[1:] * np.arange(1, c.shape[0])[:, None] if c.shape[0] > 1 else np.zeros_like(c)
+
+
+def _refine_numpy(P, R, x, lo, hi):
+    """:func:`.kernels._refine` for every design at once (a design stops where the loop would break)."""
+    d1P, d1R = _deriv_rows(P), _deriv_rows(R)
+    d2P, d2R = _deriv_rows(d1P), _deriv_rows(d1R)
+    x = x.copy()
+    live = np.ones(x.shape, bool)
+    for _ in range(12):
+        pv, rv = _poly_rows(P, x), _poly_rows(R, x)
+        h = _poly_rows(d1P, x) * rv - pv * _poly_rows(d1R, x)
+        dh = _poly_rows(d2P, x) * rv - pv * _poly_rows(d2R, x)
+        step = h / np.where(dh == 0.0, 1.0, dh)
+        move = live & (dh != 0.0) & np.isfinite(step)  # else the loop breaks, x as it is
+        nx = np.minimum(np.maximum(x - step, lo), hi)
+        settled = np.abs(nx - x) <= 1e-15 * x  # the last step: taken, then the loop breaks
+        x = np.where(move, nx, x)
+        live = move & ~settled
+        if not np.any(live):
+            break
+    return x, _poly_rows(P, x) / _poly_rows(R, x)
+
+
+def _peak_numpy(P: np.ndarray, R: np.ndarray, u: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`.kernels.peak` in numpy (designs in columns of P and R)."""
+    F = u.size
+    T = _poly_rows(P[:, :, None], u[None, :]) / _poly_rows(R[:, :, None], u[None, :])  # (designs, F)
+    T = np.where(np.isfinite(T) & (T > -1.0), T, -1.0)
+    k = np.argmax(T, axis=1)
+    best = T[np.arange(T.shape[0]), k]
+    none = best <= -1.0
+    top, at = best.copy(), u[k]
+    x, t = _refine_numpy(P, R, u[k], u[np.maximum(k - 1, 0)], u[np.minimum(k + 1, F - 1)])
+    up = np.isfinite(t) & (t > top)
+    top, at = np.where(up, t, top), np.where(up, x, at)
+    for j in range(lam.shape[1]):
+        z = lam[:, j]
+        wd = z.imag
+        us = wd * wd
+        seed = (wd > 0.0) & (u[0] < us) & (us < u[-1])
+        if not np.any(seed):
+            continue
+        half = np.maximum(np.abs(z.real), 1e-9 * wd)
+        lo, hi = np.maximum(wd - 2.0 * half, 0.5 * wd), wd + 2.0 * half
+        x, t = _refine_numpy(P, R, np.where(seed, us, u[0]), np.maximum(lo * lo, u[0]), np.minimum(hi * hi, u[-1]))
+        up = seed & np.isfinite(t) & (t > top)
+        top, at = np.where(up, t, top), np.where(up, x, at)
+    return np.where(none, np.nan, top), np.where(none, np.nan, at)
+
+
+def all_roots(a: np.ndarray, loops: bool = False) -> np.ndarray:
+    """The roots of every design's polynomial (coefficients ``a[k]`` of lambda^k, one column per design),
+    shape (designs, degree): Aberth's iteration (``loops``), LAPACK's eigenvalues of the companion matrix
+    without, and for a design the iteration does not settle (none in the paper's plane); NaN rows for designs
+    with non-finite coefficients."""
     n = a.shape[0] - 1
     size = a.shape[1]
     lam = np.empty((size, n), dtype=complex)
-    ok = np.empty(size, dtype=bool)
-    kernels.roots(np.ascontiguousarray(a.T), lam, ok)
+    ok = np.zeros(size, dtype=bool)
+    if loops:
+        from . import kernels
+
+        kernels.roots(np.ascontiguousarray(a.T), lam, ok)
     finite = np.all(np.isfinite(a), axis=0) & (a[n] != 0)
     redo = ~ok & finite
     if np.any(redo):

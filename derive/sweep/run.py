@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import OutputError, ParameterError
 from ..core.model import Model
-from .compiled import Compiled, check, compile_model
+from .compiled import LOOPS_FROM, Compiled, check, compile_model
 from .spec import SweepSpec
 
 __all__ = ["designs", "run", "RunResult", "grid_omega"]
@@ -65,7 +65,7 @@ def designs(spec: SweepSpec, model: Model, lo: int, hi: int) -> dict[str, np.nda
 
 def _chunk(cp: Compiled, spec: SweepSpec, lo: int, hi: int) -> dict[str, np.ndarray]:
     params = designs(spec, cp.model, lo, hi)
-    metrics = cp.evaluate(params)
+    metrics = cp.evaluate(params, loops=spec.size >= LOOPS_FROM)  # one way for every chunk of a run
     return {"design": np.arange(lo, hi, dtype=np.int64), **params, **metrics}
 
 
