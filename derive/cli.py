@@ -146,7 +146,7 @@ def _sweep_with(args: argparse.Namespace, painter) -> int:
     table = json.loads(model.sweep) if model.sweep else None
     spec = spec_from(table, set(model.values()), source=model.source, vary=args.vary, method=args.method,
                      samples=args.samples, seed=args.seed, tolerances=args.tolerance,
-                     has_scheduler=bool(args.scheduler))
+                     has_scheduler=bool(args.scheduler), columns=args.columns)
     if args.workers is not None and not 1 <= args.workers <= 256:
         raise ParameterError("--workers", "", f"must be between 1 and 256, got {args.workers}")
     out = Path(args.out) if args.out else Path("sweeps") / model.name
@@ -161,6 +161,11 @@ def _sweep_with(args: argparse.Namespace, painter) -> int:
     from .sweep.optimize import Goal
 
     goal = Goal.parse(args.minimize, args.maximize, args.subject_to)
+    if goal is not None and spec.columns is not None:  # the ranking reads its metric and constraints
+        from dataclasses import replace
+
+        spec = replace(spec, columns=tuple(dict.fromkeys([*spec.columns, goal.metric,
+                                                          *(c[0] for c in goal.constraints)])))
     try:
         res, best = sweep(model, spec, out, workers=args.workers, scheduler=args.scheduler, formats=formats,
                           progress=rate_printer(sys.stderr), goal=goal, painter=painter if formats else None)
@@ -226,6 +231,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", help="output folder (default: sweeps/<name>)")
     sw.add_argument("--workers", type=int, help="start a local dask cluster of N worker processes")
     sw.add_argument("--scheduler", help="use an existing dask scheduler (ADDRESS, e.g. tcp://host:8786)")
+    sw.add_argument("--columns", metavar="NAME,...",
+                    help="metric columns to write besides the report's seven (stable, paper_W_margin, aperiodic, "
+                         "criterion_11, criterion_ratio, W_min, peak_transmissibility); 'amplitudes' for every "
+                         "amp_ column; default: all")
     sw.add_argument("--format", default=None, help="report formats: md, tex, pdf (default: md,tex and pdf with TeX)")
     sw.add_argument("--minimize", metavar="METRIC", help="the best designs by this metric (e.g. peak_transmissibility)")
     sw.add_argument("--maximize", metavar="METRIC", help="the best designs by this metric, largest first")

@@ -440,3 +440,46 @@ def test_bad_goals_are_refused_before_any_work(tmp_path, capsys, args, rule):
     err = capsys.readouterr().err.strip()
     assert rule in err and "\n" not in err, err
     assert not out.exists()
+
+
+def test_columns_choose_what_is_written_and_the_report_keeps_its_own(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert main(["sweep", "paper", "--vary", "b=1e3:1e5:12:log", "--vary", "c1=500:5000:5", "--columns",
+                 "decay_rate,amplitudes", "--out", str(out), "--format", "md"]) == 0
+    cols = load_designs(out)
+    full = cols.keys()
+    assert {"design", "b", "c1", "decay_rate", "stable", "aperiodic", "W_min", "criterion_ratio",
+            "peak_transmissibility", "criterion_11", "paper_W_margin"} <= set(full)
+    assert "damping_ratio_min" not in full and "Omega_min" not in full and any(k.startswith("amp_") for k in full)
+    assert main(["sweep", "paper", "--vary", "b=1e3:1e5:12:log", "--vary", "c1=500:5000:5", "--out",
+                 str(tmp_path / "all"), "--format", "md"]) == 0
+    everything = load_designs(tmp_path / "all")
+    for k in full:  # the same values as the full dataset's
+        assert np.array_equal(cols[k], everything[k], equal_nan=True), k
+    assert (out / "sweep.md").read_text().count("## Region map") == 1
+    # a goal's metric and constraints are kept; a resumed run must ask for the same columns
+    assert main(["sweep", "paper", "--vary", "b=1e3:1e5:12:log", "--vary", "c1=500:5000:5", "--columns", "W_min",
+                 "--minimize", "damping_ratio_min", "--subject-to", "decay_rate>0.01", "--out",
+                 str(tmp_path / "g"), "--format", "md"]) == 0
+    assert {"damping_ratio_min", "decay_rate"} <= set(load_designs(tmp_path / "g"))
+    assert main(["sweep", "paper", "--vary", "b=1e3:1e5:12:log", "--vary", "c1=500:5000:5", "--out", str(out),
+                 "--format", "md"]) == 5
+    assert "holds another sweep" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("where", ["cli", "table"])
+def test_an_unknown_column_is_one_line_exit_2_nothing_written(tmp_path, capsys, where):
+    out = tmp_path / "s"
+    if where == "cli":
+        args = ["sweep", "paper", "--columns", "decay_rat", "--out", str(out)]
+    else:
+        from derive.core.model import preset_path
+
+        text = preset_path("paper").read_text(encoding="utf-8")
+        f = tmp_path / "p.toml"
+        f.write_text(text.replace('[sweep]\n', '[sweep]\ncolumns = ["decay_rate", "bogus"]\n'))
+        args = ["sweep", str(f), "--out", str(out)]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert "unknown column" in err and "\n" not in err and ("did you mean 'decay_rate'" in err or "bogus" in err), err
+    assert not out.exists()

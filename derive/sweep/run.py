@@ -65,7 +65,9 @@ def designs(spec: SweepSpec, model: Model, lo: int, hi: int) -> dict[str, np.nda
 
 def _chunk(cp: Compiled, spec: SweepSpec, lo: int, hi: int) -> dict[str, np.ndarray]:
     params = designs(spec, cp.model, lo, hi)
-    metrics = cp.evaluate(params, loops=spec.size >= LOOPS_FROM)  # one way for every chunk of a run
+    metrics = cp.evaluate(params, loops=spec.size >= LOOPS_FROM,  # one way for every chunk of a run
+                          amplitudes=spec.columns is None or "amplitudes" in spec.columns)
+    metrics = {k: v for k, v in metrics.items() if spec.keeps(k)}
     return {"design": np.arange(lo, hi, dtype=np.int64), **params, **metrics}
 
 

@@ -68,6 +68,13 @@ class SweepSpec:
     n_omega: int = 64  # the coarse grid of the transmissibility peak search (the roots find sharp peaks)
     chunk: int = 100_000
     extra: dict = field(default_factory=dict)
+    columns: tuple[str, ...] | None = None  # metric columns to write besides REPORT_COLUMNS; None: all
+
+    def keeps(self, column: str) -> bool:
+        """Whether the dataset has this metric column."""
+        if self.columns is None or column in REPORT_COLUMNS or column in self.columns:
+            return True
+        return column.startswith("amp_") and "amplitudes" in self.columns
 
     @property
     def size(self) -> int:
@@ -145,11 +152,30 @@ def tolerance(text: str, known, source: str = "--tolerance", key: str = "--toler
     return Tolerance(name, pct, dist)
 
 
-_TABLE_KEYS = ("vary", "method", "samples", "seed", "tolerance", "n_omega", "chunk")
+_TABLE_KEYS = ("vary", "method", "samples", "seed", "tolerance", "n_omega", "chunk", "columns")
+
+#: the metric columns every dataset has: the report's verdict shares, region map and histograms need them
+REPORT_COLUMNS = ("stable", "paper_W_margin", "aperiodic", "criterion_11", "criterion_ratio", "W_min",
+                  "peak_transmissibility")
+
+
+def _columns(value, source: str, key: str) -> tuple[str, ...]:
+    from .compiled import METRICS
+
+    names = [x.strip() for x in value.split(",")] if isinstance(value, str) else value
+    if not isinstance(names, list) or not all(isinstance(x, str) for x in names):
+        _fail(source, key, 'must be a list of metric names, e.g. ["decay_rate", "amplitudes"]')
+    allowed = [*METRICS, "amplitudes"]
+    for n in names:
+        if n not in allowed:
+            near = difflib.get_close_matches(n, allowed, n=1)
+            _fail(source, key, f"unknown column {n!r}" + (f" (did you mean '{near[0]}'?)" if near else
+                                                         f" (allowed: {', '.join(allowed)})"))
+    return tuple(dict.fromkeys(n for n in names if n))
 
 
 def spec_from(table: dict | None, known, *, source: str, vary=(), method=None, samples=None, seed=None,
-              tolerances=(), has_scheduler: bool = False) -> SweepSpec:
+              tolerances=(), has_scheduler: bool = False, columns: str | None = None) -> SweepSpec:
     """The sweep of a ``[sweep]`` table, with command-line values overriding it."""
     table = dict(table or {})
     for k in table:
@@ -193,7 +219,13 @@ def spec_from(table: dict | None, known, *, source: str, vary=(), method=None, s
     if not axes and not tols:
         _fail(source, "vary", "nothing to sweep: give --vary NAME=LO:HI[:N][:log] (or --tolerance), or a [sweep] "
                               "table with vary = [...]")
-    spec = SweepSpec(tuple(axes), method, samples, int(seed), tols, n_omega, chunk)
+    if columns is not None:
+        cols = _columns(columns, "--columns", "columns")
+    elif "columns" in table:
+        cols = _columns(table["columns"], source, "sweep.columns")
+    else:
+        cols = None
+    spec = SweepSpec(tuple(axes), method, samples, int(seed), tols, n_omega, chunk, columns=cols)
     if spec.size > MAX_DESIGNS and not has_scheduler:
         hours = spec.size / 1e8 * 1.5
         _fail("--vary" if vary else source, "size",
