@@ -86,12 +86,16 @@ class Compiled:
                 out[k][lo: lo + v.size] = v
         return out
 
+    def _delta(self, args: list, size: int) -> np.ndarray:
+        """The coefficients Delta_k of Q, one row per power, one column per design."""
+        return np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.delta])
+
     def roots(self, params: dict[str, np.ndarray]) -> np.ndarray:
         """Every root of Q for the designs ``params``: shape (designs, degree)."""
         size = len(next(iter(params.values()))) if params else 1
         args = self._args(params, size)
         with np.errstate(all="ignore"):
-            a = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.delta])
+            a = self._delta(args, size)
             return all_roots(a, size >= LOOPS_FROM)
 
     def _evaluate(self, params: dict[str, np.ndarray], *, roots: bool, amplitudes: bool, loops: bool
@@ -99,7 +103,7 @@ class Compiled:
         size = len(next(iter(params.values()))) if params else 1
         args = self._args(params, size)
         with np.errstate(all="ignore"):
-            a = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.delta])
+            a = self._delta(args, size)
             out = _coefficient_tests(a)
             c = np.broadcast_to(np.asarray(self.red_c(*args), dtype=float), (size,))
             b = np.broadcast_to(np.asarray(self.red_b(*args), dtype=float), (size,))
