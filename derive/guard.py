@@ -48,15 +48,19 @@ def is_derive_notebook(path: Path) -> bool:
     return isinstance(meta, dict) and isinstance(meta.get("derive"), dict) and "version" in meta["derive"]
 
 
+def _entries(folder) -> list[os.DirEntry]:
+    """A folder's entries by name (read whole, so that nothing stays open while they are judged)."""
+    with os.scandir(folder) as it:
+        return sorted(it, key=lambda e: e.name)
+
+
 def foreign_entries(folder: Path) -> list[str]:
     """What ``folder`` holds that derive did not write (relative names, folders with a trailing ``/``).
 
     Links are foreign whatever they point to: they are never followed.
     """
     out = []
-    with os.scandir(folder) as it:
-        entries = sorted(it, key=lambda e: e.name)
-    for e in entries:
+    for e in _entries(folder):
         if e.is_symlink():
             out.append(e.name + " (a link)")
         elif e.is_dir(follow_symlinks=False):
@@ -66,12 +70,11 @@ def foreign_entries(folder: Path) -> list[str]:
             if e.name != FIGURES:
                 out.append(e.name + "/")
                 continue
-            with os.scandir(e.path) as figs:
-                for f in sorted(figs, key=lambda f: f.name):
-                    if f.is_symlink():
-                        out.append(f"{FIGURES}/{f.name} (a link)")
-                    elif not (f.is_file(follow_symlinks=False) and Path(f.name).suffix in FIGURE_SUFFIXES):
-                        out.append(f"{FIGURES}/{f.name}" + ("/" if f.is_dir(follow_symlinks=False) else ""))
+            for f in _entries(e.path):  # the figures folder: figure files only
+                if f.is_symlink():
+                    out.append(f"{FIGURES}/{f.name} (a link)")
+                elif not (f.is_file(follow_symlinks=False) and Path(f.name).suffix in FIGURE_SUFFIXES):
+                    out.append(f"{FIGURES}/{f.name}" + ("/" if f.is_dir(follow_symlinks=False) else ""))
         elif not e.is_file(follow_symlinks=False):
             out.append(e.name + " (not a regular file)")
         elif e.name in REPORT_FILES:
@@ -168,9 +171,7 @@ SWEEP_FILES = frozenset({SWEEP_MARKER, "sweep.md", "sweep.tex", "sweep.pdf", "be
 def sweep_foreign_entries(folder: Path) -> list[str]:
     """What a sweep folder holds that ``derive sweep`` did not write (links are foreign)."""
     out = []
-    with os.scandir(folder) as it:
-        entries = sorted(it, key=lambda e: e.name)
-    for e in entries:
+    for e in _entries(folder):
         if e.is_symlink():
             out.append(e.name + " (a link)")
         elif e.is_dir(follow_symlinks=False):
@@ -179,9 +180,8 @@ def sweep_foreign_entries(folder: Path) -> list[str]:
                 continue
             ok = (lambda n: n.startswith("part-") and n.endswith((".parquet", ".parquet.tmp"))) \
                 if e.name == "designs.parquet" else (lambda n: Path(n).suffix in FIGURE_SUFFIXES)
-            with os.scandir(e.path) as sub:
-                out += [f"{e.name}/{f.name}" for f in sorted(sub, key=lambda f: f.name)
-                        if f.is_symlink() or not f.is_file(follow_symlinks=False) or not ok(f.name)]
+            out += [f"{e.name}/{f.name}" for f in _entries(e.path)
+                    if f.is_symlink() or not f.is_file(follow_symlinks=False) or not ok(f.name)]
         elif not (e.is_file(follow_symlinks=False) and e.name in SWEEP_FILES):
             out.append(e.name)
     return out
