@@ -34,7 +34,7 @@ def chain(n: int) -> str:
 
 def main() -> None:
     import derive
-    from derive import derivation as dv
+    from derive.core import derivation as dv
     from derive.core.solution import steady_state
 
     paper = derive.preset("paper")

@@ -12,7 +12,7 @@ import statistics
 import time
 
 import derive
-from derive import derivation as dv
+from derive.core import derivation as dv
 from derive.core.model import loads
 
 NETWORK = """

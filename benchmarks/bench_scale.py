@@ -63,7 +63,7 @@ def cold(args: list[str], repeat: int = 3) -> float:
 
 def symbolic(text: str) -> tuple[float, int]:
     import derive
-    from derive import derivation as dv
+    from derive.core import derivation as dv
 
     model = derive.loads(text)
     dv._derive_topology.cache_clear()

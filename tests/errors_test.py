@@ -244,7 +244,8 @@ def test_a_stop_whose_exception_was_dropped_still_stops_the_report(tmp_path):
     out = tmp_path / "r"
     code = f"""if True:
         import os, signal, sys, time
-        from derive import cli, report
+        from derive import cli
+        from derive.outputs import report
         real = report.context
         class Finaliser:
             def __del__(self):
@@ -275,7 +276,8 @@ def test_a_stop_whose_exception_was_dropped_still_stops_the_report(tmp_path):
 def test_nothing_is_published_once_a_stop_was_asked(paper_analysis, tmp_path, monkeypatch, signum, exc):
     import signal
 
-    from derive import notebook, report, stopping
+    from derive import stopping
+    from derive.outputs import notebook, report
 
     monkeypatch.setattr(stopping, "_STOPPED_BY", getattr(signal, signum))
     with pytest.raises(exc):

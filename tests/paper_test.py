@@ -121,7 +121,7 @@ def test_printed_closed_forms_differ_from_the_condensation():
 def test_the_printed_closed_forms_belong_to_an_arrangement_with_a_massless_node():
     """Issue 11 item 5: the search with one extra massless node finds where the forms under (11) come from;
     its parameter file, derived by the network pipeline, gives the printed forms symbolically."""
-    from derive import derivation as dv
+    from derive.core import derivation as dv
     from derive.core.impedance import paper_printed_reduction, reduction_symbolic
     from derive.core.model import loads
 
@@ -150,7 +150,7 @@ def test_arrangement_search_recovers_a_rewired_element(element, nodes):
 
 def test_arrangement_search_recovers_a_series_pair():
     """Printed forms made from c1 and b1 in series (a Maxwell element) between m1 and m2."""
-    from derive import derivation as dv
+    from derive.core import derivation as dv
     from derive.audit.paper import _arrangement_search
 
     paper = preset()

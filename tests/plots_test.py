@@ -170,7 +170,7 @@ def test_sigterm_ends_the_figure_process_even_inside_a_finaliser():
     """The CI failure: SIGTERM handled in a weakref callback had its SystemExit dropped, and drawing went on."""
     code = """if True:
         import os, signal, time
-        from derive import painter
+        from derive.outputs import painter
         signal.signal(signal.SIGTERM, painter._end_now)
         class Finaliser:
             def __del__(self):

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import derive
-from derive import derivation as dv
+from derive.core import derivation as dv
 from derive.core.response import _by_polynomials, _by_solves, polynomial_table
 from derive.core.solution import state_matrix
 from derive.core.spectrum import spectrum

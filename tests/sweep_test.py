@@ -351,6 +351,8 @@ def test_the_committed_paper_sweep_is_current(tmp_path):
     assert list(fresh) == list(committed)
     for k in fresh:
         assert np.array_equal(fresh[k], committed[k], equal_nan=True), f"regenerate: derive sweep paper --out reports/paper/sweep ({k})"
+    # and its description: a stale sweep.json would make the committed folder refuse to resume
+    assert (tmp_path / "s" / "sweep.json").read_text() == (root / "reports/paper/sweep/sweep.json").read_text()
     md = (root / "reports" / "paper" / "sweep" / "sweep.md").read_text()
     assert "Region map" in md and "Sensitivities" in md
 

@@ -34,6 +34,7 @@ def boundaries(model: Model, ax1: tuple, ax2: tuple, n: int = 300) -> list[Bound
     from ..core.analysis import analyze
     from ..core.derivation import LAMBDA, OMEGA
     from ..core.impedance import reduction_symbolic
+    from ..core.stability import hurwitz_matrix, indices
 
     d = analyze(model).derivation
     (n1, lo1, hi1, log1), (n2, lo2, hi2, log2) = ax1, ax2
@@ -54,17 +55,16 @@ def boundaries(model: Model, ax1: tuple, ax2: tuple, n: int = 300) -> list[Bound
     fb, fc = _fn(b, P1, P2), _fn(c, P1, P2)
     add("criterion_11", r"(11): $b = 2\sqrt{c m}$", b**2 - 4 * c * m,
         lambda x, y: (fb(x, y) > 0) & (fc(x, y) > 0))
-    # the paper's W_i = s_{i+1}/s_i, s_i = a_{i-1}/a_{i+1} (as derive.core.stability defines them)
-    s = [a[i - 1] / a[i + 1] for i in range(1, deg)]
     coeffs = [_fn(x, P1, P2) for x in a]
 
     def positive(x, y):
         return np.all([np.broadcast_to(f(x, y), np.shape(x)) > 0 for f in coeffs], axis=0)
 
-    for i in range(1, len(s)):
-        add("margin", rf"$W_{{{i}}} = 3$", s[i] / s[i - 1] - 3, positive)
+    for i, w in enumerate(indices(a)[1]):  # the paper's W_i, as the single-design analysis defines them
+        if w is not None:
+            add("margin", rf"$W_{{{i + 1}}} = 3$", w - 3, positive)
     if deg >= 2:
-        H = _hurwitz(a)
+        H = hurwitz_matrix(a)[: deg - 1, : deg - 1].det(method="berkowitz")
         add("stable", rf"$H_{{{deg - 1}}} = 0$", H, lambda x, y: np.ones(np.shape(x), bool))
         add("stable", r"$a_0 = 0$", a[0], lambda x, y: np.ones(np.shape(x), bool))
     if 2 <= deg <= MAX_DEGREE:
@@ -92,19 +92,6 @@ def _eval(poly: sp.Poly, x, y):
     for (i, j), c in poly.terms():
         out = out + float(c) * x**i * y**j
     return out
-
-
-def _hurwitz(a: list) -> sp.Expr:
-    """H_(n-1), the last but one Hurwitz determinant of sum a_k lambda^k (a_n leading)."""
-    n = len(a) - 1
-    c = a[::-1]  # c_0 = a_n, ..., c_n = a_0
-
-    def coef(k: int):
-        return c[k] if 0 <= k <= n else sp.S.Zero
-
-    size = n - 1
-    M = sp.Matrix(size, size, lambda i, j: coef(2 * (j + 1) - (i + 1)))
-    return M.det(method="berkowitz")
 
 
 def _curve(expr, P1, P2, r1, r2, n: int, side) -> tuple[np.ndarray, np.ndarray]:

@@ -232,7 +232,7 @@ def write_sweep_report(model: Model, spec: SweepSpec, dig: dict, out: Path, resu
         for kind in ("region", "study", "tolerance"):
             name = next((k for k in twins if k.startswith(kind)), None)
             ctx[f"{kind}_{fmt}"] = f"{name}.{suffix}" if name else None
-        ctx["curves"] = [{"label": c.label, "key": c.key} for c in (rm.curves if rm is not None else ())]
+    ctx["curves"] = [{"label": c.label, "key": c.key} for c in (rm.curves if rm is not None else ())]
     common = dict(loader=jinja2.FileSystemLoader(str(templates_dir())), undefined=jinja2.StrictUndefined,
                   keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, autoescape=False)
     envs = {"md": jinja2.Environment(**common),

@@ -222,18 +222,11 @@ def _on_dask(cp: Compiled, spec: SweepSpec, bounds, todo, finished, *, workers, 
             cluster.close()
 
 
-_REMOTE: dict = {}
-
-
 def _remote_chunk(model: Model, spec: SweepSpec, omega: np.ndarray, lo: int, hi: int, path: str | None = None
                   ) -> dict | None:
-    """A chunk on a dask worker: the topology is compiled once per worker process; with ``path`` the worker
-    writes the part (whole, then renamed) and returns None."""
-    key = (model.topology(), tuple(sorted((k, str(v)) for k, v in model.values().items())), omega.tobytes())
-    cp = _REMOTE.get(key)
-    if cp is None:
-        _REMOTE.clear()
-        cp = _REMOTE[key] = compile_model(model, omega)
+    """A chunk on a dask worker: the topology is compiled once per worker process (compile_model keeps the
+    last one); with ``path`` the worker writes the part (whole, then renamed) and returns None."""
+    cp = compile_model(model, omega)
     cols = _chunk(cp, spec, lo, hi)
     if path is None:
         return cols

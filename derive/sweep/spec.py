@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -67,7 +67,6 @@ class SweepSpec:
     tolerances: tuple[Tolerance, ...] = ()
     n_omega: int = 64  # the coarse grid of the transmissibility peak search (the roots find sharp peaks)
     chunk: int = 100_000
-    extra: dict = field(default_factory=dict)
     columns: tuple[str, ...] | None = None  # metric columns to write besides REPORT_COLUMNS; None: all
 
     def keeps(self, column: str) -> bool:
