@@ -136,10 +136,13 @@ def _sweep(args: argparse.Namespace) -> int:
 def _sweep_with(args: argparse.Namespace, painter) -> int:
     import json
     import shutil
+    from dataclasses import replace
 
     from .guard import check_sweep_folder
+    from .outputs.sweep_report import write_sweep_report
     from .progress import rate_printer
-    from .sweep import sweep
+    from .sweep.optimize import Goal
+    from .sweep.pipeline import sweep
     from .sweep.spec import spec_from
 
     model = _model(args.params)
@@ -149,8 +152,6 @@ def _sweep_with(args: argparse.Namespace, painter) -> int:
                      has_scheduler=bool(args.scheduler), columns=args.columns)
     if args.workers is not None and not 1 <= args.workers <= 256:
         raise ParameterError("--workers", "", f"must be between 1 and 256, got {args.workers}")
-    out = Path(args.out) if args.out else Path("sweeps") / model.name
-    check_sweep_folder(out, params=model.source)
     if args.format is None:
         formats = ("md", "tex", "pdf") if shutil.which("latexmk") else ("md", "tex")
     else:
@@ -158,21 +159,22 @@ def _sweep_with(args: argparse.Namespace, painter) -> int:
         bad = [f for f in formats if f not in ("md", "tex", "pdf")]
         if bad:
             raise ParameterError("--format", "", f"unknown format {bad[0]!r} (allowed: md, tex, pdf)")
-    from .sweep.optimize import Goal
-
     goal = Goal.parse(args.minimize, args.maximize, args.subject_to)
     if goal is not None and spec.columns is not None:  # the ranking reads its metric and constraints
-        from dataclasses import replace
-
         spec = replace(spec, columns=tuple(dict.fromkeys([*spec.columns, goal.metric,
                                                           *(c[0] for c in goal.constraints)])))
+    out = Path(args.out) if args.out else Path("sweeps") / model.name
+    check_sweep_folder(out, force=args.force, params=model.source)  # before any work; again when writing
     try:
-        res, best = sweep(model, spec, out, workers=args.workers, scheduler=args.scheduler, formats=formats,
-                          progress=rate_printer(sys.stderr), goal=goal, painter=painter if formats else None)
+        done = sweep(model, spec, out, workers=args.workers, scheduler=args.scheduler,
+                     progress=rate_printer(sys.stderr), goal=goal, force=args.force)
+        if formats:
+            write_sweep_report(model, spec, done.digest, out, done.result, formats, best=done.best, painter=painter)
     except (KeyboardInterrupt, SystemExit) as exc:  # Ctrl-C, SIGTERM (143), SIGHUP (129)
         print(f"derive: stopped; the finished chunks in {out}/designs.parquet are kept: run the same command to "
               "resume", file=sys.stderr)
         return 130 if isinstance(exc, KeyboardInterrupt) else int(exc.code or 1)
+    res, best = done.result, done.best
     more = f", {res.resumed} of {res.chunks} chunks kept from before" if res.resumed else ""
     print(f"derive: {res.designs} designs in {res.seconds:.1f} s ({res.designs / max(res.seconds, 1e-9):.3g}/s"
           f"{more}; {res.checked} checked against derive.analyze) -> {out}/", file=sys.stderr)
@@ -228,7 +230,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--tolerance", action="append", default=[], metavar="NAME=PCT[:normal|uniform]",
                     help="Monte-Carlo scatter around the design point (normal: PCT is one standard deviation)")
     sw.add_argument("--seed", type=int, help="random seed (default 0: the same designs every run)")
-    sw.add_argument("--out", help="output folder (default: sweeps/<name>)")
+    sw.add_argument("--out", help="output folder (default: sweeps/<name>); a sweep derive wrote there resumes")
+    sw.add_argument("--force", action="store_true",
+                    help="also take a folder of derive sweep's outputs that lost its sweep.json (its files are "
+                         "replaced; never a folder that holds anything else)")
     sw.add_argument("--workers", type=int, help="start a local dask cluster of N worker processes")
     sw.add_argument("--scheduler", help="use an existing dask scheduler (ADDRESS, e.g. tcp://host:8786)")
     sw.add_argument("--columns", metavar="NAME,...",

@@ -5,7 +5,10 @@ A report folder is replaced when it is empty, or when everything in it is one of
 marker; ``--force`` drops the need for the marker, nothing else. Never replaced, with or without ``--force``:
 a folder holding anything else, a symbolic link (derive follows none, neither to keep nor to delete), the
 root, the home or working folder or a folder above them, a folder holding the parameter file. A notebook
-``--out`` must end in ``.ipynb`` and may replace only a notebook derive wrote.
+``--out`` must end in ``.ipynb`` and may replace only a notebook derive wrote. A sweep folder (``derive sweep
+--out``) follows the same rules with its own marker, ``sweep.json`` (the run's description, written before
+anything else): new, empty, or a sweep derive wrote (then resumed); ``--force`` also takes a folder of the
+sweep's file names without the marker.
 
 >>> import tempfile, pathlib
 >>> d = pathlib.Path(tempfile.mkdtemp())
@@ -24,7 +27,8 @@ from pathlib import Path
 from .errors import OutputError
 
 __all__ = ["MARKER", "REPORT_FILES", "foreign_entries", "is_derive_notebook", "check_report_folder",
-           "check_notebook_file", "umask", "check_sweep_folder", "sweep_foreign_entries"]
+           "check_notebook_file", "umask", "check_sweep_folder", "sweep_foreign_entries", "is_sweep_manifest",
+           "SWEEP_MARKER", "SWEEP_FILES"]
 
 MARKER = ".derive-report"
 SWEEP_DIR = "sweep"
@@ -34,16 +38,21 @@ FIGURE_SUFFIXES = frozenset({".svg", ".pdf", ".png"})
 _NOTEBOOK_BYTES = 64 * 2**20  # larger than any notebook derive writes: not opened to be read
 
 
-def is_derive_notebook(path: Path) -> bool:
-    """``path`` is a regular file (not a link) holding a notebook whose metadata says derive wrote it."""
+def _json_file(path: Path, limit: int):
+    """The JSON in ``path`` when it is a regular file (not a link) of at most ``limit`` bytes, else None."""
     try:
         st = os.lstat(path)
-        if not stat.S_ISREG(st.st_mode) or st.st_size > _NOTEBOOK_BYTES:
-            return False
+        if not stat.S_ISREG(st.st_mode) or st.st_size > limit:
+            return None
         with open(path, "rb") as fh:
-            nb = json.loads(fh.read())
+            return json.loads(fh.read())
     except (OSError, ValueError):
-        return False
+        return None
+
+
+def is_derive_notebook(path: Path) -> bool:
+    """``path`` is a regular file (not a link) holding a notebook whose metadata says derive wrote it."""
+    nb = _json_file(path, _NOTEBOOK_BYTES)
     meta = nb.get("metadata") if isinstance(nb, dict) else None
     return isinstance(meta, dict) and isinstance(meta.get("derive"), dict) and "version" in meta["derive"]
 
@@ -165,7 +174,18 @@ def umask() -> int:
 
 
 SWEEP_MARKER = "sweep.json"
-SWEEP_FILES = frozenset({SWEEP_MARKER, "sweep.md", "sweep.tex", "sweep.pdf", "best.toml"})
+#: ``.sweep.json.tmp``: the marker being written when a run was stopped
+SWEEP_FILES = frozenset({SWEEP_MARKER, f".{SWEEP_MARKER}.tmp", "sweep.md", "sweep.tex", "sweep.pdf", "best.toml"})
+SWEEP_PARTS = "designs.parquet"
+_MANIFEST_BYTES = 16 * 2**20  # larger than any sweep.json derive writes (the model is in it)
+_MANIFEST_KEYS = frozenset({"axes", "method", "tolerances", "model"})
+
+
+def is_sweep_manifest(path: Path) -> bool:
+    """``path`` is a regular file (not a link) holding the description ``derive sweep`` writes first into its
+    folder (``sweep.json``: the run's axes, method, tolerances and model): the sweep's marker."""
+    desc = _json_file(path, _MANIFEST_BYTES)
+    return isinstance(desc, dict) and _MANIFEST_KEYS <= desc.keys() and isinstance(desc["model"], dict)
 
 
 def sweep_foreign_entries(folder: Path) -> list[str]:
@@ -175,11 +195,11 @@ def sweep_foreign_entries(folder: Path) -> list[str]:
         if e.is_symlink():
             out.append(e.name + " (a link)")
         elif e.is_dir(follow_symlinks=False):
-            if e.name not in ("designs.parquet", FIGURES):
+            if e.name not in (SWEEP_PARTS, FIGURES):
                 out.append(e.name + "/")
                 continue
             ok = (lambda n: n.startswith("part-") and n.endswith((".parquet", ".parquet.tmp"))) \
-                if e.name == "designs.parquet" else (lambda n: Path(n).suffix in FIGURE_SUFFIXES)
+                if e.name == SWEEP_PARTS else (lambda n: Path(n).suffix in FIGURE_SUFFIXES)
             out += [f"{e.name}/{f.name}" for f in _entries(e.path)
                     if f.is_symlink() or not f.is_file(follow_symlinks=False) or not ok(f.name)]
         elif not (e.is_file(follow_symlinks=False) and e.name in SWEEP_FILES):
@@ -187,12 +207,21 @@ def sweep_foreign_entries(folder: Path) -> list[str]:
     return out
 
 
-def check_sweep_folder(out: Path, *, params: str | None = None) -> None:
-    """``derive sweep --out`` may be new, empty, or a folder of derive sweep outputs (resumed or replaced)."""
+def check_sweep_folder(out: Path, *, force: bool = False, params: str | os.PathLike | None = None) -> bool:
+    """Raise :class:`OutputError` unless ``derive sweep --out`` may write to ``out``, by the report's rules: it
+    may be new or empty, or a sweep derive wrote (its ``sweep.json`` marker: resumed or, for another run,
+    refused by the run itself); ``force`` also takes a folder of derive sweep's file names that lost its
+    marker. Never a folder holding anything else. Returns whether the folder holds a marked sweep."""
     out = Path(out)
     if not _existing_folder(out, params, "refusing to write a sweep here"):
-        return
+        return False
     foreign = sweep_foreign_entries(out)
     if foreign:
         raise OutputError(f"{out}: refusing to write a sweep here: it holds {_listing(foreign)}, which derive "
-                          "sweep did not write")
+                          "sweep did not write (--force replaces only its own outputs); move them or choose "
+                          "another --out")
+    marked = is_sweep_manifest(out / SWEEP_MARKER)
+    if not force and not marked and any(out.iterdir()):
+        raise OutputError(f"{out}: holds derive sweep's file names but no {SWEEP_MARKER} of a sweep (not a sweep "
+                          "derive wrote?); use --force to replace it")
+    return marked

@@ -1,11 +1,17 @@
-"""The package's shape: stage subpackages whose module-level imports point one way, no cycles, and the
-modules' old names (before the grouping) still import, as the very same modules."""
+"""The package's shape, from every import statement (function-level ones included):
+
+- stages import one way: ``core`` <- ``sweep``, ``audit`` <- ``outputs`` <- ``cli``; the top-level modules
+  (``errors``, ``stopping``, ``progress``, ``guard``) and the ``derive`` package itself are importable by all;
+- no cycles;
+- imports stand at the top of their module, except the documented lazy boundary (:data:`LAZY`): the CLI's
+  per-command imports, ``derive``'s lazily loaded names, and heavy libraries only some commands need.
+"""
 from __future__ import annotations
 
 import ast
-import importlib
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -13,59 +19,182 @@ import pytest
 import derive
 
 ROOT = Path(derive.__file__).resolve().parent
+TOP = {"derive.errors", "derive.stopping", "derive.progress", "derive.guard", "derive.presets"}
+
+#: which stages a stage may import from
+ALLOWED = {"core": {"core"}, "sweep": {"sweep", "core"}, "audit": {"audit", "core"},
+           "outputs": {"outputs", "sweep", "audit", "core"}, "top": set(), "init": set(),
+           "cli": {"core", "sweep", "audit", "outputs"}}
+
+#: the lazy boundary: function-level imports that are there on purpose, each with its reason
+LAZY_MODULES = {
+    "derive.cli": "the CLI imports each command's modules when the command runs: `derive --help` and every "
+                  "command start without SymPy, so that report and sweep fork their figure process first",
+    "derive": "the package's public names load their module on first use (`import derive` loads no SymPy), "
+              "and __version__ reads the package metadata (~30 ms) only when asked",
+}
+LAZY_LIBRARIES = {
+    "dask": "a cluster client (~1 s to import): only `derive sweep --workers/--scheduler`",
+    "distributed": "the same",
+    "pyarrow": "Parquet (~0.2 s): only where a sweep's dataset is written or read",
+    "numba": "the compiled loops (its import and the cached loops' load ~0.7 s): only from 200,000 designs",
+    "derive.sweep.kernels": "the numba loops (the module compiles them at import): only from 200,000 designs",
+    "scipy": "scipy.optimize (~0.3 s): only for `derive sweep --minimize/--maximize`",
+    "nbclient": "the Jupyter kernel client (zmq, tornado; ~0.3 s): only `derive notebook --execute`",
+}
+#: matplotlib (~0.35 s) only in the figure process: the painter forks before SymPy loads and imports it there
+MATPLOTLIB_IN = {"derive.outputs.plots", "derive.outputs.painter"}
+
+#: function-level imports left in modules other changes own (listed in the review): to be moved to the top,
+#: then removed from here. (module, imported module)
+PENDING = {
+    ("derive.errors", "unicodedata"), ("derive.errors", "pathlib"),
+    ("derive.outputs.painter", "pickle"), ("derive.outputs.painter", "signal"), ("derive.outputs.painter", "io"),
+    ("derive.outputs.painter", "multiprocessing"), ("derive.outputs.painter", "threading"),
+    ("derive.outputs.figures", "derive.core.mounts"), ("derive.outputs.figures", "derive.sweep.report"),
+}
 
 
-def _imports() -> dict[str, set[str]]:
-    """Module -> the derive modules it imports at module level (function-level imports are lazy by design)."""
-    graph: dict[str, set[str]] = {}
-    for f in ROOT.rglob("*.py"):
-        rel = f.relative_to(ROOT.parent).with_suffix("")
-        mod = ".".join(rel.parts[:-1] if rel.parts[-1] == "__init__" else rel.parts)
-        pkg = mod if f.name == "__init__.py" else mod.rsplit(".", 1)[0]
-        out = graph.setdefault(mod, set())
-        for node in ast.parse(f.read_text(encoding="utf-8")).body:
-            if isinstance(node, ast.ImportFrom) and node.level:
-                base = pkg.split(".")[: len(pkg.split(".")) - (node.level - 1)]
-                target = ".".join(base + ([node.module] if node.module else []))
-                names = [a.name for a in node.names]
-                subs = [f"{target}.{n}" for n in names if (ROOT.parent / f"{target}.{n}".replace(".", "/")).with_suffix(".py").exists()]
-                out.update(subs or [target])
-            elif isinstance(node, ast.Import):
-                out.update(a.name for a in node.names if a.name.startswith("derive."))
-    return graph
+@dataclass(frozen=True)
+class Import:
+    module: str  # the importing module
+    target: str  # the imported module (a derive module resolved to its file, else the name as written)
+    line: int
+    lazy: bool  # inside a function
+
+
+def _module_name(f: Path) -> str:
+    rel = f.relative_to(ROOT.parent).with_suffix("")
+    return ".".join(rel.parts[:-1] if rel.parts[-1] == "__init__" else rel.parts)
+
+
+def _is_module(name: str) -> bool:
+    p = ROOT.parent / name.replace(".", "/")
+    return p.with_suffix(".py").is_file() or (p / "__init__.py").is_file()
+
+
+def _imports() -> list[Import]:
+    found = []
+    for f in sorted(ROOT.rglob("*.py")):
+        mod = _module_name(f)
+        pkg = mod if f.name == "__init__.py" else mod.rpartition(".")[0]
+        tree = ast.parse(f.read_text(encoding="utf-8"))
+
+        def visit(node, lazy: bool) -> None:
+            for ch in ast.iter_child_nodes(node):
+                if isinstance(ch, ast.Import):
+                    found.extend(Import(mod, a.name, ch.lineno, lazy) for a in ch.names)
+                elif isinstance(ch, ast.ImportFrom):
+                    if ch.level:
+                        base = pkg.split(".")[: len(pkg.split(".")) - (ch.level - 1)]
+                        target = ".".join(base + ([ch.module] if ch.module else []))
+                    else:
+                        target = ch.module or ""
+                    subs = [f"{target}.{a.name}" for a in ch.names if _is_module(f"{target}.{a.name}")]
+                    found.extend(Import(mod, t, ch.lineno, lazy) for t in (subs or [target]))
+                visit(ch, lazy or isinstance(ch, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)))
+
+        visit(tree, False)
+    return found
 
 
 def _stage(mod: str) -> str:
-    parts = mod.split(".")
-    return parts[1] if len(parts) > 2 else "top"
+    if mod == "derive":
+        return "init"
+    if mod == "derive.cli":
+        return "cli"
+    if mod in TOP or mod.split(".")[:2] == ["derive", "presets"]:
+        return "top"
+    return mod.split(".")[1]
+
+
+def _ours(name: str) -> bool:
+    return name == "derive" or name.startswith("derive.")
+
+
+def test_every_import_is_read_function_level_ones_included():
+    imports = _imports()
+    assert any(i.lazy and i.module == "derive.cli" for i in imports)  # the walk reaches into functions
+    assert any(not i.lazy and i.module == "derive.sweep.run" and i.target == "derive.guard" for i in imports)
 
 
 def test_stages_import_one_way():
-    allowed = {"core": {"core", "top"}, "outputs": {"outputs", "core", "top"}, "audit": {"audit", "core", "top"},
-               "sweep": {"sweep", "core", "top"}, "top": {"top"}}
-    bad = [(m, t) for m, ts in _imports().items() for t in ts
-           if _stage(m) in allowed and _stage(t) not in allowed[_stage(m)] and t != "derive"]
+    bad = [f"{i.module}:{i.line} imports {i.target}" for i in _imports() if _ours(i.target)
+           and _stage(i.target) not in ALLOWED[_stage(i.module)] | {"top", "init"}
+           and _stage(i.module) != "cli"]
+    assert not bad, bad
+
+
+def test_the_top_level_modules_import_only_each_other():
+    bad = [f"{i.module}:{i.line} imports {i.target}" for i in _imports()
+           if _stage(i.module) in ("top", "init") and _ours(i.target) and _stage(i.target) not in ("top", "init")]
     assert not bad, bad
 
 
 def test_no_import_cycles():
-    graph = _imports()
+    graph: dict[str, set[str]] = {}
+    for i in _imports():
+        if not _ours(i.target) or i.target == i.module:
+            continue
+        # importing derive.sweep.report runs derive.sweep first: the packages on the way are imported too
+        parts = i.target.split(".")
+        for k in range(1, len(parts) + 1):
+            t = ".".join(parts[:k])
+            if t != i.module and not i.module.startswith(t + "."):
+                graph.setdefault(i.module, set()).add(t)
     state: dict[str, int] = {}
 
     def visit(m: str, path: list[str]) -> None:
         state[m] = 1
-        for t in graph.get(m, ()):
-            if t not in graph or t == m:
-                continue
+        for t in sorted(graph.get(m, ())):
             if state.get(t) == 1:
-                raise AssertionError(" -> ".join(path + [m, t]))
+                raise AssertionError("import cycle: " + " -> ".join(path + [m, t]))
             if t not in state:
                 visit(t, path + [m])
         state[m] = 2
 
-    for m in graph:
+    for m in sorted(graph):
         if m not in state:
             visit(m, [])
+
+
+def _allowed_lazy(i: Import) -> bool:
+    if i.module in LAZY_MODULES:
+        return True
+    head = i.target.split(".")[0]
+    if i.target in LAZY_LIBRARIES or head in LAZY_LIBRARIES:
+        return True
+    if head == "matplotlib" and i.module in MATPLOTLIB_IN:
+        return True
+    return (i.module, i.target) in PENDING or (i.module, head) in PENDING
+
+
+def test_imports_stand_at_the_top_of_their_module():
+    bad = [f"{i.module}:{i.line} imports {i.target} inside a function" for i in _imports()
+           if i.lazy and not _allowed_lazy(i)]
+    assert not bad, bad
+
+
+def test_the_lazy_boundary_holds_derive_and_the_cli_start_without_sympy():
+    """`import derive` and the CLI's start load neither SymPy nor matplotlib nor the sweep's libraries: the
+    figure process is forked before SymPy loads (derive.outputs.painter), and `derive --help` stays fast."""
+    code = ("import sys, derive, derive.cli\n"
+            "heavy = ['sympy', 'matplotlib', 'numpy', 'jinja2', 'pyarrow', 'numba', 'dask', 'scipy', 'flint']\n"
+            "print(' '.join(m for m in heavy if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == ""
+    # the figure process's imports (what the CLI loads before forking it) need no SymPy either
+    code = ("import sys, derive.outputs.painter\n"
+            "print(' '.join(m for m in ['sympy', 'flint', 'jinja2'] if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == ""
+
+
+def test_the_sweep_package_loads_nothing_heavy_itself():
+    """`from derive.sweep import kernels` (the benchmark's measure of numba's start) loads no SymPy."""
+    code = "import sys, derive.sweep\nprint(' '.join(m for m in ['sympy', 'pyarrow', 'numba'] if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == ""
 
 
 def test_no_folder_has_more_than_twenty_modules():
@@ -73,17 +202,8 @@ def test_no_folder_has_more_than_twenty_modules():
         assert len(list(d.glob("*.py"))) <= 20, d  # past that: a new stage subpackage
 
 
-@pytest.mark.parametrize("old,new", [("model", "core.model"), ("analysis", "core.analysis"),
-                                     ("notation", "core.notation"), ("report", "outputs.report"),
-                                     ("figures", "outputs.figures"), ("paper", "audit.paper")])
-def test_the_old_module_names_are_the_new_modules(old, new):
-    assert importlib.import_module(f"derive.{old}") is importlib.import_module(f"derive.{new}")
-
-
-def test_a_notebook_cell_written_for_the_old_layout_still_runs():
-    code = ("import derive\nfrom derive import figures\nfrom derive.model import with_values\n"
-            "from derive.solution import steady_state\nfrom derive.paper import table\n"
-            "m = with_values(derive.preset('paper'), {'b': 21000.0})\n"
-            "print(type(m).__module__, round(float(derive.analyze(m).numeric.char.delta[3])))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert out == ["derive.core.model", str(round(21000 / 0.08 + 5000 / 70 + 5000 / 0.08))]
+@pytest.mark.parametrize("old", ["model", "analysis", "figures", "paper"])
+def test_the_modules_have_one_name_each(old):
+    """The names before the grouping into stages are gone (derive.core.model, not derive.model)."""
+    with pytest.raises(ModuleNotFoundError):
+        __import__(f"derive.{old}")

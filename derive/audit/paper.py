@@ -13,6 +13,7 @@ precision wins; among its members the one that also reproduces most other number
 """
 from __future__ import annotations
 
+import itertools
 import math
 import tomllib
 from fractions import Fraction
@@ -22,14 +23,18 @@ from functools import lru_cache
 from importlib import resources
 from typing import Any, Callable, Iterator
 
+import numpy as np
 import sympy as sp
 
 from ..core import derivation as dv
+from ..core.analysis import analyze
 from ..core.impedance import paper_printed_reduction, reduction, reduction_symbolic
-from ..core.formatting import latex_name, num_tex
-from ..core.model import Load, Model, preset
+from ..core.formatting import latex_name, md_escape, num_tex
+from ..core.model import Element, Load, Model, dumps, preset
 from ..core.notation import plain, quote
 from ..core.solution import steady_state
+from ..core.stability import indices
+from ..core.verdicts import peaks
 
 __all__ = ["Item", "Check", "load_items", "check_paper", "evaluate", "typos"]
 
@@ -192,8 +197,6 @@ class _Eval:
         if kind == "delta":
             return self.char.delta[int(a[0])]
         if kind == "index":
-            from ..core.stability import indices
-
             s, W, Om, _ = indices(self.char.delta)
             return {"s": s, "W": W, "Omega": Om}[a[0]][int(a[1])]
         if kind == "rhs":
@@ -377,8 +380,6 @@ class _Screen:
     """
 
     def __init__(self, model: Model, quantities: list[str], edits: list[tuple[int, sp.Rational]]):
-        import numpy as np
-
         d = dv.derive(model)
         inputs = list(_inputs(model))
         names = [*model.mass_names, *(e.name for e in model.elements)]
@@ -528,8 +529,6 @@ def _arrangement_search(model: Model, pc: sp.Expr, pb: sp.Expr) -> str | None:
     Compared exactly at two unrelated rational points (an identity of rational functions must hold at both;
     a coincidence at both is vanishingly unlikely); returns the first arrangement reproducing both printed forms.
     """
-    import itertools
-
     d = dv.derive(model)
     syms = [*d.symbols.values(), dv.OMEGA]
     points = [_screen_point(syms), _screen_point(syms[::-1])]
@@ -575,8 +574,6 @@ def _node_search(model: Model, pc: sp.Expr, pb: sp.Expr) -> dict | None:
     The same exact screening as :func:`_arrangement_search` (two rational points, exact complex arithmetic);
     returns the first arrangement that reproduces both printed forms, as ``{"text", "toml"}``, or None.
     """
-    import itertools
-
     d = dv.derive(model)
     syms = [*d.symbols.values(), dv.OMEGA]
     points = [_screen_point(syms), _screen_point(syms[::-1])]
@@ -701,8 +698,6 @@ def _condensed(model: Model, names: list, arr: dict, massive: set, point: dict, 
 def _describe(model: Model, arr: dict, mass_kept: bool) -> dict:
     """An arrangement in words and as a parameter file a user can run (``derive report FILE``): the paper's
     loads too when its masses are kept."""
-    from ..core.model import Element, dumps
-
     words = []
     masses = dict(model.masses)
     elements: list[Element] = []
@@ -767,9 +762,6 @@ def _closed_form_check(model: Model) -> dict[str, Any]:
 
 def claims(analysis=None) -> list[dict]:
     """The paper's qualitative claims with verdicts from the core's criteria."""
-    from ..core.analysis import analyze
-    from ..core.verdicts import peaks
-
     a = analysis or analyze(preset("paper"))
     st = a.stability
     out = []
@@ -819,8 +811,6 @@ def report_data(analysis=None, notation: bool = False) -> dict[str, Any]:
 
 def table(data: dict[str, Any], fmt: str = "text") -> str:
     """The check-paper findings as a terminal table (``text``) or Markdown (``md``)."""
-    from ..core.formatting import md_escape
-
     rows = [(c["where"], c["quantity"], c["printed"], f"{c['derived']:.10g}", f"{c['digits']:.1f}",
              c["verdict"], c["explanation"] or "") for c in data["items"]]
     head = ("where", "quantity", "printed", "derived", "digits", "verdict", "explanation")

@@ -24,10 +24,14 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Mapping
 
+import flint
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
-from .model import Model
+from ..errors import ModelError
+from .exact import charpoly_coeffs, poly_det, rational
+from .model import Element, Impedance, Model
+from .trees import bareiss_adjugate, bareiss_det, mpoly_to_expr, to_expr, tree_sums
 
 __all__ = [
     "LAMBDA",
@@ -259,8 +263,6 @@ def characteristic(net: Network) -> Characteristic:
     if not net.plain:
         return _general_characteristic(net)
     if net.is_numeric:
-        from .exact import charpoly_coeffs
-
         mats = [[[net.M[i, j] if i == j else 0 for j in range(n)] for i in range(n)]]
         mats += [[[mat[i, j] for j in range(n)] for i in range(n)] for mat in (net.B, net.C)]
         delta = tuple(sp.Rational(c.numerator, c.denominator) for c in charpoly_coeffs(*mats))
@@ -324,8 +326,6 @@ def _general_characteristic(net: Network) -> Characteristic:
     every coordinate obeys ``Q(D) x_i = sum_j adj_ij(D) F_j`` with the forces F_j themselves.
     """
     if net.is_numeric:
-        from .exact import poly_det, rational
-
         det = poly_det(_K_lists(net))
         if len(det) == 1:
             raise _static(det[0])
@@ -343,8 +343,6 @@ def _general_characteristic(net: Network) -> Characteristic:
 
 
 def _static(det) -> Exception:
-    from ..errors import ModelError
-
     if det == 0:
         return ModelError("det K(lambda) is identically zero: some coordinate's motion is not determined by the "
                           "network (a node held by inerters alone, or elements that cancel)")
@@ -385,10 +383,9 @@ def _derive_topology(topology: tuple) -> Derivation:
         return _derive_general(topology)
     mass_names, elements = topology
     # A values-free stand-in model with the same topology.
-    from .model import Element, Impedance, Model as _M
-
-    stub = _M("", "", "", tuple((m, sp.S.One) for m in mass_names),
-              tuple(Element(nm, k, nodes, sp.S.One) for nm, k, nodes in elements), (), Impedance(mass_names[-1], sp.S.One))
+    stub = Model("", "", "", tuple((m, sp.S.One) for m in mass_names),
+                 tuple(Element(nm, k, nodes, sp.S.One) for nm, k, nodes in elements), (),
+                 Impedance(mass_names[-1], sp.S.One))
     syms = symbols_of(stub)
     net = assemble(stub, syms)
     return Derivation(syms, tuple(syms[m] for m in mass_names), net, coefficients(net),
@@ -399,11 +396,9 @@ def _derive_general(topology: tuple) -> Derivation:
     """The symbolic derivation of a network with inerters, massless nodes or ratios (ratios stay numbers:
     they are geometry, not parameters to vary)."""
     mass_names, elements, nodes = topology
-    from .model import Element, Impedance, Model as _M
-
-    stub = _M("", "", "", tuple((m, sp.S.One) for m in mass_names),
-              tuple(Element(nm, k, nd, sp.S.One, r) for nm, k, nd, r in elements), (),
-              Impedance(mass_names[-1], sp.S.One), nodes=nodes)
+    stub = Model("", "", "", tuple((m, sp.S.One) for m in mass_names),
+                 tuple(Element(nm, k, nd, sp.S.One, r) for nm, k, nd, r in elements), (),
+                 Impedance(mass_names[-1], sp.S.One), nodes=nodes)
     syms = symbols_of(stub)
     net = assemble(stub, syms)
     return Derivation(syms, tuple(syms[m] for m in mass_names), net, {}, _mpoly_characteristic(net, syms))
@@ -412,9 +407,6 @@ def _derive_general(topology: tuple) -> Derivation:
 def _mpoly_characteristic(net: Network, syms: Mapping[str, sp.Symbol]) -> Characteristic:
     """Q = det K / lc and adj K / lc in the symbols, by fraction-free elimination over FLINT polynomials
     (:func:`derive.core.trees.bareiss_det`); every quotient is reduced by an exact gcd. Converted on first use."""
-    import flint
-
-    from .trees import bareiss_adjugate, bareiss_det, mpoly_to_expr
 
     n = net.n
     names = list(syms)
@@ -500,8 +492,6 @@ def _by_lambda(p, ctx) -> dict[int, object]:
 
 def _tree_characteristic(mass_names: tuple, elements: tuple, syms: Mapping[str, sp.Symbol]) -> Characteristic:
     """Q and adj Z of a topology by the matrix-tree theorem (:mod:`derive.core.trees`), each converted on first use."""
-    from .trees import to_expr, tree_sums
-
     n = len(mass_names)
     node = {m: i + 1 for i, m in enumerate(mass_names)} | {"base": 0}
     edges = [(node[a], node[b], name, {"spring": 0, "damper": 1}[kind]) for name, kind, (a, b) in elements]
@@ -537,8 +527,6 @@ def term_counts(model: Model) -> tuple[int, ...]:
     >>> term_counts(preset())          # the paper: Delta_0 .. Delta_4
     (1, 3, 4, 3, 1)
     """
-    from .exact import charpoly_coeffs
-
     if not model.is_plain:  # no tree structure to count by: the numerators of the fraction-free det
         return _mpoly_term_counts(model)
     n = model.n

@@ -15,6 +15,7 @@ from fractions import Fraction
 from typing import Sequence
 
 import flint
+import sympy as sp
 
 __all__ = ["fmpq", "frac", "rational", "stiffness_parts", "charpoly_coeffs", "poly_det", "leading_minors", "parts_at_i_omega",
            "complex_solve", "integer_poly", "rank_mod", "poly_eval_i"]
@@ -35,8 +36,6 @@ def frac(x) -> Fraction:
 
 def rational(x: Fraction):
     """A Fraction as a SymPy Rational."""
-    import sympy as sp
-
     return sp.Rational(x.numerator, x.denominator)
 
 

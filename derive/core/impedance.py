@@ -18,7 +18,8 @@ import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
 from .curves import ReductionCurve
-from .derivation import OMEGA, Network, assemble
+from .derivation import OMEGA, Network, _derive_topology, assemble
+from .exact import complex_solve, frac, rational, stiffness_parts
 from .model import Model
 
 __all__ = [
@@ -114,8 +115,6 @@ def reduction(model: Model, net: Network | None = None) -> Reduction:
 
 def _condensed_exact(net: Network, o: int, w: sp.Rational) -> tuple[sp.Rational, sp.Rational]:
     """(Re, Im) of the Schur complement of K(w) onto ``o``, exactly over QQ(i) by one solve (FLINT)."""
-    from .exact import complex_solve, frac, rational, stiffness_parts
-
     n = net.n
     Kr, Ki = stiffness_parts(net, frac(w))
     rest = [i for i in range(n) if i != o]
@@ -136,8 +135,6 @@ def _condensed_exact(net: Network, o: int, w: sp.Rational) -> tuple[sp.Rational,
 
 @lru_cache(maxsize=32)
 def _symbolic(topology: tuple, output: str) -> tuple[sp.Expr, sp.Expr]:
-    from .derivation import _derive_topology  # the same symbols as the derivation
-
     d = _derive_topology(topology)
     names = topology[0]
     o = names.index(output)

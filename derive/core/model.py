@@ -20,6 +20,7 @@ Nothing from a file is ever evaluated or parsed as an expression: strings stay s
 from __future__ import annotations
 
 import difflib
+import json
 import math
 import tomllib
 import unicodedata
@@ -31,6 +32,7 @@ from typing import Any
 import sympy as sp
 
 from ..errors import ModelError, ParameterError
+from .sweep_schema import parse_table
 
 __all__ = [
     "Element",
@@ -166,7 +168,7 @@ class Model:
     impedance: Impedance
     settings: Settings = field(default_factory=Settings)
     nodes: tuple[str, ...] = ()
-    sweep: str | None = None  # the [sweep] table, checked when read, as JSON text (derive.sweep.spec)
+    sweep: str | None = None  # the [sweep] table, checked when read, as JSON text (derive.core.sweep_schema)
 
     @property
     def mass_names(self) -> tuple[str, ...]:
@@ -447,14 +449,10 @@ class _Reader:
         settings = self.settings(data.get("analysis", {}))
         sweep = None
         if "sweep" in data:  # checked now, with the names it may vary; parsed again by derive sweep
-            import json
-
-            from ..sweep.spec import spec_from
-
             known = {n for n, _ in masses} | {e.name for e in elements}
             if not isinstance(data["sweep"], dict):
                 self.fail("sweep", f"must be a table, not {_kind(data['sweep'])}")
-            spec_from(data["sweep"], known, source=self.source, has_scheduler=True)
+            parse_table(data["sweep"], known, source=self.source)
             sweep = json.dumps(data["sweep"], sort_keys=True)
         return Model(title, name, self.source, tuple(masses), tuple(elements), tuple(variants), impedance, settings,
                      tuple(nodes), sweep)

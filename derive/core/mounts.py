@@ -17,7 +17,7 @@ from dataclasses import replace
 import numpy as np
 import sympy as sp
 
-from .analysis import Analysis, frequency_grid
+from .analysis import Analysis, analyze, frequency_grid
 from .curves import SchemeComparison, StiffnessCurve
 from .model import Model
 from .verdicts import extremum_indices
@@ -68,8 +68,6 @@ def mass_only_model(model: Model) -> Model:
 
 def scheme_comparison(a: Analysis, omega: np.ndarray | None = None) -> SchemeComparison:
     """|K*| and the output's |X/X0| of the network and of its mass-only scheme on one grid."""
-    from .analysis import analyze
-
     w = frequency_grid(a) if omega is None else np.asarray(omega, dtype=float)
     b = analyze(mass_only_model(a.model))
     o = a.model.dofs.index(a.model.impedance.output)

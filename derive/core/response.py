@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
+import flint
 import numpy as np
 import sympy as sp
 
@@ -44,15 +45,11 @@ class _Table:
 
 
 def _fq(x) -> "object":
-    import flint
-
     return flint.fmpq(int(x.p), int(x.q))
 
 
 def _exact_rows(char: Characteristic, net: Network) -> list[tuple]:
     """Every response as an exact rational polynomial over Q: (numerator, denominator = Q), as fmpq_poly."""
-    import flint
-
     n = net.n
     P = lambda cs: flint.fmpq_poly([_fq(sp.Rational(c)) for c in cs])  # noqa: E731
     Q = P(char.delta)

@@ -21,7 +21,8 @@ import sympy as sp
 
 from .curves import GeneralSolution
 from .derivation import Characteristic, Network
-from ..errors import ResonanceError
+from ..errors import ModelError, ResonanceError
+from .exact import complex_solve, frac, poly_eval_i, rational, stiffness_parts
 from .model import Load, Model, Variant
 
 __all__ = [
@@ -142,8 +143,6 @@ def forced_response(char: Characteristic, Gr: Sequence[sp.Expr], Gi: Sequence[sp
 
 def _solved_response(net: Network, char: Characteristic, Gr, Gi, w: sp.Rational) -> tuple[list, list]:
     """:func:`forced_response` for exact numbers: X solves K(i w) X = M G over QQ(i), and r_i = Q(i w) X_i."""
-    from .exact import complex_solve, frac, poly_eval_i, rational, stiffness_parts
-
     n = net.n
     W = frac(w)
     qr, qi = poly_eval_i([frac(c) for c in char.delta], W)
@@ -225,8 +224,6 @@ def _psd_split(S: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
 
 def realisation(net: Network, degree: int) -> Realisation:
     """The minimal realisation of a network's free motion (any M, singular ones included)."""
-    from ..errors import ModelError
-
     M, B, C = (np.array(x.tolist(), dtype=float) for x in (net.M, net.B, net.C))
     n = M.shape[0]
     tol = 1e-12
@@ -362,8 +359,6 @@ def general_solution(model: Model, net: Network, steady: SteadyState, variant: V
 def _check_initial(model: Model, net: Network, R: Realisation, variant: Variant, yh0: np.ndarray) -> None:
     """A value given for a coordinate that is not a state (a springs-only node's position, a massless node's
     velocity) must be the one the network imposes: otherwise a clear error, not a silent change."""
-    from ..errors import ModelError
-
     n = net.n
     s0 = R.from_x @ yh0[:n] + R.from_v @ yh0[n:]
     back = np.concatenate([R.to_x @ s0, R.to_v @ s0])

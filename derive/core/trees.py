@@ -20,10 +20,12 @@ k2
 """
 from __future__ import annotations
 
+from functools import cmp_to_key
 from typing import Sequence
 
 import flint
 import sympy as sp
+from sympy.core.basic import _cmp_name
 
 __all__ = ["tree_sums", "to_expr", "term_count"]
 
@@ -195,9 +197,7 @@ def _class_rank(expr) -> int:
     cls = type(expr)
     r = _CLASS_RANK.get(cls)
     if r is None:
-        from sympy.core.basic import _cmp_name
-
-        known = sorted(set(_CLASS_RANK) | {cls}, key=__import__("functools").cmp_to_key(_cmp_name))
+        known = sorted(set(_CLASS_RANK) | {cls}, key=cmp_to_key(_cmp_name))
         _CLASS_RANK.clear()
         _CLASS_RANK.update({c: k for k, c in enumerate(known)})
         r = _CLASS_RANK[cls]
@@ -226,8 +226,6 @@ _BY_POWER: dict[int, tuple] = {}
 
 
 def _sort_key():
-    from functools import cmp_to_key
-
     return cmp_to_key(sp.Basic.compare)
 
 

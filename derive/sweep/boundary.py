@@ -19,9 +19,13 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
+from ..core.analysis import analyze
 from ..core.curves import Boundary
+from ..core.derivation import LAMBDA, OMEGA
+from ..core.impedance import reduction_symbolic
 from ..core.model import Model
 from ..core.notation import plain
+from ..core.stability import hurwitz_matrix, indices
 from .compiled import all_roots
 
 __all__ = ["Boundary", "boundaries"]
@@ -31,11 +35,6 @@ MAX_DEGREE = 6  # the discriminant of Q: of higher degrees too large to be worth
 
 def boundaries(model: Model, ax1: tuple, ax2: tuple, n: int = 300) -> list[Boundary]:
     """The closed-form boundaries crossing the rectangle of ``ax1`` x ``ax2`` (each ``(name, lo, hi, log)``)."""
-    from ..core.analysis import analyze
-    from ..core.derivation import LAMBDA, OMEGA
-    from ..core.impedance import reduction_symbolic
-    from ..core.stability import hurwitz_matrix, indices
-
     d = analyze(model).derivation
     (n1, lo1, hi1, log1), (n2, lo2, hi2, log2) = ax1, ax2
     P1, P2 = d.symbols[n1], d.symbols[n2]

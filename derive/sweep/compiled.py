@@ -15,27 +15,16 @@ from typing import Callable
 import numpy as np
 import sympy as sp
 
+from ..core.analysis import analyze
+from ..core.derivation import LAMBDA, OMEGA
+from ..core.exact import parts_at_i_omega
+from ..core.impedance import reduction_symbolic
+from ..core.model import Model, with_values
+from ..core.solution import per_mass_amplitudes
+from ..core.sweep_schema import METRICS
 from ..errors import DeriveError
-from ..core.model import Model
 
 __all__ = ["Compiled", "compile_model", "METRICS", "check", "SweepMismatch"]
-
-#: the columns every sweep writes, with what they mean (README, sweep report)
-METRICS = {
-    "stable": "asymptotically stable (Routh-Hurwitz on Q; the single-design 'stable')",
-    "aperiodic": "stable and every root of Q real (no oscillation)",
-    "W_min": "smallest of the paper's W_i = s_{i+1}/s_i (NaN where undefined)",
-    "Omega_min": "smallest of the Omega_i = a_i^2/(a_{i-1} a_{i+1})",
-    "paper_W_necessary": "all a_k > 0 and every W_i > 1 (the paper's 'sufficient' conditions: only necessary)",
-    "paper_W_margin": "all a_k > 0 and every W_i > 3 (the paper's margin, a heuristic)",
-    "hutchinson_kurtz": "all a_k > 0 and every Omega_i > 4 (sufficient for aperiodicity)",
-    "decay_rate": "slowest decay rate, -max Re(lambda) (1/s)",
-    "damping_ratio_min": "smallest damping ratio of an oscillatory root (NaN when there is none)",
-    "criterion_ratio": "b / (2 sqrt(c m)) of the reduction at [impedance] omega (NaN where c <= 0); > 1: (11) holds",
-    "criterion_11": "criterion (11) holds: b > 2 sqrt(c m)",
-    "peak_transmissibility": "largest |X/X0| of the impedance output under base motion on the analysis band",
-    "peak_omega": "where it occurs (rad/s)",
-}
 
 
 class SweepMismatch(DeriveError):
@@ -251,8 +240,6 @@ def all_roots(a: np.ndarray, loops: bool = False) -> np.ndarray:
 
 def _at_i_omega(coeffs: np.ndarray, w: float) -> tuple[np.ndarray, np.ndarray]:
     """Re and Im of p(i w) for every design (column of ``coeffs``, lowest power first)."""
-    from ..core.exact import parts_at_i_omega
-
     return parts_at_i_omega(coeffs, float(w), np.zeros(coeffs.shape[1]), 1.0)
 
 
@@ -317,11 +304,6 @@ def compile_model(model: Model, omega: np.ndarray) -> Compiled:
 
 
 def _compile(model: Model, omega: np.ndarray) -> Compiled:
-    from ..core.analysis import analyze
-    from ..core.derivation import LAMBDA, OMEGA
-    from ..core.impedance import reduction_symbolic
-    from ..core.solution import per_mass_amplitudes
-
     a = analyze(model)
     d = a.derivation
     names = tuple(model.values())
@@ -386,9 +368,6 @@ def analysis_peak(a, omega: np.ndarray) -> float:
 def check(cp: Compiled, params: dict[str, np.ndarray], metrics: dict[str, np.ndarray], picks) -> int:
     """Compare the designs at indices ``picks`` with ``derive.analyze`` of the same values; raise on any
     disagreement. Returns how many were checked."""
-    from ..core.analysis import analyze
-    from ..core.model import with_values
-
     for k in picks:
         vals = {name: float(arr[k]) for name, arr in params.items()}
         a = analyze(with_values(cp.model, vals, source="sweep"))

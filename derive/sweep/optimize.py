@@ -17,13 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.sweep_schema import NUMERIC_COLUMNS, VERDICT_COLUMNS
 from ..errors import ParameterError
 
 __all__ = ["parse_constraints", "Goal", "feasible", "best_designs", "refine"]
 
-VERDICT_COLUMNS = ("stable", "aperiodic", "paper_W_margin", "hutchinson_kurtz", "paper_W_necessary", "criterion_11")
-NUMERIC_COLUMNS = ("W_min", "Omega_min", "decay_rate", "damping_ratio_min", "criterion_ratio",
-                   "peak_transmissibility", "peak_omega")
 _CMP = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=|<|>)\s*([-+0-9.eE]+)\s*$")
 
 

@@ -1,21 +1,30 @@
-"""The sweep's report (``sweep.md``, ``sweep.tex``, ``sweep.pdf``): region maps, 1-D studies, tolerance
-probabilities and the symbolic sensitivities at the design point; every figure has a data twin (the columns).
+"""What the sweep's report shows, as plain data: the verdict shares, the data twins of its figures (region
+map, 1-D study, tolerance histograms: :mod:`derive.core.curves`), the symbolic sensitivities at the design point,
+and the section ``derive report`` adds for a file with a ``[sweep]`` table. Rendered into ``sweep.md``,
+``sweep.tex`` and ``sweep.pdf`` by :mod:`derive.outputs.sweep_report`.
 """
 from __future__ import annotations
 
-import math
+import json
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import sympy as sp
 
-from ..core import notation
-from ..core.formatting import latex_name, md_escape, num_tex, tex_escape
+from ..core.analysis import analyze
+from ..core.curves import RegionMap, Scatter, Study
+from ..core.derivation import OMEGA
+from ..core.impedance import reduction_symbolic
 from ..core.model import Model
-from .spec import SweepSpec
+from ..core.stability import indices
+from .boundary import boundaries
+from .compiled import analysis_peak, compile_model
+from .optimize import best_designs
+from .run import designs, grid_omega
+from .spec import SweepSpec, spec_from
 
-__all__ = ["summary", "sensitivities", "write_sweep_report", "region_data", "study_data", "tolerance_data"]
+__all__ = ["digest", "summary", "sensitivities", "region_data", "study_data", "tolerance_data", "report_section",
+           "VERDICTS", "varied_names"]
 
 VERDICTS = (("stable", "stable"), ("paper_W_margin", "margin W > 3"), ("aperiodic", "aperiodic"),
             ("criterion_11", "(11) holds"))
@@ -33,10 +42,8 @@ def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
     tolerance histograms, and the best feasible designs."""
     import pyarrow.dataset as ds
 
-    from .optimize import best_designs
-
     data = ds.dataset(str(Path(out) / "designs.parquet"), format="parquet")
-    names = [a.name for a in spec.axes] + [t.name for t in spec.tolerances if t.name not in [a.name for a in spec.axes]]
+    names = varied_names(spec)
     total = data.count_rows()
     counts = {k: 0 for k, _ in VERDICTS}
     keep: dict[str, list] = {}
@@ -75,6 +82,12 @@ def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
             "sampled": None if step == 1 or plane or study else int(picked["design"].size)}
 
 
+def varied_names(spec: SweepSpec) -> list[str]:
+    """The parameters a sweep changes: its axes, then those with a tolerance only."""
+    axes = [a.name for a in spec.axes]
+    return axes + [t.name for t in spec.tolerances if t.name not in axes]
+
+
 def summary(cols: dict[str, np.ndarray]) -> list[dict]:
     """What share of the designs passes each verdict."""
     n = len(cols["design"])
@@ -87,11 +100,6 @@ def sensitivities(model: Model, names: list[str]) -> list[dict]:
 
     Metrics: the reduction's criterion ratio b/(2 sqrt(c m)), the paper's W_i and Omega_i.
     """
-    from ..core.analysis import analyze
-    from ..core.derivation import OMEGA
-    from ..core.impedance import reduction_symbolic
-    from ..core.stability import indices
-
     a = analyze(model)
     d = a.derivation
     at = {d.symbols[k]: v for k, v in model.values().items()}
@@ -117,8 +125,6 @@ def sensitivities(model: Model, names: list[str]) -> list[dict]:
 def region_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, stride: tuple[int, int] = (1, 1)):
     """The data twin of the region map: the first two varied parameters of a grid sweep (the others at their
     first value), or None."""
-    from ..core.curves import RegionMap
-
     if spec.method != "grid" or len(spec.axes) < 2:
         return None
     ax1, ax2 = spec.axes[0], spec.axes[1]
@@ -136,8 +142,6 @@ def region_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, stri
 
     code = grid("stable").astype(int) + (grid("stable") & grid("paper_W_margin")).astype(int) \
         + (grid("stable") & grid("criterion_11")).astype(int)
-    from .boundary import boundaries
-
     vals = model.values()
     curves = boundaries(model, (ax1.name, ax1.lo, ax1.hi, ax1.log), (ax2.name, ax2.lo, ax2.hi, ax2.log))
     return RegionMap(ax1.name, ax2.name, p1, p2, ax1.log, ax2.log, code,
@@ -147,10 +151,6 @@ def region_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, stri
 
 def study_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
     """The data twin of the one-parameter study (a 1-D grid), with every root of Q; or None."""
-    from ..core.curves import Study
-    from .compiled import compile_model
-    from .run import grid_omega
-
     if spec.method != "grid" or len(spec.axes) != 1:
         return None
     ax0 = spec.axes[0]
@@ -162,100 +162,15 @@ def study_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
 
 def tolerance_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
     """The data twin of a tolerance run's histograms (no varied axes): criterion ratio, min W, peak; or None."""
-    from ..core.analysis import analyze
-    from ..core.curves import Scatter
-
     if not spec.tolerances or spec.axes:
         return None
     a = analyze(model)
     W = [float(x) for x in a.stability.W if x is not None]
-    from .compiled import analysis_peak
-    from .run import grid_omega
-
     peak = analysis_peak(a, grid_omega(model, spec.n_omega))
     ratio = a.reduction.damping_ratio
     return Scatter(("criterion_ratio", "W_min", "peak_transmissibility"),
                    tuple(np.asarray(cols[k], float) for k in ("criterion_ratio", "W_min", "peak_transmissibility")),
                    (float("nan") if ratio is None else ratio, min(W) if W else float("nan"), peak), (1.0, 3.0, None))
-
-
-def _texname(name: str) -> str:
-    t = latex_name(name)
-    return f"${t}$" if t else tex_escape(name)
-
-
-def write_sweep_report(model: Model, spec: SweepSpec, dig: dict, out: Path, result,
-                       formats: tuple[str, ...] = ("md", "tex", "pdf"), best: dict | None = None,
-                       painter=None) -> list[Path]:
-    """sweep.md / sweep.tex / sweep.pdf and their figures in ``out``; ``dig`` is :func:`digest` of the
-    dataset. The figures are drawn by ``painter`` (a started :class:`derive.outputs.painter.Painter`: the CLI forks
-    one before SymPy loads) while the text is written, else in this process."""
-    import jinja2
-
-    from ..outputs.painter import Painter
-    from ..outputs.plots import Frame
-    from ..outputs.report import _latexmk, templates_dir
-
-    cols = dig["cols"]
-    figs = out / "figures"
-    figs.mkdir(parents=True, exist_ok=True)
-    twins = {}
-    if (rm := region_data(cols, spec, model, dig.get("stride", (1, 1)))) is not None:
-        twins[f"region_{spec.axes[0].name}_{spec.axes[1].name}"] = rm
-    if (sd := study_data(cols, spec, model)) is not None:
-        twins[f"study_{spec.axes[0].name}"] = sd
-    if (sc := tolerance_data(cols, spec, model)) is not None:
-        twins["tolerance"] = sc
-    suffixes = tuple(suf for fmt, suf in (("md", "svg"), ("tex", "pdf"))
-                     if fmt in formats or (fmt == "tex" and "pdf" in formats))
-    own = painter is None
-    painter = Painter(workers=1) if own else painter
-    frame = Frame(tuple(model.coordinates), (), float(model.impedance.omega), model.impedance.output)
-    painter.paint(twins, frame, figs, suffixes)
-    names = [a.name for a in spec.axes] + [t.name for t in spec.tolerances if t.name not in [a.name for a in spec.axes]]
-    ctx: dict[str, Any] = {
-        "title": model.title, "source": Path(model.source).name, "designs": dig["total"],
-        "method": spec.method, "sampled": dig["sampled"],
-        "checked": result.checked,
-        "axes": [{"name": a.name, "tex": _texname(a.name), "lo": a.lo, "hi": a.hi, "n": a.n, "scale": "log" if a.log else "linear"}
-                 for a in spec.axes],
-        "tolerances": [{"name": t.name, "tex": _texname(t.name), "pct": t.pct, "dist": t.dist} for t in spec.tolerances],
-        "summary": dig["summary"], "sens": sensitivities(model, names) if names else [], "sens_names": names,
-        "sens_tex": [_texname(n) for n in names],
-        "best": None if best is None else {
-            "metric": best["goal"].metric, "sense": best["goal"].sense, "names": best["names"],
-            "names_tex": [_texname(n) for n in best["names"]],
-            "constraints": best["goal"].text, "top": best["top"], "refined": best["refined"], "file": best["file"]},
-    }
-    made = []
-    for fmt, suffix in (("md", "svg"), ("tex", "pdf")):
-        for kind in ("region", "study", "tolerance"):
-            name = next((k for k in twins if k.startswith(kind)), None)
-            ctx[f"{kind}_{fmt}"] = f"{name}.{suffix}" if name else None
-    ctx["curves"] = [{"label": c.label, "key": c.key} for c in (rm.curves if rm is not None else ())]
-    common = dict(loader=jinja2.FileSystemLoader(str(templates_dir())), undefined=jinja2.StrictUndefined,
-                  keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, autoescape=False)
-    envs = {"md": jinja2.Environment(**common),
-            "tex": jinja2.Environment(block_start_string=r"\BLOCK{", block_end_string="}", variable_start_string=r"\VAR{",
-                                      variable_end_string="}", comment_start_string=r"\#{", comment_end_string="}",
-                                      line_comment_prefix="%#", **common)}
-    envs["md"].filters["text"] = md_escape
-    envs["tex"].filters["text"] = tex_escape
-    envs["md"].filters["fmla"] = notation.md
-    envs["tex"].filters["fmla"] = notation.tex
-    for env in envs.values():
-        env.filters["num"] = lambda x, d=4: ("--" if x is None or (isinstance(x, float) and not math.isfinite(x))
-                                             else num_tex(x, d))
-    for fmt in ("md", "tex"):
-        if fmt in formats or (fmt == "tex" and "pdf" in formats):
-            text = envs[fmt].get_template(f"sweep.{fmt}.j2").render(**ctx, fmt=fmt)
-            (out / f"sweep.{fmt}").write_text(text, encoding="utf-8")
-            made.append(out / f"sweep.{fmt}")
-    painter.wait()  # every figure is on disk before the PDF includes them
-    if "pdf" in formats:
-        _latexmk(out, "sweep")
-        made.append(out / "sweep.pdf")
-    return made
 
 
 _SECTION: dict = {}
@@ -264,12 +179,6 @@ _SECTION: dict = {}
 def report_section(model: Model) -> dict | None:
     """For ``derive report`` of a file with a ``[sweep]`` table: the sweep evaluated in memory (no Parquet), its
     region map's data twin and the verdict shares; None without a table. Computed once per model."""
-    import json
-
-    from .compiled import compile_model
-    from .run import designs, grid_omega
-    from .spec import spec_from
-
     if not model.sweep:
         return None
     key = (model, model.sweep)

@@ -10,26 +10,27 @@ from __future__ import annotations
 import json
 import os
 import time
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from ..errors import OutputError, ParameterError
+from ..core.analysis import analyze, frequency_grid
 from ..core.model import Model
+from ..errors import OutputError, ParameterError, writing
+from ..guard import FIGURE_SUFFIXES, FIGURES, SWEEP_FILES, SWEEP_MARKER, SWEEP_PARTS, check_sweep_folder
 from .compiled import LOOPS_FROM, Compiled, check, compile_model
 from .spec import SweepSpec
 
 __all__ = ["designs", "run", "RunResult", "grid_omega"]
 
-PARTS = "designs.parquet"
+PARTS = SWEEP_PARTS
 
 
 def grid_omega(model: Model, n: int) -> np.ndarray:
     """The transmissibility grid of every design: the design point's analysis band, ``n`` log points."""
-    from ..core.analysis import analyze, frequency_grid
-
     w = frequency_grid(analyze(model))
     return np.geomspace(w[0], w[-1], n)
 
@@ -93,33 +94,63 @@ def _describe(spec: SweepSpec, model: Model) -> dict:
     return json.loads(json.dumps(d, default=str))
 
 
+def prepare(model: Model, spec: SweepSpec, out: Path, *, force: bool = False) -> None:
+    """Make ``out`` the folder of this sweep, by :func:`derive.guard.check_sweep_folder`'s rules: a new or empty
+    folder gets the run's description (``sweep.json``, the marker) before anything else; a marked one must
+    describe this very run (then it resumes); with ``force``, a folder of derive sweep's files that lost its
+    marker has them removed first (parts of an unknown run are never resumed)."""
+    out = Path(out)
+    params = model.source if Path(model.source).is_file() else None
+    marked = check_sweep_folder(out, force=force, params=params)
+    manifest = out / SWEEP_MARKER
+    desc = _describe(spec, model)
+    with writing(out, "the sweep"):
+        if marked:
+            if json.loads(manifest.read_text(encoding="utf-8")) != desc:
+                raise OutputError(f"{out}: holds another sweep (its sweep.json differs): give another --out, or "
+                                  "remove it to start again")
+            return
+        out.mkdir(parents=True, exist_ok=True)
+        _clear(out)  # empty, or (force) derive sweep's own files only: checked above
+        tmp = out / f".{SWEEP_MARKER}.tmp"
+        tmp.write_text(json.dumps(desc, indent=2) + "\n", encoding="utf-8")
+        os.replace(tmp, manifest)
+
+
+def _clear(out: Path) -> None:
+    """Remove the files of an unmarked sweep folder (derive sweep's names only, no links: checked)."""
+    for name in SWEEP_FILES:
+        p = out / name
+        if p.is_file() and not p.is_symlink():
+            p.unlink()
+    for sub, keep in ((SWEEP_PARTS, lambda f: f.name.startswith("part-")),
+                      (FIGURES, lambda f: f.suffix in FIGURE_SUFFIXES)):
+        d = out / sub
+        if d.is_dir() and not d.is_symlink():
+            for f in d.iterdir():
+                if f.is_file() and not f.is_symlink() and keep(f):
+                    f.unlink()
+
+
 def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None, scheduler: str | None = None,
         progress: Callable[[int, int, float], None] | None = None, checks: int = 3,
-        threads: int | None = None) -> RunResult:
+        threads: int | None = None, force: bool = False) -> RunResult:
     """Evaluate every design of ``spec`` into ``out/designs.parquet`` (a folder of part files): on a dask
     cluster with ``workers`` or ``scheduler``, else in this process by ``threads`` threads (default: one per
-    core, at most 4; the compiled loops and numpy release the interpreter lock)."""
+    core, at most 4; the compiled loops and numpy release the interpreter lock). ``out`` is checked and
+    marked by :func:`prepare` (``force`` as there)."""
     import pyarrow.parquet as pq
 
     t0 = time.perf_counter()
+    prepare(model, spec, out, force=force)
     omega = grid_omega(model, spec.n_omega)
     cp = compile_model(model, omega)
     total = spec.size
     chunk = min(spec.chunk, max(1000, total))
     bounds = [(lo, min(lo + chunk, total)) for lo in range(0, total, chunk)]
     folder = Path(out) / PARTS
-    manifest = Path(out) / "sweep.json"
-    desc = _describe(spec, model)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"{out}: cannot write the sweep: {exc.strerror or exc}") from None
-    if manifest.exists():
-        if json.loads(manifest.read_text(encoding="utf-8")) != desc:
-            raise OutputError(f"{out}: holds another sweep (its sweep.json differs): give another --out, or remove "
-                              "it to start again")
-    else:
-        manifest.write_text(json.dumps(desc, indent=2) + "\n", encoding="utf-8")
+    with writing(out, "the sweep"):
+        folder.mkdir(exist_ok=True)
     for stale in folder.glob("part-*.parquet.tmp"):  # a part being written when a run was stopped
         stale.unlink()
     names = [folder / f"part-{k:06d}.parquet" for k in range(len(bounds))]
@@ -167,7 +198,6 @@ def _in_threads(cp: Compiled, spec: SweepSpec, bounds, todo, finished, names, th
             finished(k, _chunk(cp, spec, *bounds[k]))
         return
     import pyarrow.parquet as pq
-    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
     def job(k: int) -> int:
         _write(pq, _table(_chunk(cp, spec, *bounds[k])), names[k])

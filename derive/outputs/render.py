@@ -1,0 +1,206 @@
+"""Rendering for every document derive writes: the strict Jinja environments of the templates, the LaTeX
+engine chosen for the text, and the compilation to PDF.
+
+One environment per target format. Both are strict (an undefined name is an error, never an empty string)
+and escape nothing by themselves: user text goes through the ``text`` filter (Markdown or LaTeX escaping),
+derive's own notation through ``fmla``, numbers through ``num``. The LaTeX templates use the delimiters
+``\\VAR{...}``, ``\\BLOCK{...}`` and ``\\#{...}`` (and ``%#`` line comments), which never clash with TeX.
+
+Text beyond Latin-1 (Greek, Cyrillic) is typeset by LuaLaTeX with the Computer Modern Unicode fonts, the
+rest by pdfLaTeX (five times faster to start): a template writes :func:`font_preamble` of
+:func:`needs_unicode`, and :func:`compile_pdf` picks the engine from the preamble it finds.
+
+>>> render_template("sweep.md.j2", "md", {}) # doctest: +IGNORE_EXCEPTION_DETAIL
+Traceback (most recent call last):
+derive.errors.RenderError: template sweep.md.j2 (line 1): 'title' is undefined
+>>> environment("md").filters["text"]("[x](javascript:y)")
+'\\\\[x\\\\](javascript:y)'
+>>> needs_unicode("Hydraulic mount", "b_1"), needs_unicode("Гидроопора")
+(False, True)
+"""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import signal
+import subprocess
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any, Iterable
+
+import jinja2
+
+from ..core import notation
+from ..core.formatting import md_escape, num_tex, tex_escape
+from ..errors import RenderError
+
+__all__ = ["FORMATS", "templates_dir", "environment", "render_template", "needs_unicode", "font_preamble",
+           "compile_pdf", "breakable", "LATEX_TIMEOUT"]
+
+FORMATS = ("md", "tex")
+#: seconds LaTeX may take for one document (latexmk's runs together) before it is stopped
+LATEX_TIMEOUT = 600
+#: what LaTeX leaves beside a document; removed after a run, failed or not
+_BYPRODUCTS = ("aux", "log", "fls", "fdb_latexmk", "out", "toc", "xdv")
+
+_FONTS = {
+    True: "% beyond Latin-1 (Greek, Cyrillic): LuaLaTeX with Computer Modern Unicode, the look of the pdfLaTeX "
+          "text\n\\usepackage{fontspec}\n\\setmainfont{CMU Serif}\n\\setsansfont{CMU Sans Serif}\n"
+          "\\setmonofont{CMU Typewriter Text}",
+    False: "\\usepackage[T1]{fontenc}\n\\usepackage[utf8]{inputenc}\n\\usepackage{lmodern}",
+}
+
+
+def templates_dir() -> Path:
+    """The templates: installed as ``derive.templates``, or ``templates/`` beside the package in a checkout."""
+    here = Path(__file__).resolve().parent.parent  # the derive package
+    for cand in (here / "templates", here.parent / "templates"):
+        if (cand / "report.md.j2").is_file():
+            return cand
+    try:
+        p = Path(str(resources.files("derive.templates")))
+        if (p / "report.md.j2").is_file():
+            return p
+    except (ModuleNotFoundError, TypeError):
+        pass
+    raise RenderError("cannot find the report templates (report.md.j2); reinstall derive")
+
+
+def _num_or_dash(x, digits: int = 6) -> str:
+    """A number as :func:`num_tex`, or ``--`` when it is missing or not finite (a sweep's NaN metric)."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "--"
+    return num_tex(x, digits)
+
+
+@lru_cache(maxsize=None)
+def environment(fmt: str) -> jinja2.Environment:
+    """The strict Jinja environment of ``fmt`` (``md`` or ``tex``), shared: do not change it.
+
+    Filters: ``text`` (user text, escaped for the format), ``fmla`` (derive's notation: words with $maths$),
+    ``num`` (a number as LaTeX maths, :func:`derive.core.formatting.num_tex`), ``num_or_dash`` (the same, ``--``
+    for a missing or non-finite value), ``verdict`` (holds / fails), ``code`` (text inside a Markdown code span:
+    no backtick), ``alt`` (an image's alternative text), ``breakable`` (escaped LaTeX text that may break after
+    a slash, an underscore or a dot). Global: ``font_preamble(unicode)``.
+    """
+    if fmt not in FORMATS:
+        raise RenderError(f"unknown template format {fmt!r} (allowed: {', '.join(FORMATS)})")
+    common: dict[str, Any] = dict(loader=jinja2.FileSystemLoader(str(templates_dir())),
+                                  undefined=jinja2.StrictUndefined, keep_trailing_newline=True, trim_blocks=True,
+                                  lstrip_blocks=True, autoescape=False)
+    if fmt == "tex":
+        env = jinja2.Environment(block_start_string=r"\BLOCK{", block_end_string="}", variable_start_string=r"\VAR{",
+                                 variable_end_string="}", comment_start_string=r"\#{", comment_end_string="}",
+                                 line_comment_prefix="%#", **common)
+        env.filters["text"] = tex_escape
+        env.filters["fmla"] = notation.tex
+    else:
+        env = jinja2.Environment(**common)
+        env.filters["text"] = md_escape
+        env.filters["fmla"] = notation.md
+    env.filters["num"] = lambda x, digits=6: num_tex(x, digits)
+    env.filters["num_or_dash"] = _num_or_dash
+    env.filters["verdict"] = lambda ok: "holds" if ok else "fails"
+    env.filters["breakable"] = breakable
+    env.filters["code"] = lambda t: str(t).replace("`", "'")  # inside a code span or fence
+    env.filters["alt"] = lambda t: md_escape(notation.plain(t))  # an image's alternative text
+    env.globals["font_preamble"] = font_preamble
+    return env
+
+
+def breakable(escaped: str) -> str:
+    """Escaped LaTeX text (a file name, a TOML line) that may break after a slash, an underscore or a dot."""
+    return (escaped.replace("/", "/\\allowbreak{}").replace("\\_", "\\_\\allowbreak{}")
+            .replace(".", ".\\allowbreak{}"))
+
+
+def render_template(name: str, fmt: str, data: dict[str, Any]) -> str:
+    """The template ``name`` (e.g. ``sweep.tex.j2``) rendered in ``fmt`` with ``data``; a template error is a
+    :class:`RenderError` naming the template and the line."""
+    try:
+        return environment(fmt).get_template(name).render(**data)
+    except jinja2.TemplateError as exc:
+        where = f" (line {exc.lineno})" if getattr(exc, "lineno", None) else ""
+        raise RenderError(f"template {name}{where}: {exc}") from None
+
+
+def needs_unicode(*texts: Any) -> bool:
+    """Does any of ``texts`` (strings, or lists, tuples and dicts of them, walked) go beyond Latin-1? Then
+    LuaLaTeX with Unicode fonts (CMU: Latin, Greek, Cyrillic) must typeset the document."""
+    return any(ord(ch) > 0xFF for t in _strings(texts) for ch in t)
+
+
+def _strings(obj) -> Iterable[str]:
+    if isinstance(obj, str):
+        yield obj
+    elif isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _strings(k)
+            yield from _strings(v)
+    elif isinstance(obj, (list, tuple, set, frozenset)):
+        for v in obj:
+            yield from _strings(v)
+
+
+def font_preamble(unicode: bool) -> str:
+    """The preamble lines that choose the fonts: fontspec and CMU for LuaLaTeX, or T1, inputenc and Latin
+    Modern for pdfLaTeX (:func:`compile_pdf` takes fontspec as the sign of LuaLaTeX)."""
+    return _FONTS[bool(unicode)]
+
+
+def compile_pdf(folder: Path, name: str, *, timeout: float = LATEX_TIMEOUT) -> Path:
+    """``folder/name.tex`` compiled to ``folder/name.pdf`` by latexmk (LuaLaTeX when the preamble loads
+    fontspec, else pdfLaTeX), without shell escape, reading and writing only inside ``folder`` (and TeX's own
+    files), dates fixed (the same bytes on every run). A failure is a
+    :class:`RenderError` with the log's first ``!`` line; a run past ``timeout`` seconds is stopped (with its
+    TeX processes). LaTeX's byproducts (aux, log, ...) are removed either way, and the PDF after a failure."""
+    folder = Path(folder)
+    exe = shutil.which("latexmk")
+    if exe is None:
+        raise RenderError("PDF asked for but latexmk is not installed (install TeX Live: latexmk, "
+                          "texlive-latex-recommended, texlive-latex-extra)")
+    source = folder / f"{name}.tex"
+    unicode = "fontspec" in source.read_text(encoding="utf-8").split(r"\begin{document}")[0]
+    if unicode and shutil.which("lualatex") is None:
+        raise RenderError(f"the text of {name}.tex needs LuaLaTeX (Greek, Cyrillic, ...), which is not installed "
+                          "(Debian: texlive-luatex fonts-cmu)")
+    # dates fixed (the same bytes on every run); TeX reads and writes nothing outside the folder but its own
+    # files (kpathsea's paranoid mode: no absolute paths, no .., no dot files), whatever a document asks
+    env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1", "openin_any": "p", "openout_any": "p"}
+    cmd = [exe, "-lualatex" if unicode else "-pdf", "-interaction=nonstopmode", "-halt-on-error",
+           "-no-shell-escape", f"{name}.tex"]
+    done = False
+    try:
+        # its own process group: a timeout or a stop ends latexmk's TeX runs too, not latexmk alone
+        proc = subprocess.Popen(cmd, cwd=folder, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, errors="replace", env=env,
+                                start_new_session=True)
+        try:
+            out, _ = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            _end(proc)
+            raise RenderError(f"LaTeX took more than {timeout:g} s on {name}.tex and was stopped") from None
+        except BaseException:  # Ctrl-C, SIGTERM: no TeX process outlives derive
+            _end(proc)
+            raise
+        if proc.returncode != 0:
+            log = folder / f"{name}.log"
+            lines = log.read_text(errors="replace").splitlines() if log.exists() else out.splitlines()
+            err = next((ln for ln in lines if ln.startswith("!")), lines[-1] if lines else "no log")
+            raise RenderError(f"LaTeX failed on {name}.tex: {err.strip()}")
+        done = True
+    finally:
+        for ext in _BYPRODUCTS if done else (*_BYPRODUCTS, "pdf"):  # no PDF but a whole one
+            (folder / f"{name}.{ext}").unlink(missing_ok=True)
+    return folder / f"{name}.pdf"
+
+
+def _end(proc: subprocess.Popen) -> None:
+    """Stop a LaTeX run and every process of its group."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    proc.wait()
