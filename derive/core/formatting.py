@@ -16,19 +16,13 @@ from typing import Iterable, Mapping
 
 import sympy as sp
 
-__all__ = ["latex_name", "tex_escape", "md_escape", "Latexer", "num_tex", "sig", "json_number"]
+from .names import mass_tex, tex_name
 
-_GREEK = {
-    "alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota", "kappa", "lambda", "mu", "nu",
-    "xi", "pi", "rho", "sigma", "tau", "upsilon", "phi", "chi", "psi", "omega", "Gamma", "Delta", "Theta",
-    "Lambda", "Xi", "Pi", "Sigma", "Phi", "Psi", "Omega",
-}
-_SAFE = re.compile(r"^([A-Za-z]+)_?(\d*)$")
-_LABELLED = re.compile(r"^([A-Za-z]+)_([A-Za-z][A-Za-z0-9]{0,3})$")
+__all__ = ["latex_name", "tex_escape", "md_escape", "Latexer", "num_tex", "sig", "json_number"]
 
 _TEX = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{",
         "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}", "<": r"\textless{}", ">": r"\textgreater{}",
-        "|": r"\textbar{}"}
+        "|": r"\textbar{}", "`": r"\textasciigrave{}"}
 _MD_SPECIAL = set("\\`*_{}[]#|$~^")
 
 
@@ -64,25 +58,13 @@ def _math_text_md(text: str) -> str:
 
 
 def latex_name(name: str) -> str | None:
-    """LaTeX for a well-behaved name (letters, optional digits, or ``k_r``-style subscripts), or None when it
-    needs escaping.
+    """LaTeX for a name that is maths (see :mod:`derive.core.names`: one symbol each), or None when it needs
+    escaping.
 
-    >>> print(latex_name("k_r"), latex_name("b_f2"), latex_name("omega_2"))
-    k_{\\mathrm{r}} b_{\\mathrm{f2}} \\omega_{2}
+    >>> print(latex_name("k_r"), latex_name("b_f2"), latex_name("omega_2"), latex_name("k_rubber"))
+    k_{\\mathrm{r}} b_{\\mathrm{f2}} \\omega_{2} k_{\\mathrm{rubber}}
     """
-    m = _SAFE.match(name)
-    sub = None
-    if not m:
-        m2 = _LABELLED.match(name)
-        if not m2:
-            return None
-        letters, sub = m2.groups()
-    else:
-        letters, digits = m.groups()
-    head = "\\" + letters if letters in _GREEK else letters if len(letters) == 1 else r"\mathrm{" + letters + "}"
-    if sub is not None:  # a descriptive subscript is upright
-        return head + rf"_{{\mathrm{{{sub}}}}}"
-    return head + (f"_{{{digits}}}" if digits else "")
+    return tex_name(name)
 
 
 class Latexer:
@@ -92,12 +74,18 @@ class Latexer:
     by :meth:`finish` with the escaping of the target format.
     """
 
-    def __init__(self, names: Iterable[str]):
+    def __init__(self, names: Iterable[str], masses: Iterable[str] = ()):
         self.symbol_names: dict[sp.Symbol, str] = {}
         self.raw: dict[str, str] = {}
         self.place: dict[str, str] = {}
-        for k, n in enumerate(dict.fromkeys(names)):
+        names = list(dict.fromkeys(names))
+        masses = set(masses)
+        taken = {tex_name(n) for n in names if n not in masses}
+        for k, n in enumerate(names):
             safe = latex_name(n)
+            if n in masses:  # a mass named by a word gets the mass letter: engine -> m_engine
+                cand = mass_tex(n)
+                safe = cand if cand not in taken else safe
             token = safe if safe is not None else rf"\mathrm{{DERIVEPH{k}X}}"
             if safe is None:
                 self.place[token] = n
@@ -107,6 +95,10 @@ class Latexer:
 
     def __call__(self, expr, **kw) -> str:
         return sp.latex(expr, symbol_names=self.symbol_names, **kw)
+
+    def mass(self, n: str) -> str:
+        """Maths for a mass's name (``engine`` -> m_engine; placeholder where needed)."""
+        return self.raw.get(n) or mass_tex(n) or self._add(n)
 
     def name(self, n: str) -> str:
         """Maths for a user name (placeholder where needed)."""

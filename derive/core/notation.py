@@ -23,40 +23,54 @@ from .formatting import md_escape, tex_escape
 
 __all__ = ["quote", "parts", "tex", "md", "plain"]
 
-_SEGMENT = re.compile(r"\\([\\$])|\$((?:[^$\\]|\\.)+)\$")
+_SEGMENT = re.compile(r"\\([\\$`])|\$((?:[^$\\]|\\.)+)\$|`((?:[^`\\]|\\.)*)`")
 
 
 def quote(text: str) -> str:
     """``text`` as literal words inside a notation string (a user's name, a number printed as text)."""
-    return str(text).replace("\\", "\\\\").replace("$", "\\$")
+    return str(text).replace("\\", "\\\\").replace("$", "\\$").replace("`", "\\`")
 
 
-def parts(s: str) -> Iterator[tuple[bool, str]]:
-    """``(is_maths, piece)`` in order; text pieces are unquoted.
-
-    >>> list(parts(r"a \\$ $x_1$"))
-    [(False, 'a $ '), (True, 'x_1')]
-    """
+def _parts(s: str) -> Iterator[tuple[str, str]]:
+    """``(kind, piece)`` in order, kind ``text``, ``math`` or ``code`` (a `code span`); text and code unquoted."""
     text: list[str] = []
     pos = 0
     for m in _SEGMENT.finditer(s):
         text.append(s[pos:m.start()])
         pos = m.end()
-        if m.group(1) is not None:  # \$ or \\ : a literal character
+        if m.group(1) is not None:  # \$, \` or \\ : a literal character
             text.append(m.group(1))
             continue
-        if text and "".join(text):
-            yield False, "".join(text)
+        if "".join(text):
+            yield "text", "".join(text)
         text = []
-        yield True, m.group(2)
+        if m.group(2) is not None:
+            yield "math", m.group(2)
+        else:
+            yield "code", re.sub(r"\\(.)", r"\1", m.group(3))
     text.append(s[pos:])
     if "".join(text):
-        yield False, "".join(text)
+        yield "text", "".join(text)
+
+
+def parts(s: str) -> Iterator[tuple[bool, str]]:
+    """``(is_maths, piece)`` in order; text pieces are unquoted (a code span is text, in backticks).
+
+    >>> list(parts(r"a \\$ $x_1$"))
+    [(False, 'a $ '), (True, 'x_1')]
+    """
+    for kind, p in _parts(s):
+        yield kind == "math", f"`{p}`" if kind == "code" else p
 
 
 def tex(s: str) -> str:
-    """For LaTeX: words escaped, maths typeset."""
-    return "".join(f"${p}$" if is_math else tex_escape(p) for is_math, p in parts(s))
+    """For LaTeX: words escaped, maths typeset, `code` in typewriter type.
+
+    >>> tex("run `derive check-paper` on " + quote("a`b"))
+    'run \\\\texttt{derive check-paper} on a\\\\textasciigrave{}b'
+    """
+    return "".join(f"${p}$" if kind == "math" else r"\texttt{" + tex_escape(p) + "}" if kind == "code"
+                   else tex_escape(p) for kind, p in _parts(s))
 
 
 # what GitHub's Markdown would read before MathJax sees the maths: a tag, a table cell's end
@@ -66,8 +80,10 @@ _MD_MATH = {"<": r"\lt ", ">": r"\gt ", "|": r"\vert "}
 def md(s: str) -> str:
     """For Markdown (GitHub): words escaped, maths as ``$...$`` with nothing HTML or a table could take."""
     out = []
-    for is_math, p in parts(s):
-        if is_math:
+    for kind, p in _parts(s):
+        if kind == "code":
+            out.append("`" + p.replace("`", "'") + "`")
+        elif kind == "math":
             out.append("$" + re.sub(r"\s*([<>|])\s*", lambda m: " " + _MD_MATH[m.group(1)], p).replace("  ", " ")
                        .strip() + "$")
         else:

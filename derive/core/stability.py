@@ -4,7 +4,7 @@ Each test says what it proves: ``necessary and sufficient`` (Hurwitz, Lienard-Ch
 condition), ``necessary`` (the paper's s-chain, equivalently W_i > 1; alpha_i < 1), ``sufficient``
 (Xie-Nie / Lipatov-Sokolov alpha_i < 0.4655; Hutchinson-Kurtz Omega_i > 4 for real, simple, negative
 roots) or ``heuristic`` (the paper's W > 3 "quality margin", for which no source is known).
-A necessary test is never reported as sufficient; see ``../shared/MODEL.md`` for the proofs cited.
+A necessary test is never reported as sufficient; each test's ``source`` names where it is proved.
 
 The paper's indices, generalised to degree n (``a`` lowest power first)::
 
@@ -22,6 +22,8 @@ from typing import Sequence
 
 import sympy as sp
 
+from .exact import leading_minors
+from .formatting import json_number
 from .notation import plain
 
 __all__ = ["Criterion", "Stability", "assess", "indices", "hurwitz_matrix", "hurwitz_minors", "XIE_NIE_BOUND"]
@@ -104,8 +106,6 @@ def hurwitz_matrix(a: Sequence[sp.Expr]) -> sp.Matrix:
 def hurwitz_minors(a: Sequence[sp.Expr]) -> tuple[sp.Expr, ...]:
     """Leading principal minors H_1..H_n of the Hurwitz matrix (exact numbers: one integer Bareiss pass)."""
     if all(isinstance(x, sp.Rational) for x in a):
-        from .exact import leading_minors
-
         return tuple(sp.Rational(m.numerator, m.denominator) for m in leading_minors(a))
     H = hurwitz_matrix(a)
     return tuple(H[:k, :k].det(method="bareiss") for k in range(1, H.shape[0] + 1))
@@ -120,8 +120,6 @@ def _all(values: Sequence[sp.Expr | None], test) -> bool:
 
 
 def _f(v):
-    from .formatting import json_number
-
     return json_number(v)
 
 

@@ -34,8 +34,9 @@ def peaks(a: Analysis) -> list[dict]:
                 continue
             pk, nt = _extrema(amp, fr.omega)
             j = int(np.argmax(amp))
+            where = "low" if j == 0 else "high" if j == len(amp) - 1 else "interior"  # a band edge is no peak
             out.append({"channel": ch.label, "coordinate": c, "peaks": pk, "notches": nt,
-                        "max": float(amp[j]), "at": float(fr.omega[j]), "unit": ch.unit})
+                        "max": float(amp[j]), "at": float(fr.omega[j]), "where": where, "unit": ch.unit})
     return out
 
 
@@ -78,10 +79,11 @@ def conclusions(a: Analysis) -> list[str]:
     if not pk:
         out.append("No receptance has an interior peak on the analysed frequency range: no resonance there.")
     else:
-        desc = "; ".join(f"{quote(p['coordinate'])} under a {quote(p['channel'])} at "
-                         f"{', '.join(f'{w:.4g}' for w in p['peaks'])} rad/s"
-                         for p in pk)
-        out.append(f"Resonance peaks: {desc}.")
+        ws = sorted({round(float(w), 6) for p in pk for w in p["peaks"]})
+        shown = ", ".join(f"{w:.4g}" for w in ws[:8]) + (", ..." if len(ws) > 8 else "")
+        out.append(f"The receptances have resonance peaks at {len(ws)} frequenc{'y' if len(ws) == 1 else 'ies'} "
+                   f"on the analysed range ({shown} rad/s; per coordinate and load channel in the table of the "
+                   "amplitude-frequency characteristics).")
     r = a.reduction
     if r.bound is None:
         out.append(f"At {float(r.omega):g} rad/s the reduced stiffness $c$ is not positive: criterion (11) has no meaning there.")

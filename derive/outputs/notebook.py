@@ -6,6 +6,7 @@ The parameters cell is tagged ``parameters`` (papermill-compatible): a cell inje
 from __future__ import annotations
 
 import asyncio
+import logging
 import os
 import signal
 import subprocess
@@ -37,6 +38,25 @@ def _code(src: str, tags: list[str] | None = None):
     return cell
 
 
+# What the notebook says depends on the network, as in the report: the paper's per-mass forms only for a plain
+# network of masses, springs and dampers; the force form and det K for one with inerters, nodes or levers.
+_EOM_PLAIN = ("## Equations of motion\n\nForce form $M\\ddot x + B\\dot x + Cx = b_0\\dot x_0 + c_0 x_0 + F$, "
+              "then per mass (the paper's (1)-(2)) with the coefficients $b_{ij}$, $c_{ij}$.")
+_EOM_NETWORK = ("## Equations of motion\n\nForce form over the masses' and then the nodes' coordinates, "
+                "$M\\ddot x + B\\dot x + Cx = m_0\\ddot x_0 + b_0\\dot x_0 + c_0 x_0 + F$ ($M$ holds the masses and "
+                "the inerters); a network with inerters, massless nodes or levers has no per-mass form.")
+_Q_PLAIN = ("## Determinants and the characteristic polynomial\n\n$Q(\\lambda) = \\det(\\lambda^2 I + \\lambda\\tilde B + "
+            "\\tilde C) = \\sum_k \\Delta_k \\lambda^k$ (the paper's (5)).")
+_Q_NETWORK = ("## Determinants and the characteristic polynomial\n\n$Q(\\lambda) = \\det K(\\lambda)/\\kappa = "
+              "\\sum_k \\Delta_k \\lambda^k$ with $K(\\lambda) = \\lambda^2 M + \\lambda B + C$ and $\\kappa$ the "
+              "leading coefficient of $\\det K$: the true order of the network.")
+_DEC_PLAIN = ("## Decoupled equations\n\nEach coordinate obeys $Q(D)\\,x_i = \\sum_j \\operatorname{adj}Z(D)_{ij}\\,g_j$ "
+              "(the paper's (3)-(4)); for each variant, with the numbers and the load frequencies as symbols "
+              "((7), (9)).")
+_DEC_NETWORK = ("## Decoupled equations\n\nEach coordinate obeys $Q(D)\\,x_i = \\sum_j \\operatorname{adj}K(D)_{ij}\\,"
+                "F_j/\\kappa$ with the forces $F_j$ on each coordinate.")
+
+
 def build(model: Model) -> nbformat.NotebookNode:
     """The notebook for ``model`` (its parameter file is referenced, not copied: change it and re-run)."""
     is_paper = Path(model.source).resolve() == preset_path("paper").resolve()
@@ -60,12 +80,10 @@ def build(model: Model) -> nbformat.NotebookNode:
               "d, num = a.derivation, a.numeric\n"
               "frame = figures.frame(a)  # what the plots label: coordinates, load frequencies, ...\n"
               "print(model.title)\nprint({k: float(v) for k, v in model.values().items()})"),
-        _md("## Equations of motion\n\nForce form $M\\ddot x + B\\dot x + Cx = b_0\\dot x_0 + c_0 x_0 + F$, "
-            "then per mass (the paper's (1)-(2)) with the coefficients $b_{ij}$, $c_{ij}$."),
+        _md(_EOM_PLAIN if model.is_plain else _EOM_NETWORK),
         _code("if len(model.dofs) <= 6:\n    display(d.network.M, d.network.B, d.network.C)\n"
               "for k, expr in d.coefficients.items():\n    print(f\"{k} = {expr} = {float(num.coefficients[k]):.10g}\")"),
-        _md("## Determinants and the characteristic polynomial\n\n$Q(\\lambda) = \\det(\\lambda^2 I + \\lambda\\tilde B + "
-            "\\tilde C) = \\sum_k \\Delta_k \\lambda^k$ (the paper's (5))."),
+        _md(_Q_PLAIN if model.is_plain else _Q_NETWORK),
         _code("from derive.core.derivation import term_counts\n"
               "# terms of each Delta_k in the symbols: counted without deriving them (a network with inerters,\n"
               "# nodes or levers is derived to count, so only up to 6 coordinates)\n"
@@ -75,9 +93,7 @@ def build(model: Model) -> nbformat.NotebookNode:
               "    expr = d.char.delta[k] if full else f\"({counts[k] if counts else 'many'} terms: d.char.delta[{k}])\"\n"
               "    print(f\"Delta_{k} = {expr} = {float(val):.16g}\")\n"
               "sp.Eq(d.char.Q(), 0) if full else None"),
-        _md("## Decoupled equations\n\nEach coordinate obeys $Q(D)\\,x_i = \\sum_j \\operatorname{adj}Z(D)_{ij}\\,g_j$ "
-            "(the paper's (3)-(4)); for each variant, with the numbers and the load frequencies as symbols "
-            "((7), (9))."),
+        _md(_DEC_PLAIN if model.is_plain else _DEC_NETWORK),
         _code("from derive.core.solution import steady_state\n"
               "D = sp.Symbol('D')\n"
               "for i, c in enumerate(model.coordinates if full else ()):\n"
@@ -195,8 +211,6 @@ class _StopAwarePolicy(asyncio.DefaultEventLoopPolicy):
 
 
 def _run(client, nb: nbformat.NotebookNode, CellExecutionError) -> None:
-    import logging
-
     quiet = logging.getLogger("traitlets")  # nbclient's and jupyter_client's log: a stop makes it print tracebacks
     level = quiet.level
     try:

@@ -1,0 +1,881 @@
+"""The report's content, built once: sections of typed blocks (paragraphs, displays, tables, figures, lists,
+code), every text a notation string (:mod:`derive.core.notation`) and every formula LaTeX holding the
+Latexer's name placeholders. The Markdown and LaTeX templates only lay the blocks out, so both formats have
+the same sections, sentences and numbers in the same order.
+
+What is said is chosen from what the network is: the paper's per-mass forms (1)-(2) for a plain network of
+masses, springs and dampers, its 2x2-determinant forms only for the plain two-mass network, the force form
+and the order of Q for networks with inerters, massless nodes or levers; mathematics too wide for a line is
+broken by :mod:`derive.outputs.mathbreak`, and a formula that cannot be broken (a single term wider than the
+page, or more terms than a reader can use) is not printed: the text says how long it is and where it is.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from .. import __version__
+from ..core import notation
+from ..core.analysis import Analysis
+from ..core.derivation import LAMBDA, assemble, coefficients, paper_determinant_forms, symbols_of, term_counts
+from ..core.formatting import Latexer, num_tex
+from ..core.impedance import reduction_symbolic
+from ..core.model import UNITS, Model, preset_path
+from ..core.mounts import has_base_inerters, scheme_comparison, stiffness_curve
+from ..core.names import coordinate_sub
+from ..core.notation import quote
+from ..core.solution import steady_state
+from ..core.verdicts import conclusions, peaks
+from ..audit.paper import report_data
+from ..sweep.report import report_section
+from .mathbreak import LINE, break_sum, fits, width
+
+__all__ = ["Para", "Display", "Table", "Figure", "Items", "Heading", "Code", "Section", "Report", "build",
+           "TERM_BUDGET", "MATRIX_BUDGET"]
+
+SIG = 7
+#: Q(lambda) is printed in the physical symbols (with the decoupled equations) up to this many terms in all.
+TERM_BUDGET = 600
+#: The matrices M, B, C are derived for the report up to this many coordinates.
+MATRIX_BUDGET = 6
+#: A printed formula (a decoupled equation, a closed form) has at most this many terms.
+FORMULA_TERMS = 48
+
+UNIT_TEX = {"N/m": r"\mathrm{N/m}", "N s/m": r"\mathrm{N\,s/m}", "kg": r"\mathrm{kg}", "rad/s": r"\mathrm{rad/s}",
+            "Hz": r"\mathrm{Hz}", "s": r"\mathrm{s}", "m/N": r"\mathrm{m/N}", "m/(m/s^2)": r"\mathrm{m/(m/s^2)}",
+            "m s^2/m": r"\mathrm{m\,s^2/m}", "deg": r"^{\circ}"}
+
+
+# --------------------------------------------------------------------------- blocks
+
+@dataclass(frozen=True)
+class Para:
+    """A paragraph: a notation string."""
+
+    text: str
+    kind: str = "para"
+
+
+@dataclass(frozen=True)
+class Display:
+    """Displayed mathematics: the rows of an aligned environment (each row holds its ``&``)."""
+
+    lines: tuple[str, ...]
+    small: bool = False
+    kind: str = "display"
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table of notation strings; ``align`` one of l, r, p per column (p: a wrapping text column whose
+    width in cm is in ``widths``)."""
+
+    head: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    align: str
+    widths: tuple[float, ...] = ()
+    small: bool = False
+    bold: tuple[int, ...] = ()  # columns set in bold (verdicts)
+    kind: str = "table"
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A figure file (``figures/<name>.pdf`` / ``.svg``), numbered in order, with its caption."""
+
+    name: str
+    caption: str
+    number: int
+    width: float = 0.85
+    kind: str = "figure"
+
+
+@dataclass(frozen=True)
+class Items:
+    """A bulleted list of notation strings; ``leads``, when given, a bold lead word for each item."""
+
+    items: tuple[str, ...]
+    leads: tuple[str, ...] = ()
+    kind: str = "items"
+
+
+@dataclass(frozen=True)
+class Heading:
+    """An unnumbered sub-heading (plain user-safe text as a notation string)."""
+
+    title: str
+    kind: str = "heading"
+
+
+@dataclass(frozen=True)
+class Code:
+    """Verbatim text (a parameter file)."""
+
+    text: str
+    lang: str = "toml"
+    kind: str = "code"
+
+
+@dataclass(frozen=True)
+class Section:
+    title: str
+    blocks: tuple[Any, ...]
+
+
+@dataclass(frozen=True)
+class Report:
+    """The whole report as data: title, source, the sections; ``latexer`` finishes names per format."""
+
+    title: str
+    source: str
+    version: str
+    subject: str
+    sections: tuple[Section, ...]
+    latexer: Latexer = field(repr=False, compare=False)
+
+
+# --------------------------------------------------------------------------- maths helpers
+
+def _m(tex: str) -> str:
+    """Maths inside a notation string."""
+    return f"${tex}$"
+
+
+def _num(x, digits: int = 6) -> str:
+    return r"\text{--}" if x is None else num_tex(x, digits)
+
+
+def _numcell(x, digits: int = 6) -> str:
+    return "--" if x is None else _m(num_tex(x, digits))
+
+
+def _unit(u: str) -> str:
+    return UNIT_TEX.get(u, r"\mathrm{" + u.replace(" ", r"\,") + "}")
+
+
+def _deriv(sym: str, k: int) -> str:
+    """The k-th time derivative of the coordinate ``sym`` (LaTeX, e.g. ``x_{1}``)."""
+    head, _, sub = sym.partition("_")
+    sub = f"_{sub}" if sub else ""
+    return {0: sym, 1: rf"\dot{{{head}}}{sub}", 2: rf"\ddot{{{head}}}{sub}", 3: rf"\dddot{{{head}}}{sub}",
+            4: rf"\ddddot{{{head}}}{sub}"}.get(k, rf"{head}{sub}^{{({k})}}")
+
+
+def num_terms(L: Latexer, expr: sp.Expr, digits: int = SIG) -> list[str]:
+    """The terms of a sum with numeric coefficients, each ``- 3.2\\, \\eta^{2}``: numbers as a journal prints
+    them (no ``.0``, a coefficient 1 dropped), in SymPy's order of terms."""
+    expr = sp.expand(sp.nsimplify(expr, rational=True)) if expr.atoms(sp.Float) else sp.expand(expr)
+    parts = expr.as_ordered_terms() if isinstance(expr, sp.Add) else [expr]
+    out = []
+    for t in parts:
+        c, rest = t.as_coeff_Mul()
+        if c == 0:
+            continue
+        mag = num_tex(abs(c), digits)
+        top, bottom = sp.fraction(rest)
+        if bottom != 1:  # 8214286/omega^2, not 8214286 (1/omega^2)
+            head = mag if top == 1 else (L(top) if abs(c) == 1 else rf"{mag}\, {L(top)}")
+            body = rf"\frac{{{head}}}{{{L(bottom)}}}"
+        else:
+            body = mag if rest == 1 else (L(rest) if abs(c) == 1 else rf"{mag}\, {L(rest)}")
+        out.append(("- " if c < 0 else "+ ") + body)
+    if out and out[0].startswith("+ "):
+        out[0] = out[0][2:]
+    return out or ["0"]
+
+
+def sym_terms(L: Latexer, expr: sp.Expr) -> list[str]:
+    """The terms of a symbolic sum, one LaTeX string each (signs kept in front)."""
+    expr = sp.sympify(expr)
+    parts = expr.as_ordered_terms() if isinstance(expr, sp.Add) else [expr]
+    out = []
+    for t in parts:
+        s = L(t)
+        out.append(s if s.startswith("-") or not out else "+ " + s)
+    return out or ["0"]
+
+
+def _printable(lines_terms: list[str], limit: int = FORMULA_TERMS) -> bool:
+    return len(lines_terms) <= limit and all(fits(t) for t in lines_terms)
+
+
+_WIDTHS: dict[str, float] = {}  # the estimated width of each matrix printed whole, by name (set by _matrix)
+
+
+def _pack(rows: list[tuple[str, list[str]]]) -> list[str]:
+    """Matrices printed whole side by side, as many to a display row as fit; entry lists on rows of their own."""
+    out: list[str] = []
+    used = LINE + 1
+    for name, r in rows:
+        w = _WIDTHS.get(name) if len(r) == 1 and "bmatrix" in r[0] else None
+        if w is not None and out and used + w + 2 <= LINE:
+            out[-1] += r",\qquad " + r[0].replace("&=", "=", 1)
+            used += w + 2
+        else:
+            out += r
+            used = w if w is not None else LINE + 1
+    return out
+
+
+def _matrix(L: Latexer, name: str, M: sp.Matrix) -> list[str] | None:
+    """A matrix as one display row when it fits, else its nonzero entries (upper triangle of a symmetric
+    matrix) as rows broken by width; None when an entry is wider than a line."""
+    if M.cols == 1 and M.rows > 1:  # a column vector: printed as a transposed row
+        if all(v == 0 for v in M):
+            return [f"{name} &= 0"]
+        row = _matrix(L, name, M.T)
+        if row is not None and len(row) == 1 and row[0].endswith(r"\end{bmatrix}"):
+            _WIDTHS[name] += 1
+            return [row[0] + r"^{\mathsf{T}}"]
+        return row
+    cells = [[L(M[i, j]) for j in range(M.cols)] for i in range(M.rows)]
+    cw = [max(width(cells[i][j]) for i in range(M.rows)) for j in range(M.cols)]
+    wide = sum(cw) + 1.5 * M.cols + width(name) + 3
+    if wide <= LINE:
+        body = r" \\ ".join(" & ".join(r) for r in cells)
+        _WIDTHS[name] = wide
+        return [rf"{name} &= \begin{{bmatrix}} {body} \end{{bmatrix}}"]
+    sym = M.rows == M.cols and M.is_symmetric()
+    rows: list[str] = [rf"{name} &= {name}^{{\mathsf{{T}}}}:\ \text{{its entries on and above the diagonal}}"] if sym else []
+    base, _, sub = name.partition("_")
+    for i in range(M.rows):
+        for j in range(i if sym else 0, M.cols):
+            if M[i, j] == 0:
+                continue
+            idx = f"{i + 1}{j + 1}" if M.rows > 1 else f"{j + 1}"
+            lhs = f"{base}_{{{sub.strip('{}')}{',' if sub else ''}{idx}}}" if sub else f"{base}_{{{idx}}}"
+            terms = sym_terms(L, M[i, j])
+            if not _printable(terms):
+                return None
+            rows += break_sum(lhs, terms)
+    return rows or [f"{name} &= 0"]
+
+
+# --------------------------------------------------------------------------- the builder
+
+class _Builder:
+    """Collects the sections; figures are numbered as they are placed."""
+
+    def __init__(self, a: Analysis, title: str | None):
+        self.a, self.m, self.num = a, a.model, a.numeric
+        m = self.m
+        names = list(m.values()) + [ld.symbol for v in m.variants for ld in v.loads] + list(m.nodes)
+        self.L = Latexer(names, masses=m.mass_names)
+        self.title = title or m.title
+        self.figures = 0
+        self.network = not m.is_plain
+        self.coord: dict[str, str] = {}
+        for i, (nm, _) in enumerate(m.masses):
+            sub = coordinate_sub(nm, i + 1)
+            self.coord[m.coordinates[i]] = f"x_{{{sub if sub is not None else self.L.name(nm)}}}"
+        for nd in m.nodes:
+            sub = coordinate_sub(nd, None)
+            self.coord[nd] = f"x_{{{sub if sub is not None else self.L.name(nd)}}}"
+
+    def fig(self, name: str, caption: str, width: float = 0.85) -> Figure:
+        self.figures += 1
+        return Figure(name, caption, self.figures, width)
+
+    def ref(self, offset: int = 1) -> str:
+        """"Figure n" for the figure about to be placed (offset 1) or one after it."""
+        return f"Figure {self.figures + offset}"
+
+    def cx(self, c: str, k: int = 0) -> str:
+        return _deriv(self.coord[c], k)
+
+    # ------------------------------------------------------------------ derivation needed
+    def prepare(self) -> None:
+        m, num = self.m, self.num
+        if self.network:
+            counts = term_counts(m) if len(m.dofs) <= MATRIX_BUDGET else None
+        else:
+            counts = term_counts(m)
+        self.counts = counts
+        self.kappa = sp.S.One  # the common denominator of the Delta_k (networks), set by the determinants
+        self.full = counts is not None and sum(counts) <= TERM_BUDGET
+        if self.full:
+            self.d = self.a.derivation
+        elif len(m.dofs) <= MATRIX_BUDGET or not self.network:
+            net = assemble(m, symbols_of(m))
+            self.d = type("Light", (), {"network": net, "coefficients": coefficients(net) if not self.network else {}})
+        else:
+            self.d = None
+
+    # ------------------------------------------------------------------ 1. model
+    def model_section(self) -> Section:
+        m, L = self.m, self.L
+        n = m.n
+        masses = f"{n} mass{'es' if n > 1 else ''}"
+        blocks: list[Any] = []
+        if self.network:
+            extra = ""
+            if m.nodes:
+                k = len(m.nodes)
+                extra = (f" and {k} massless node{'s' if k > 1 else ''} ("
+                         + ", ".join(_m(self.cx(x)) for x in m.nodes) + ")")
+            kinds = sorted({e.kind for e in m.elements})
+            what = ", ".join({"spring": "springs", "damper": "viscous dampers", "inerter": "inerters"}[k] for k in kinds)
+            text = (f"{masses}{extra} on a moving base (displacement $x_0$), connected by {what}"
+                    + (" (an inerter's force is its value times the relative acceleration)" if "inerter" in kinds else ""))
+            if any(e.ratio != 1 for e in m.elements):
+                text += ("; an element between $a$ and $b$ with ratio $r$ acts on $x_b - r\\,x_a$ (an area-ratio "
+                         "transformer, or lever, in series with it)")
+            blocks.append(Para(text + f". {self.ref()} shows the network."))
+        else:
+            blocks.append(Para(f"{masses} on a moving base (displacement $x_0$), connected by springs and viscous "
+                               f"dampers. {self.ref()} shows the network."))
+        blocks.append(self.fig("schematic", "The network: masses as boxes" + (", massless nodes as circles"
+                               if m.nodes else "") + ", the base at the bottom, each element between the two "
+                               "junctions it joins.", 0.5 if m.n + len(m.nodes) <= 3 else 0.7))
+        blocks.append(Table(("mass", "name", "coordinate", "value (kg)"),
+                            tuple((_m(L.mass(nm)), quote(nm), _m(self.cx(m.coordinates[i])), _numcell(v))
+                                  for i, (nm, v) in enumerate(m.masses)), "lllr"))
+        ratio = any(e.ratio != 1 for e in m.elements)
+        head = ("element", "name", "kind", "between") + (("ratio",) if ratio else ()) + ("value", "unit")
+        rows = []
+        for e in m.elements:
+            r = ((_m(num_tex(e.ratio)) if e.ratio != 1 else "1"),) if ratio else ()
+            rows.append((_m(L.name(e.name)), quote(e.name), e.kind, f"{quote(e.nodes[0])} -- {quote(e.nodes[1])}")
+                        + r + (_numcell(e.value), _m(_unit(UNITS[e.kind]))))
+        blocks.append(Table(head, tuple(rows), "llll" + ("r" if ratio else "") + "rl"))
+        return Section("Model", tuple(blocks))
+
+    # ------------------------------------------------------------------ 2. equations of motion
+    def motion_section(self) -> Section:
+        m, L, num, d = self.m, self.L, self.num, self.d
+        n = m.n
+        blocks: list[Any] = []
+        if self.network:
+            blocks.append(Para("Force form over the masses' coordinates and then the nodes': "
+                               "$M\\ddot{x} + B\\dot{x} + Cx = m_0\\ddot{x}_0 + b_0\\dot{x}_0 + c_0 x_0 + F$; $M$ holds "
+                               "the masses and the inerters" + (" (a massless node's row has only inerters, or "
+                                                               "nothing)" if m.nodes else "") +
+                               ". There is no per-mass form (the paper's (1)-(2)): the equations are used as they "
+                               "stand."))
+            keys = ("M", "B", "C", "m0", "b0", "c0")
+        else:
+            blocks.append(Para("Force form: $M\\ddot{x} + B\\dot{x} + Cx = b_0\\dot{x}_0 + c_0 x_0 + F$."))
+            keys = ("M", "B", "C", "b0", "c0")
+        if d is not None and len(m.dofs) <= MATRIX_BUDGET:
+            mats: list[tuple[str, list[str]]] = []
+            missing = []
+            for k in keys:
+                M = d.network.base_inertance if k == "m0" else getattr(d.network, k)
+                name = {"m0": "m_0", "b0": "b_0", "c0": "c_0"}.get(k, k)
+                tex = _matrix(L, name, sp.Matrix(M))
+                if tex is None:
+                    missing.append(k)
+                else:
+                    mats.append((name, tex))
+            if mats:
+                blocks.append(Display(tuple(_pack(mats))))
+            if missing:
+                blocks.append(Para("Not printed, an entry being wider than the page: " + ", ".join(f"${k}$" for k in missing)
+                                   + " (exact in the API: `derive.analyze(derive.load(FILE)).derivation.network`)."))
+        else:
+            blocks.append(Para(f"The ${len(m.dofs)} \\times {len(m.dofs)}$ matrices are printed up to {MATRIX_BUDGET} "
+                               "coordinates; their numbers are `matrices` in `results.json`, in the symbols "
+                               "`derive.analyze(derive.load(FILE)).derivation.network`."))
+        if self.network:
+            return Section("Equations of motion", tuple(blocks))
+        # the paper's per-mass form (plain networks only)
+        blocks.append(Para("Divided by the masses, in the paper's form (1)-(2), with $f_i = F_i/m_i$:"))
+        coords = m.coordinates
+        eom, eom_num = [], []
+        for i in range(n):
+            terms = [rf"b_{{{i + 1}0}} \dot{{x}}_{{0}}", rf"+ c_{{{i + 1}0}} x_{{0}}"]
+            nterms = []
+            for p, dk in (("b", 1), ("c", 0)):
+                for j in range(n):
+                    sgn = "-" if i == j else "+"
+                    if d.coefficients[f"{p}{i + 1}{j + 1}"] != 0:
+                        terms.append(rf"{sgn} {p}_{{{i + 1}{j + 1}}} {self.cx(coords[j], dk)}")
+                    val = num.coefficients[f"{p}{i + 1}{j + 1}"] * (-1 if i == j else 1)
+                    if val != 0:
+                        nterms.append(rf"{'-' if val < 0 else '+'} {num_tex(abs(val), SIG)}\, {self.cx(coords[j], dk)}")
+                base = num.coefficients[f"{p}{i + 1}0"]
+                if base != 0:
+                    x0 = r"\dot{x}_{0}" if p == "b" else "x_{0}"
+                    nterms.append(rf"+ {num_tex(base, SIG)}\, {x0}")
+            terms.append(f"+ f_{{{i + 1}}}")
+            nterms.append(f"+ f_{{{i + 1}}}")
+            if nterms[0].startswith("+ "):
+                nterms[0] = nterms[0][2:]
+            eom += break_sum(self.cx(coords[i], 2), terms)
+            eom_num += break_sum(self.cx(coords[i], 2), nterms)
+        blocks.append(Display(tuple(eom)))
+        rows = []
+        for k, v in d.coefficients.items():
+            if v == 0 and n > 2:
+                continue
+            rows.append((_m(f"{k[0]}_{{{k[1:]}}}"), _m(L(v, fold_short_frac=True)), _numcell(num.coefficients[k], 7)))
+        blocks.append(Table(("coefficient", "formula", "value"), tuple(rows), "lpr", (0, 9.0, 0)))
+        if n > 2:
+            blocks.append(Para("Coefficients not listed are zero (no element joins the two masses)."))
+        blocks.append(Para("With the numbers (the paper's (6)):"))
+        blocks.append(Display(tuple(eom_num)))
+        return Section("Equations of motion", tuple(blocks))
+
+    # ------------------------------------------------------------------ 3. determinants
+    def determinant_section(self) -> Section:
+        m, L, num = self.m, self.L, self.num
+        deg = num.char.degree
+        blocks: list[Any] = []
+        general = " + ".join([rf"\lambda^{{{deg}}}"] + [rf"\Delta_{{{k}}} \lambda^{{{k}}}" if k > 1 else
+                                                        (r"\Delta_{1} \lambda" if k == 1 else r"\Delta_{0}")
+                                                        for k in range(deg - 1, -1, -1)])
+        nd = len(m.dofs)
+        if self.network:
+            order = ""
+            if deg < 2 * nd:
+                order = (f" (below $2 \\times {nd}$: " + ("a massless node adds one state with a damper, none with "
+                                                          "springs only" if m.nodes else "the mass matrix is singular")
+                         + ")")
+            blocks.append(Para("With $K(\\lambda) = \\lambda^2 M + \\lambda B + C$ the characteristic polynomial is "
+                               f"$Q(\\lambda) = \\det K(\\lambda)/\\kappa = {general}$, $\\kappa$ the leading "
+                               f"coefficient of $\\det K$: the system has order {deg} for {nd} coordinates{order}."))
+        else:
+            blocks.append(Para("With $Z(\\lambda) = \\lambda^2 I + \\lambda \\tilde{B} + \\tilde{C}$ the "
+                               f"characteristic polynomial is $Q(\\lambda) = \\det Z(\\lambda) = {general}$ (the "
+                               "paper's (5))."))
+        counts = self.counts
+        delta_rows: list[str] = []
+        kappa = sp.S.One
+        if self.full:
+            fr = [sp.fraction(sp.together(self.d.char.delta[k])) for k in range(deg + 1)]
+            dens = {sp.expand(den) for num_, den in fr if num_ != 0}
+            if len(dens) == 1:  # one common denominator: print it once, and each numerator as a sum
+                kappa = dens.pop()
+            if kappa != 1:
+                delta_rows += break_sum(r"\kappa", sym_terms(L, kappa))
+            for k in range(deg + 1):
+                expr = sp.expand(fr[k][0] * kappa / fr[k][1]) if kappa != 1 else sp.expand(self.d.char.delta[k])
+                terms = sym_terms(L, expr)
+                if not _printable(terms):
+                    delta_rows = []
+                    break
+                delta_rows += break_sum(rf"\kappa\,\Delta_{{{k}}}" if kappa != 1 else rf"\Delta_{{{k}}}", terms)
+        self.kappa = kappa
+        if delta_rows:
+            blocks.append(Para("In the physical symbols" + (", with $\\kappa$ the leading coefficient of "
+                                                           "$\\det K$:" if kappa != 1 else ":")))
+            blocks.append(Display(tuple(delta_rows)))
+        elif counts is not None:
+            blocks.append(Para(f"In the physical symbols $Q$ has {sum(counts)} terms in all, too long to print (the "
+                               "table gives each $\\Delta_k$'s count" + ("" if self.network else "; every term is one "
+                               "spanning tree of the network, a product of masses, springs and dampers") + "). They "
+                               "are exact in the API: `derive.analyze(derive.load(FILE)).derivation.char.delta[k]`, "
+                               "and `.adj[i][j]` for the decoupled equations."))
+        else:
+            blocks.append(Para(f"Its coefficients in the symbols are not derived by the report for more than "
+                               f"{MATRIX_BUDGET} coordinates (exact in the API: "
+                               "`derive.analyze(derive.load(FILE)).derivation.char.delta[k]`)."))
+        if m.is_plain and m.n == 2:  # the paper's own network kind: its forms apply
+            forms = paper_determinant_forms()
+            rows = [rf"\Delta_{{{k}}} &= " + " + ".join(sp.latex(M, mat_delim="", mat_str="vmatrix") for M in mats)
+                    for k, mats in sorted(forms.items(), reverse=True)]
+            blocks.append(Para("As the paper writes them, sums of $2\\times2$ determinants of the coefficients:"))
+            blocks.append(Display(tuple(rows)))
+        head = ("$k$",) + (("terms in the symbols",) if counts is not None else ()) + ("$\\Delta_k$",)
+        rows = tuple((str(k),) + ((str(counts[k]),) if counts is not None else ()) + (_numcell(num.char.delta[k], 10),)
+                     for k in range(deg + 1))
+        blocks.append(Table(head, rows, "r" + ("r" if counts is not None else "") + "r"))
+        # the characteristic equation with the numbers
+        terms = []
+        for k in range(deg, -1, -1):
+            c = num.char.delta[k]
+            if c == 0:
+                continue
+            lam = "" if k == 0 else (r"\lambda" if k == 1 else rf"\lambda^{{{k}}}")
+            mag = num_tex(abs(c), SIG)
+            body = lam if (c == 1 or c == -1) and lam else (mag + (r"\, " + lam if lam else ""))
+            terms.append(("- " if c < 0 else "+ ") + body)
+        terms[0] = terms[0][2:] if terms[0].startswith("+ ") else terms[0]
+        blocks.append(Para("The characteristic equation with the numbers:"))
+        blocks.append(Display(tuple(break_sum(r"Q(\lambda)", terms)[:-1] + [break_sum(r"Q(\lambda)", terms)[-1] + " = 0"])))
+        blocks += self.decoupled()
+        return Section("Determinants and the decoupled equations", tuple(blocks))
+
+    def decoupled(self) -> list[Any]:
+        m, L = self.m, self.L
+        nd = len(m.dofs)
+        deg = self.num.char.degree
+        blocks: list[Any] = []
+        D = sp.Symbol("D")
+        if self.network:
+            intro = (f"Every coordinate obeys its own decoupled equation of order {deg}, "
+                     "$Q(D)\\,x_i = \\sum_j \\operatorname{adj} K(D)_{ij}\\, F_j/\\kappa$, with the forces "
+                     "$F_j = f_j + m_{0j}\\ddot{x}_0 + b_{0j}\\dot{x}_0 + c_{0j} x_0$ on each coordinate")
+            g = "F"
+        else:
+            intro = (f"Every coordinate obeys its own decoupled equation of order {deg} (the paper's (3)-(4)), "
+                     "$Q(D)\\,x_i = \\sum_j \\operatorname{adj} Z(D)_{ij}\\, g_j$, with "
+                     + ", ".join(rf"$g_{{{i + 1}}} = f_{{{i + 1}}} + b_{{{i + 1}0}} \dot{{x}}_{{0}} + "
+                                 rf"c_{{{i + 1}0}} x_{{0}}$" for i in range(m.n)))
+            g = "g"
+        rows: list[str] = []
+        if self.full:
+            for i in range(nd):
+                rhs = []
+                for j in range(nd):
+                    op = sp.expand(sp.cancel(self.d.char.adj_entry(i, j, D) * self.kappa))
+                    if op == 0:
+                        continue
+                    rhs += _operator_terms(L, op, D, f"{g}_{{{j + 1}}}")
+                if rhs and rhs[0].startswith("+ "):
+                    rhs[0] = rhs[0][2:]
+                if not _printable(rhs):
+                    rows = []
+                    break
+                lhs = (r"\kappa\, " if self.kappa != 1 else "") + rf"Q(D)\, {self.cx(m.coordinates[i])}"
+                rows += break_sum(lhs, rhs)
+        if rows:
+            blocks.append(Para(intro + ":"))
+            blocks.append(Display(tuple(rows), small=True))
+        else:
+            blocks.append(Para(intro + "; the operators are as long as $Q$ and are not printed (exact in the API: "
+                               "`.derivation.char.adj`)."))
+        # per variant, with the numbers and the load frequencies as symbols (the paper's (7), (9))
+        if self.full and not self.network:
+            for v in m.variants:
+                if self.a.steady.get(v.name) is None:
+                    continue
+                sym = steady_state(m, self.num.network, self.num.char, v, symbolic_frequency=True)
+                vrows: list[str] = []
+                for c in m.coordinates:
+                    terms = []
+                    for t in (t for t in sym.rhs if t.coordinate == c):
+                        w = L.name(t.symbol)
+                        for coef, fn in ((t.sin, r"\sin"), (t.cos, r"\cos")):
+                            if coef == 0:
+                                continue
+                            for s in num_terms(L, coef, SIG):
+                                terms.append(rf"{s} {fn}({w} t)")
+                    terms = [t if t.startswith(("-", "+")) or k == 0 else "+ " + t for k, t in enumerate(terms)]
+                    if not _printable(terms):
+                        vrows = []
+                        break
+                    vrows += break_sum(rf"Q(D)\, {self.cx(c)}", terms or ["0"])
+                if vrows:
+                    blocks.append(Para(f"Variant {quote(v.name)} ({quote('; '.join(ld.describe() for ld in v.loads))}), "
+                                       "the load frequencies kept as symbols (the paper's (7), (9)), $Q(D)$ as in "
+                                       "the characteristic equation above:"))
+                    blocks.append(Display(tuple(vrows), small=True))
+        return blocks
+
+    # ------------------------------------------------------------------ 4. stability
+    def stability_section(self) -> Section:
+        a = self.a
+        blocks: list[Any] = [Para(f"Roots of $Q(\\lambda)$: {quote(a.spectrum.classification)}.")]
+        rows = []
+        for md in a.spectrum.modes:
+            r = md.root
+            z = num_tex(r.real, 10)
+            if r.imag:
+                z += rf" {'+' if r.imag > 0 else '-'} {num_tex(abs(r.imag), 10)}\,i"
+            rows.append((_m(z), md.kind, str(md.multiplicity), _numcell(md.natural_frequency),
+                         _numcell(md.damping_ratio, 4), _numcell(md.time_constant)))
+        blocks.append(Table(("root", "kind", "mult.", "$\\omega_n$ (rad/s)", "$\\zeta$", "$\\tau$ (s)"), tuple(rows),
+                            "llrrrr", small=True))
+        crit = []
+        for c in a.stability.criteria:
+            vals = ", ".join(_m(_num(v)) for v in c.values) if c.values else "--"
+            crit.append((c.name, f"{c.logic} for {quote(c.property)}", vals, c.threshold,
+                         "holds" if c.holds else "fails"))
+        blocks.append(Table(("test", "proves", "values", "threshold", "verdict"), tuple(crit), "ppppl",
+                            (3.8, 3.0, 4.6, 2.6, 0), small=True, bold=(4,)))
+        notes = tuple(f"{c.name}: {c.note}." for c in a.stability.criteria if c.note)
+        if notes:
+            blocks.append(Items(notes))
+        return Section("Roots and stability", tuple(blocks))
+
+    # ------------------------------------------------------------------ 5. solutions
+    def solution_section(self) -> Section:
+        m, L, a = self.m, self.L, self.a
+        blocks: list[Any] = []
+        for vi, v in enumerate(m.variants, 1):
+            blocks.append(Heading(f"Variant {quote(v.name)}"))
+            loads = []
+            for ld in v.loads:
+                w = L.name(ld.symbol)
+                fn = r"\sin" if ld.shape == "sin" else r"\cos"
+                ph = f" + {num_tex(ld.phase, SIG)}" if ld.phase else ""
+                where = {"force": rf"F_{{{m.dofs.index(ld.on) + 1}}}" if ld.on else "",
+                         "specific_force": rf"f_{{{m.dofs.index(ld.on) + 1}}}" if ld.on else "",
+                         "base_acceleration": r"\ddot{x}_{0}"}[ld.kind]
+                loads.append(_m(rf"{where} = {num_tex(ld.amplitude, SIG)} {fn}({w} t{ph}),\ {w} = "
+                                rf"{num_tex(ld.omega, SIG)}\ \mathrm{{rad/s}}"))
+            blocks.append(Para("Loads: " + "; ".join(loads) + "."))
+            if a.resonance.get(v.name):
+                blocks.append(Para(quote(a.resonance[v.name])))
+                continue
+            ss = a.steady[v.name]
+            rows: list[str] = []
+            for c in m.coordinates:
+                terms = []
+                for t in ss.for_coordinate(c):
+                    for coef, fn in ((t.sin, r"\sin"), (t.cos, r"\cos")):
+                        if coef == 0:
+                            continue
+                        s = num_tex(abs(coef), 10)
+                        terms.append(("- " if coef < 0 else "+ ") + rf"{s} {fn}({num_tex(t.omega, SIG)}\, t)")
+                if terms and terms[0].startswith("+ "):
+                    terms[0] = terms[0][2:]
+                rows += break_sum(rf"{self.cx(c)}(t)", terms or ["0"])
+            nt, nf = self.ref(), self.ref(2)
+            ref = "; the paper's (8), (10)" if not self.network else ""
+            blocks.append(Para(f"Steady state (particular solution{ref}), in metres; {nt} shows "
+                               f"the motion from the variant's initial state, {nf} its phase trajectories:"))
+            blocks.append(Display(tuple(rows), small=True))
+            blocks.append(self.fig(f"time_v{vi}", f"Variant {quote(v.name)}: displacements against time from the "
+                                   "initial state (general solution), with the steady state dashed."))
+            blocks.append(self.fig(f"phase_v{vi}", f"Variant {quote(v.name)}: phase trajectories, velocity "
+                                   "against displacement of each coordinate."))
+        return Section("Solutions", tuple(blocks))
+
+    # ------------------------------------------------------------------ 6. frequency response
+    def response_section(self) -> Section:
+        a = self.a
+        blocks: list[Any] = [Para(f"Receptances of every coordinate to a unit force on each mass and to a unit base "
+                                  f"acceleration ({self.ref()}), their phases ({self.ref(2)}) and the transmissibility "
+                                  f"({self.ref(3)}); the peaks and notches are the interior extrema of each curve.")]
+        blocks.append(self.fig("afc", "Amplitude-frequency characteristics: the amplitude of each coordinate per unit "
+                               "load, for each load channel; vertical lines mark the load frequencies."))
+        blocks.append(self.fig("phase_response", "Phase of each receptance against frequency."))
+        blocks.append(self.fig("transmissibility", "Force transmitted to the base per unit applied force, and the "
+                               "motion transmissibility of the impedance output."))
+        rows = []
+        pk_all = peaks(a)
+        edge = {"low": " (band's lower edge)", "high": " (band's upper edge)"}
+        if len(self.m.dofs) <= 4:
+            for p in pk_all:
+                pk = ", ".join(_m(num_tex(w, 4)) for w in p["peaks"]) or "none"
+                nt = ", ".join(_m(num_tex(w, 4)) for w in p["notches"]) or "none"
+                rows.append((quote(p["channel"]), _m(self.cx(p["coordinate"])), pk, nt,
+                             _m(num_tex(p["max"], 4) + r"\ " + _unit(p["unit"])),
+                             _m(num_tex(p["at"], 4)) + edge.get(p["where"], "")))
+            blocks.append(Table(("load channel", "coord.", "peaks (rad/s)", "notches (rad/s)", "largest amplitude",
+                                 "at (rad/s)"), tuple(rows), "plpprp", (2.7, 0, 2.5, 2.5, 0, 3.3), small=True))
+        else:  # one row per load channel: a table of every coordinate would run for pages
+            for ch in dict.fromkeys(p["channel"] for p in pk_all):
+                group = [p for p in pk_all if p["channel"] == ch]
+                ws = sorted({round(float(w), 9) for p in group for w in p["peaks"]})
+                top = max(group, key=lambda p: p["max"])
+                pk = ", ".join(_m(num_tex(w, 4)) for w in ws) or "none"
+                rows.append((quote(ch), pk, _m(self.cx(top["coordinate"])),
+                             _m(num_tex(top["max"], 4) + r"\ " + _unit(top["unit"])),
+                             _m(num_tex(top["at"], 4)) + edge.get(top["where"], "")))
+            blocks.append(Para("With this many coordinates the table gives, for each load channel, the frequencies at "
+                               "which any coordinate peaks and the coordinate that moves most; every coordinate's "
+                               "peaks and notches are `derive.core.verdicts.peaks(a)` in the API."))
+            blocks.append(Table(("load channel", "peaks of any coordinate (rad/s)", "largest", "amplitude",
+                                 "at (rad/s)"), tuple(rows), "pplrp", (3.0, 6.0, 0, 0, 2.6), small=True))
+        return Section("Amplitude-frequency characteristics", tuple(blocks))
+
+    # ------------------------------------------------------------------ 7. reduction
+    def reduction_section(self) -> Section:
+        a, m, L = self.a, self.m, self.L
+        r = a.reduction
+        out = self.cx(m.coordinates[m.dofs.index(r.output)]) if r.output in m.dofs else quote(r.output)
+        blocks: list[Any] = [Para("Dynamic condensation of $K(\\omega) = C - \\omega^2 M + i\\omega B$ onto "
+                                  f"${out}$, less its own inertia, gives the complex stiffness "
+                                  "$K^*(\\omega) = c(\\omega) + i\\omega\\, b(\\omega)$.")]
+        if m.n <= 2 and self.full and not m.nodes:
+            cs, bs = reduction_symbolic(m)
+            rows: list[str] = []
+            for name, e in (("c", cs), ("b", bs)):
+                num_, den = sp.fraction(sp.together(e))
+                nt, dt = sym_terms(L, sp.expand(num_)), sym_terms(L, sp.expand(den))
+                if not (_printable(nt) and _printable(dt)):
+                    rows = []
+                    break
+                whole = rf"\frac{{{' '.join(nt)}}}{{{' '.join(dt)}}}"
+                if fits(whole):
+                    rows.append(rf"{name}(\omega) &= {whole}")
+                else:
+                    rows.append(rf"{name}(\omega) &= \frac{{N_{name}}}{{D_{name}}}")
+                    rows += break_sum(f"N_{name}", nt) + break_sum(f"D_{name}", dt)
+            if rows:
+                blocks.append(Display(tuple(rows), small=True))
+        ratio = "--" if r.damping_ratio is None else _m(num_tex(r.damping_ratio, 4))
+        blocks.append(Table(("quantity", "value", "unit"), (
+            ("$\\omega$", _numcell(r.omega), "$\\mathrm{rad/s}$"),
+            ("$c$", _numcell(r.c, 7), "$\\mathrm{N/m}$"),
+            ("$b$", _numcell(r.b, 7), "$\\mathrm{N\\,s/m}$"),
+            ("$m$", _numcell(r.m), "$\\mathrm{kg}$"),
+            ("$|K^*|$", _numcell(r.modulus, 7), "$\\mathrm{N/m}$"),
+            ("loss angle", _numcell(r.loss_angle_deg, 5), "$^{\\circ}$"),
+            ("$2\\sqrt{cm}$", _numcell(r.bound, 7), "$\\mathrm{N\\,s/m}$"),
+            ("ratio $b / 2\\sqrt{cm}$", ratio, ""),
+            ("criterion (11) $b > 2\\sqrt{cm}$", "holds" if r.holds else "fails", "")), "lrl"))
+        blocks.append(Para(f"{self.ref()} shows $c$, $b$ and the loss angle over frequency, {self.ref(2)} the two "
+                           "sides of criterion (11)."))
+        blocks.append(self.fig("reduction", "The single-mass reduction over frequency: reduced stiffness $c(\\omega)$, "
+                               "damping $b(\\omega)$ and loss angle."))
+        blocks.append(self.fig("criterion", "Criterion (11): the reduced damping $b(\\omega)$ against "
+                               "$2\\sqrt{c(\\omega)\\, m}$."))
+        return Section("Single-mass reduction (impedance method)", tuple(blocks))
+
+    # ------------------------------------------------------------------ 8. mount
+    def mount_section(self) -> Section:
+        a, m = self.a, self.m
+        r = a.reduction
+        out = self.cx(m.coordinates[m.dofs.index(r.output)]) if r.output in m.dofs else quote(r.output)
+        sc = stiffness_curve(a)
+        text = (f"$K^*(\\omega)$ at ${out}$ (base fixed) from {_m(num_tex(sc.f_hz[0], 3))} to "
+                f"{_m(num_tex(sc.f_hz[-1], 3))} Hz")
+        if sc.notches_hz:
+            text += ": notch (smallest $|K^*|$) at " + ", ".join(_m(num_tex(x, 4)) for x in sc.notches_hz) + " Hz"
+        if sc.peaks_hz:
+            text += ", peak at " + ", ".join(_m(num_tex(x, 4)) for x in sc.peaks_hz) + " Hz"
+        if sc.loss_peak:
+            deg = num_tex(sc.loss_peak[1], 3) + r"^{\circ}"
+            text += (f"; the loss angle is largest, {_m(deg)}, at "
+                     f"{_m(num_tex(sc.loss_peak[0], 4))} Hz")
+        text += (f". $|K^*|$ is {_m(num_tex(sc.modulus[0], 4))} N/m at the low end and "
+                 f"{_m(num_tex(sc.modulus[-1], 4))} N/m at the high end ({self.ref()}).")
+        blocks: list[Any] = [Para(text), self.fig("stiffness", "Dynamic stiffness $|K^*|$ and loss angle of the "
+                                                  "mount against frequency, the base fixed.")]
+        if has_base_inerters(m):
+            c = scheme_comparison(a)
+            rel = np.abs(c.t_network - c.t_mass_only) / np.abs(c.t_mass_only)
+            i = int(np.argmax(rel))
+            kd = float(np.max(np.abs(c.k_network - c.k_mass_only) / c.k_mass_only))
+            agree = "exactly on the grid" if kd == 0 else f"to {_m(num_tex(kd, 2))} (largest relative difference)"
+            blocks.append(Heading("The same mount as the paper's mass-only scheme"))
+            blocks.append(Para("Taking each inerter to the base as a mass on its node (the paper's scheme: the fluid's "
+                               "inertia against the inertial frame) gives the same $K(\\lambda)$ with the base fixed: "
+                               f"$|K^*|$ agrees {agree}. With the base moving it does not: the motion transmissibility "
+                               f"$|X/X_0|$ at ${out}$ differs by up to {_m(num_tex(100 * float(rel[i]), 3))} % (at "
+                               f"{_m(num_tex(float(c.f_hz[i]), 3))} Hz: {_m(num_tex(float(c.t_network[i]), 4))} against "
+                               f"{_m(num_tex(float(c.t_mass_only[i]), 4))}; {self.ref()})."))
+            blocks.append(self.fig("schemes", "The network against the paper's mass-only scheme: dynamic stiffness "
+                                   "(equal) and motion transmissibility (different)."))
+        return Section("Dynamic stiffness of the mount", tuple(blocks))
+
+    # ------------------------------------------------------------------ 9. sweep
+    def sweep_section(self) -> Section | None:
+        m = self.m
+        if not m.sweep:
+            return None
+        sec = report_section(m)
+        axes = ", ".join(f"`{quote(ax['name'])}` from {_m(num_tex(ax['lo']))} to {_m(num_tex(ax['hi']))} "
+                         f"({ax['n']} points{', log' if ax['log'] else ''})" for ax in sec["axes"])
+        shares = "; ".join(f"{quote(s['label'])}: " + f"{100 * s['share']:.1f}".removesuffix(".0") + " %"
+                           for s in sec["summary"])
+        blocks: list[Any] = [Para(f"Criterion (11) and the margins over {sec['designs']} designs: {axes}. {shares}. "
+                                  "The black line is the closed form of the boundary of (11), "
+                                  f"$b(\\omega) = 2\\sqrt{{c(\\omega)\\,m}}$; `{quote(sec['command'])}` writes every "
+                                  "design (Parquet), the sensitivities and a report of its own"
+                                  + (f" ({self.ref()})." if sec["map"] is not None else "."))]
+        if sec["map"] is not None:
+            blocks.append(self.fig("sweep_map", "Design map of the file's [sweep]: stable, margin $W > 3$ and "
+                                   "criterion (11) regions, with the boundaries from their closed forms.", 0.8))
+        return Section("Design map (the file's [sweep])", tuple(blocks))
+
+    # ------------------------------------------------------------------ 11. errata
+    def errata_section(self) -> Section | None:
+        a = self.a
+        if Path(a.model.source).resolve() != preset_path("paper").resolve():
+            return None
+        data = report_data(a, notation=True)
+        s = data["summary"]
+        blocks: list[Any] = [Para(
+            "Every number the paper prints, against the value derived here (`derive check-paper`). Match: agrees "
+            "to the printed precision; rounding: agrees to the given number of digits; mismatch: with the "
+            "simplest hypothesis that reproduces it, found by a search over typos, swapped or flipped loads and "
+            f"rounded coefficients. {s['match']} match, {s['rounding']} agree to fewer digits, {s['mismatch']} "
+            "mismatch.")]
+        rows = []
+        for it in data["items"]:
+            rows.append((quote(it["where"]), it["label"], _printed(it["printed"]),
+                         _m(num_tex(it["derived"], 10)), f"{it['digits']:.1f}".removesuffix(".0"), quote(it["verdict"]),
+                         it["explanation"] or ""))
+        blocks.append(Table(("where", "quantity", "printed", "derived", "digits", "verdict", "explanation"),
+                            tuple(rows), "pprrrlp", (1.2, 2.7, 0, 0, 0, 0, 3.4), small=True))
+        cf = data["closed_form"]
+        w = _m(num_tex(a.reduction.omega))
+        text = "The closed forms for $c$ and $b$ printed under (11) "
+        code = None
+        if cf["same_c"] and cf["same_b"]:
+            text += "equal the condensation."
+        else:
+            text += "differ from the exact condensation"
+            if cf.get("arrangement"):
+                text += f"; they are reproduced by {quote(cf['arrangement'])}"
+            elif cf.get("node_arrangement"):
+                text += ("; no arrangement of the elements on the stated node pairs reproduces them, but one with an "
+                         f"extra massless node $n$ does, exactly (symbolically): {quote(cf['node_arrangement']['text'])}. "
+                         "The paper's closed forms are the condensation of that network, not of the one it draws; "
+                         "as a parameter file (`derive check-paper` prints it) it is below")
+                code = cf["node_arrangement"]["toml"]
+            else:
+                text += (", and no arrangement of the elements on the node pairs, in parallel or in series, "
+                         "reproduces them (unexplained)")
+            text += (f". At $\\omega =$ {w} rad/s they give $c =$ {_m(num_tex(cf['printed']['c']))} N/m and "
+                     f"$b =$ {_m(num_tex(cf['printed']['b']))} N s/m (the condensation: $c =$ "
+                     f"{_m(num_tex(cf['derived']['c']))}, $b =$ {_m(num_tex(cf['derived']['b']))}).")
+        blocks.append(Para(text))
+        if code:
+            blocks.append(Code(code))
+        blocks.append(Items(tuple(f"({quote(cl['where'])}) \u201c{cl['claim']}\u201d: {cl['verdict']}"
+                                  for cl in data["claims"]),
+                            tuple("true" if cl["holds"] else "false" for cl in data["claims"])))
+        return Section("Errata and verification", tuple(blocks))
+
+    def build(self) -> Report:
+        self.prepare()
+        secs = [self.model_section(), self.motion_section(), self.determinant_section(), self.stability_section(),
+                self.solution_section(), self.response_section(), self.reduction_section()]
+        if self.network:
+            secs.append(self.mount_section())
+        sw = self.sweep_section()
+        if sw is not None:
+            secs.append(sw)
+        secs.append(Section("Conclusions", (Items(tuple(conclusions(self.a))),)))
+        er = self.errata_section()
+        if er is not None:
+            secs.append(er)
+        m = self.m
+        subject = (f"Vibration analysis of a {m.n}-mass isolator network on a moving base: equations of motion, "
+                   "characteristic polynomial, stability, steady state, impedance reduction")
+        return Report(self.title, Path(m.source).name, __version__, subject, tuple(secs), self.L)
+
+
+def _operator_terms(L: Latexer, op: sp.Expr, D: sp.Symbol, g: str) -> list[str]:
+    """The terms of ``op(D) g`` as an engineer writes them: the coefficient, then the power of D, then g
+    (``+ \\frac{b_1}{m_2} D g_1``), highest power first."""
+    poly = sp.Poly(op, D)
+    out = []
+    for (k,), c in sorted(poly.terms(), reverse=True):
+        dk = "" if k == 0 else ("D " if k == 1 else f"D^{{{k}}} ")
+        for t in (c.as_ordered_terms() if isinstance(c, sp.Add) else [c]):
+            coef, rest = t.as_coeff_Mul()
+            neg = coef < 0
+            t = -t if neg else t
+            head = "" if t == 1 else L(t) + r"\, "
+            out.append(("- " if neg else "+ ") + head + dk + g)
+    return out
+
+
+def _printed(printed: str) -> str:
+    """A number as the paper printed it, digits and all (``62000.0`` stays ``62000.0``: it is the paper's
+    text, not a number of ours), its exponent as maths: ``0.71e-4`` -> 0.71 $\\cdot 10^{-4}$.
+
+    >>> print(_printed("0.7146466721e-4"), _printed("-2.5"))
+    0.7146466721 $\\cdot 10^{-4}$ -2.5
+    """
+    mant, _, exp = printed.lower().partition("e")
+    if exp and re.fullmatch(r"[-+]?\d+", exp) and re.fullmatch(r"[-+]?\d*\.?\d*", mant):
+        return quote(mant) + rf" $\cdot 10^{{{int(exp)}}}$"
+    return quote(printed)
+
+
+def build(a: Analysis, title: str | None = None) -> Report:
+    """The report of an analysis as data (sections of blocks)."""
+    return _Builder(a, title).build()
