@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import unicodedata
+from pathlib import Path
 
 __all__ = [
     "DeriveError",
@@ -42,8 +44,6 @@ def _visible(text: str) -> str:
     >>> _visible("masses.m\\n1")
     'masses.m\\\\u000a1'
     """
-    import unicodedata
-
     return "".join(f"\\u{ord(c):04x}" if unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp") else c
                    for c in str(text))
 
@@ -97,8 +97,6 @@ STORAGE = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG, errno.EIO}
 
 
 def _cannot_write(out, what: str, exc: OSError) -> OutputError:
-    from pathlib import Path
-
     up = next((q for q in Path(out).parents if q.exists()), None)  # the nearest existing folder above
     if up is not None and not up.is_dir():
         return OutputError(f"{out}: cannot write {what}: {up} is not a folder")

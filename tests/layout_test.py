@@ -48,7 +48,6 @@ MATPLOTLIB_IN = {"derive.outputs.plots", "derive.outputs.painter"}
 #: function-level imports left in modules other changes own (listed in the review): to be moved to the top,
 #: then removed from here. (module, imported module)
 PENDING = {
-    ("derive.errors", "unicodedata"), ("derive.errors", "pathlib"),
     ("derive.outputs.painter", "pickle"), ("derive.outputs.painter", "signal"), ("derive.outputs.painter", "io"),
     ("derive.outputs.painter", "multiprocessing"), ("derive.outputs.painter", "threading"),
     ("derive.outputs.figures", "derive.core.mounts"), ("derive.outputs.figures", "derive.sweep.report"),

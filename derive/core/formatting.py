@@ -96,6 +96,16 @@ class Latexer:
     def __call__(self, expr, **kw) -> str:
         return sp.latex(expr, symbol_names=self.symbol_names, **kw)
 
+    @classmethod
+    def for_model(cls, model) -> "Latexer":
+        """The Latexer of a model's names: its values (masses and elements), load symbols and nodes."""
+        names = list(model.values()) + [ld.symbol for v in model.variants for ld in v.loads] + list(model.nodes)
+        return cls(names, masses=model.mass_names)
+
+    def tex(self, expr, **kw) -> str:
+        """Finished LaTeX (for a notebook's ``Math``): names as the report prints them."""
+        return self.finish(self(expr, **kw), "tex")
+
     def mass(self, n: str) -> str:
         """Maths for a mass's name (``engine`` -> m_engine; placeholder where needed)."""
         return self.raw.get(n) or mass_tex(n) or self._add(n)

@@ -70,8 +70,11 @@ def build(model: Model) -> nbformat.NotebookNode:
             "(or inject one, papermill-style) and re-run all cells: every result below is recomputed."),
         _code(f"params = {params!r}  # a parameter file, or \"paper\" for the paper's preset\n"
               "overrides = {}  # e.g. {\"c0\": 30000.0}: masses or element values by name", tags=["parameters"]),
-        _code("import json\n\nimport matplotlib.pyplot as plt\nimport sympy as sp\n\nimport derive\n"
-              "from derive.outputs import figures\nfrom derive.core.model import with_values\n\n"
+        _code("import json\n\nimport matplotlib.pyplot as plt\nimport sympy as sp\n"
+              "from IPython.display import Math, display\n\n"
+              "import derive\n"
+              "from derive.outputs import figures\nfrom derive.core.formatting import Latexer\n"
+              "from derive.core.model import with_values\n\n"
               "model = derive.preset(\"paper\") if params == \"paper\" else derive.load(params)\n"
               "if isinstance(overrides, str):  # papermill -p passes values as text\n"
               "    overrides = json.loads(overrides)\n"
@@ -79,9 +82,13 @@ def build(model: Model) -> nbformat.NotebookNode:
               "a = derive.analyze(model)\n"
               "d, num = a.derivation, a.numeric\n"
               "frame = figures.frame(a)  # what the plots label: coordinates, load frequencies, ...\n"
+              "L = Latexer.for_model(model)  # names as the report prints them: engine -> m_engine\n\n"
+              "def show(expr, lhs=None):\n"
+              "    \"\"\"An expression in derive's symbols, as the report typesets it.\"\"\"\n"
+              "    display(Math((lhs + ' = ' if lhs else '') + L.tex(expr)))\n\n"
               "print(model.title)\nprint({k: float(v) for k, v in model.values().items()})"),
         _md(_EOM_PLAIN if model.is_plain else _EOM_NETWORK),
-        _code("if len(model.dofs) <= 6:\n    display(d.network.M, d.network.B, d.network.C)\n"
+        _code("if len(model.dofs) <= 6:\n    for k in ('M', 'B', 'C'):\n        show(getattr(d.network, k), k)\n"
               "for k, expr in d.coefficients.items():\n    print(f\"{k} = {expr} = {float(num.coefficients[k]):.10g}\")"),
         _md(_Q_PLAIN if model.is_plain else _Q_NETWORK),
         _code("from derive.core.derivation import term_counts\n"
@@ -92,7 +99,7 @@ def build(model: Model) -> nbformat.NotebookNode:
               "for k, val in enumerate(num.char.delta):\n"
               "    expr = d.char.delta[k] if full else f\"({counts[k] if counts else 'many'} terms: d.char.delta[{k}])\"\n"
               "    print(f\"Delta_{k} = {expr} = {float(val):.16g}\")\n"
-              "sp.Eq(d.char.Q(), 0) if full else None"),
+              "if full:\n    show(d.char.Q(), r'Q(\\lambda)')"),
         _md(_DEC_PLAIN if model.is_plain else _DEC_NETWORK),
         _code("from derive.core.solution import steady_state\n"
               "D = sp.Symbol('D')\n"

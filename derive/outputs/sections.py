@@ -264,8 +264,7 @@ class _Builder:
     def __init__(self, a: Analysis, title: str | None):
         self.a, self.m, self.num = a, a.model, a.numeric
         m = self.m
-        names = list(m.values()) + [ld.symbol for v in m.variants for ld in v.loads] + list(m.nodes)
-        self.L = Latexer(names, masses=m.mass_names)
+        self.L = Latexer.for_model(m)
         self.title = title or m.title
         self.figures = 0
         self.network = not m.is_plain
