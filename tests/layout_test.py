@@ -47,11 +47,7 @@ MATPLOTLIB_IN = {"derive.outputs.plots", "derive.outputs.painter"}
 
 #: function-level imports left in modules other changes own (listed in the review): to be moved to the top,
 #: then removed from here. (module, imported module)
-PENDING = {
-    ("derive.outputs.painter", "pickle"), ("derive.outputs.painter", "signal"), ("derive.outputs.painter", "io"),
-    ("derive.outputs.painter", "multiprocessing"), ("derive.outputs.painter", "threading"),
-    ("derive.outputs.figures", "derive.core.mounts"), ("derive.outputs.figures", "derive.sweep.report"),
-}
+PENDING: set[tuple[str, str]] = set()  # (module, import) still inside a function, to be moved
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,7 @@
 """Drawing: the figure process, its failure modes, and the cheaper ways of drawing the same marks and labels."""
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -10,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from derive import RenderError, figures, painter, plots
+from derive import RenderError
+from derive.outputs import figures, painter, plots
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -22,14 +24,34 @@ def test_the_drawing_side_does_not_load_sympy():
     assert out.strip() == "False"
 
 
-def test_unicode_log_labels():
-    assert plots._sci(r"$\mathdefault{10^{-3}}$") == "10⁻³"
-    assert plots._sci(r"$\mathdefault{10^{12}}$") == "10¹²"
-    assert plots._sci(r"$\mathdefault{2\times10^{3}}$") == "2×10³"
-    assert plots._sci(r"$\mathdefault{-10^{2}}$") == "−10²"
-    assert plots._sci(r"$\mathdefault{1}$") == "1"
-    assert plots._sci("") == ""
-    assert plots._sub("x12") == "x₁₂"
+def test_labels_follow_the_names_module():
+    assert plots.coordinate_labels(("m1", "engine", "m_f"), ("fluid",)) == (
+        (plots.Label("$x_{1}$", True), plots.Label(r"$x_{\mathrm{engine}}$", True), plots.Label(r"$x_{\mathrm{f}}$", True),
+         plots.Label(r"$x_{\mathrm{fluid}}$", True)),
+        (plots.Label("$v_{1}$", True), plots.Label(r"$v_{\mathrm{engine}}$", True), plots.Label(r"$v_{\mathrm{f}}$", True),
+         plots.Label(r"$v_{\mathrm{fluid}}$", True)))
+    xs, vs = plots.coordinate_labels(("my mass",), ())
+    assert xs == (plots.Label("x[my mass]"),) and vs == (plots.Label("v[my mass]"),)  # not maths: literal
+    assert plots.name_label("engine") == plots.Label("engine")  # a word: upright, no mathtext needed
+    assert plots.name_label("k_r") == plots.Label(r"$k_{\mathrm{r}}$", True)
+    assert plots.name_label("k$^{x}$") == plots.Label("k$^{x}$")  # never typeset
+    assert plots._wrap(plots.Label("$x_{1}$", True), ("|", "|"), ("|", "|")) == plots.Label("$|x_{1}|$", True)
+    assert plots._wrap(plots.Label("x[a$b]"), ("|", "|"), ("|", "|")) == plots.Label("|x[a$b]|")
+    assert plots._cat("on ", plots.Label("$m_{1}$", True)) == plots.Label("on $m_{1}$", True)
+    assert plots._cat("on ", plots.Label("a$b")) == plots.Label("on a$b")
+    # a Frame without labels (derive's sweep report makes one) labels x1, x2 and a node by themselves
+    fr = plots.Frame(("x1", "x2", "fluid"), (), 1.0, "m1")
+    assert [lab.text for lab in fr.x_labels] == ["$x_{1}$", "$x_{2}$", r"$x_{\mathrm{fluid}}$"]
+    assert fr.v_labels[2].text == r"$v_{\mathrm{fluid}}$"  # before: "vluid"
+
+
+def test_figure_kinds_of_parts():
+    assert [plots._kind(n) for n in ("afc", "afc_2", "phase_response_3", "time_v1", "time_v1_2", "phase_v12",
+                                     "phase_v2_3", "region_b_c1", "study_b")] == [
+        "afc", "afc", "phase_response", "time", "time", "phase", "phase", "sweep_map", "study"]
+    assert plots.split_items(13, 4) == [(0, 1, 2, 3), (4, 5, 6), (7, 8, 9), (10, 11, 12)]
+    assert plots.split_items(12, 12) == [tuple(range(12))] and plots.split_items(1, 4) == [(0,)]
+    assert plots.part_name("afc", 1) == "afc" and plots.part_name("time_v1", 2) == "time_v1_2"
 
 
 def _loglog(ymin: float, ymax: float):
@@ -60,22 +82,22 @@ def test_minor_marks_are_the_minor_ticks_matplotlib_would_draw():
 
 
 def test_labelled_minor_ticks_are_kept():
-    """Under a decade of range matplotlib labels the minor ticks (4.1e3, 4.2e3, ...): those stay real ticks."""
+    """Under a decade of range matplotlib labels the minor ticks (4.1e3, 4.2e3, ...): those stay real ticks, their
+    labels mathtext (cmr10 has neither the minus sign nor superscripts: the tick labels are set by mathtext)."""
     plt, fig, ax = _loglog(4000.0, 4300.0)
     fig.canvas.draw()
-    plots._plain_text(fig)
     before = ax.yaxis.get_minorticklocs()
     plots._minor_marks(fig)
     assert np.array_equal(ax.yaxis.get_minorticklocs(), before) and before.size > 0
     fig.canvas.draw()
-    labels = [t.get_text() for t in ax.yaxis.get_ticklabels(minor=True) if t.get_text()]
-    assert labels and all("$" not in t for t in labels) and any("×10³" in t for t in labels), labels
+    ticks = [t for t in ax.yaxis.get_ticklabels(minor=True) if t.get_text()]
+    assert ticks and all(t.get_parse_math() for t in ticks) and any(r"\times10^{3}" in t.get_text() for t in ticks)
     plt.close(fig)
 
 
 def test_no_mathtext_reaches_the_files():
     for svg in (ROOT / "reports" / "paper" / "figures").glob("*.svg"):
-        text = svg.read_text(encoding="utf-8")
+        text = re.sub(r"<!--.*?-->", "", svg.read_text(encoding="utf-8"), flags=re.S)  # a drawn text's source
         assert "mathdefault" not in text and "$" not in text, svg.name
 
 
@@ -129,15 +151,17 @@ def test_closing_an_idle_painter_is_prompt():
 def test_schematic_draws_side_by_side_masses_horizontally(paper):
     """The paper's m1 and m2 both sit on the base: c1 and b1 between them run level, box edge to box edge."""
     sch = figures.schematic_data(paper)
-    assert sch.nodes["m1"][1] == sch.nodes["m2"][1]
-    ends = {name: plots._ends(sch, a, b, off) for name, kind, a, b, off in sch.elements}
+    (_, y1), (_, y2) = sch.nodes["m1"], sch.nodes["m2"]
+    assert y1 == y2
+    path = {el.name: el.path for el in sch.elements}
     for name in ("c1", "b1"):
-        p0, p1 = ends[name]
-        assert p0[1] == p1[1] and abs(p1[0] - p0[0]) > 1.0, (name, p0, p1)
-    assert ends["c1"][0][1] != ends["b1"][0][1]  # the parallel pair does not overlap
-    for name in ("b", "c0"):  # to the ground: vertical, from the ground line up to the box
-        p0, p1 = ends[name]
-        assert p0[0] == p1[0] and p0[1] == 0.0 and p1[1] > 0.0, (name, p0, p1)
+        (x0, ya), (x1, yb) = path[name]
+        assert ya == yb and abs(x1 - x0) > 1.0, (name, path[name])
+        assert {x0, x1} == {sch.boxes["m1"][2], sch.boxes["m2"][0]}  # from the side of one box to the other's
+    assert path["c1"][0][1] != path["b1"][0][1]  # the parallel pair does not overlap
+    for name, mass in (("b", "m1"), ("c0", "m2")):  # to the ground: vertical, from the ground line up to the box
+        (x0, ya), (x1, yb) = path[name]
+        assert x0 == x1 and {ya, yb} == {0.0, sch.boxes[mass][1]}, (name, path[name])
 
 
 def test_no_posix_semaphores_are_needed(data, tmp_path, monkeypatch):
@@ -228,8 +252,12 @@ def test_one_drawing_for_svg_and_pdf_matches_two_savefigs(data, tmp_path, name):
     assert text[0] == text[1] and text[0].strip()
     a, b = (_pixels(out[h] / f"{name}.pdf", out[h]) for h in ("merged", "savefig"))
     assert a.shape == b.shape
-    off = (np.abs(a - b).max(axis=-1) > 0.1).mean()
-    assert off < 0.002, f"{off:.4%} of the pixels differ"  # text placed by the SVG's metrics: a few glyph edges
+    # text placed by the SVG's metrics: glyphs a fraction of a point apart (mathtext measured by either renderer)
+    # change their antialiased edges, nothing more; compared in blocks of 4 x 4 pixels (1 pt at 100 dpi)
+    h, w = (a.shape[0] // 4) * 4, (a.shape[1] // 4) * 4
+    blocks = [x[:h, :w, :3].reshape(h // 4, 4, w // 4, 4, 3).mean(axis=(1, 3)) for x in (a, b)]
+    off = (np.abs(blocks[0] - blocks[1]).max(axis=-1) > 0.15).mean()
+    assert off < 0.002, f"{off:.4%} of the blocks differ"
 
 
 def test_the_merged_save_falls_back_to_savefig(data, tmp_path, monkeypatch):

@@ -7,29 +7,52 @@ report's text is built. It sends only plain data (:mod:`derive.core.curves`, :cl
 from __future__ import annotations
 
 import gc
+import io
+import multiprocessing as mp
 import os
+import pickle
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from ..errors import STORAGE, DeriveError, RenderError
-from .plots import Frame, _finish, _kind, _mpl, draw
+from .plots import Frame, Part, _finish, _kind, _mpl, _warm_mathtext, draw
 from ..stopping import deferred
 
 __all__ = ["Painter"]
 
-_COST = {"afc": 9, "phase_response": 9, "transmissibility": 7, "phase": 6, "reduction": 6, "time": 4,
-         "criterion": 4, "schematic": 1, "stiffness": 5, "schemes": 5, "sweep_map": 5, "tolerance": 4}  # relative drawing times, measured on the paper's figures
+_COST = {"afc": 9, "phase_response": 9, "transmissibility": 7, "phase": 7, "reduction": 9, "time": 6, "criterion": 6,
+         "schematic": 2, "stiffness": 6, "schemes": 6, "sweep_map": 20, "tolerance": 4}  # relative drawing times, measured on the paper's figures
 
 _DRAWERS: set[int] = set()  # the pids of this process's drawers, while they run (for _stop_drawers)
 
 
-def _shares(names, n: int) -> list[list[str]]:
-    """``names`` split among at most ``n`` drawers: the slowest first, each to the least loaded one (LPT).
+def _cost(name: str, twin=None) -> float:
+    """The relative drawing time of figure ``name`` (its kind's, measured on the paper's figures, times its
+    panels against the paper's)."""
+    base = _COST.get(_kind(name), 5)
+    if twin is None:
+        return base
+    data, items = (twin.data, twin.items) if isinstance(twin, Part) else (twin, None)
+    kind = _kind(name)
+    if kind in ("afc", "phase_response") and hasattr(data, "channels"):
+        return base * max(1.0, (len(items) if items is not None else len(data.channels)) / 3)
+    if kind in ("time", "phase") and hasattr(data, "x"):
+        return base * max(1.0, (len(items) if items is not None else len(data.x)) / 2)
+    if kind == "transmissibility" and hasattr(data, "channels"):
+        return base * max(1.0, len(data.channels) / 6)
+    return base
+
+
+def _shares(names, n: int, data: dict | None = None) -> list[list[str]]:
+    """``names`` split among at most ``n`` drawers: the slowest first, each to the least loaded one (LPT);
+    ``data`` (the data twins) weighs each figure by its panels.
 
     >>> _shares(["schematic", "afc", "time_v1", "criterion"], 2)
-    [['afc'], ['time_v1', 'criterion', 'schematic']]
+    [['afc', 'schematic'], ['time_v1', 'criterion']]
     """
-    cost = {k: _COST.get(_kind(k), 5) for k in names}
+    cost = {k: _cost(k, None if data is None else data.get(k)) for k in names}
     shares: list[list[str]] = [[] for _ in range(n)]
     load = [0] * n
     for k in sorted(names, key=lambda k: -cost[k]):
@@ -53,8 +76,6 @@ def _failure(message: str | tuple) -> Exception:
 
 def _drawer(job: tuple, share: list[str], w: int) -> None:
     """A forked drawer: draw ``share``, write ("ok", names) or ("error", message) to fd ``w``, and exit."""
-    import pickle
-    import signal
 
     try:
         # nothing of its own to clean up (the folder is the caller's): SIGTERM ends it on the spot; Ctrl-C is
@@ -75,7 +96,6 @@ def _drawer(job: tuple, share: list[str], w: int) -> None:
 
 
 def _collect(pid: int, r: int) -> tuple[str, object]:
-    import pickle
 
     with open(r, "rb") as f:
         payload = f.read()  # until EOF: the drawer has written its files and its result, and is exiting
@@ -89,7 +109,6 @@ def _collect(pid: int, r: int) -> tuple[str, object]:
 
 def _stop_drawers() -> None:
     """Kill this process's drawers and wait until they are gone: after it, nothing of ours writes a file."""
-    import signal
 
     pids = list(_DRAWERS)
     for pid in pids:
@@ -114,7 +133,7 @@ def _draw_all(job: tuple, workers: int) -> list[str]:
     """
     data, frame, folder, formats = job
     Path(folder).mkdir(parents=True, exist_ok=True)
-    shares = _shares(data, min(workers, len(data))) if workers > 1 and len(data) > 2 and hasattr(os, "fork") else []
+    shares = _shares(data, min(workers, len(data)), data) if workers > 1 and len(data) > 2 and hasattr(os, "fork") else []
     if len(shares) < 2:
         return [draw(k, data[k], frame, folder, formats) for k in data]
     started: list[tuple[int, int]] = []
@@ -155,13 +174,18 @@ def _end_now(*_) -> None:
 
 
 def _warm_up() -> None:
-    """Import matplotlib and its SVG/PDF writers and load the fonts once, here, for every drawer forked later."""
-    import io
+    """Import matplotlib, its SVG/PDF writers and fontTools, load the fonts and parse the common
+    mathtext (log tick labels, axis labels) once, here, for every drawer forked later."""
 
     plt = _mpl()
-    fig, ax = plt.subplots(figsize=(2, 2))
-    ax.loglog([1.0, 10.0], [1.0, 10.0], label="ω")
-    ax.legend()
+    _warm_mathtext()
+    fig, (ax, lin) = plt.subplots(2, 1, figsize=(3, 3))
+    w = [1.0, 10.0, 100.0, 1000.0]
+    ax.loglog(w, [1 / x for x in w], label=r"$|x_{1}|$")
+    ax.set_xlabel(r"angular frequency $\omega$ (rad/s)")
+    ax.set_ylabel(r"$2\sqrt{c(\omega)\, m}$")
+    ax.legend().get_texts()[0].set_parse_math(True)
+    lin.plot([-1.0, 1.0], [-150.0, 150.0])
     _finish(fig)
     for fmt in ("svg", "pdf"):
         fig.savefig(io.BytesIO(), format=fmt)
@@ -170,7 +194,6 @@ def _warm_up() -> None:
 
 def _serve(conn, other_end, workers: int) -> None:
     """The drawing process: import matplotlib while the parent derives, draw one job, report, exit."""
-    import signal
 
     other_end.close()  # the parent's end, inherited by the fork: closed, so that the parent's close() is our EOF
     # Ctrl-C is the parent's to handle: it then terminates this process, which stops its drawers (_end_now)
@@ -215,7 +238,6 @@ class Painter:
         self._done: list[str] | None = None
 
     def start(self) -> "Painter":
-        import multiprocessing as mp
 
         if self._proc is None and "fork" in mp.get_all_start_methods():
             ctx = mp.get_context("fork")
@@ -238,7 +260,6 @@ class Painter:
         else:
             # ~1 MB through a 64 kB pipe: sent from a thread, so that the caller need not wait for the child
             # to finish importing matplotlib and read it
-            import threading
 
             self._sender = threading.Thread(target=self._send, args=(job,), name="derive-painter-send", daemon=True)
             self._sender.start()

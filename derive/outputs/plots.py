@@ -4,89 +4,429 @@ Nothing here needs SymPy: the data are :mod:`derive.core.curves` arrays, a :clas
 (the few model facts a plot labels), so the figure process (:mod:`derive.outputs.painter`) can be forked before
 the caller loads SymPy. Output is deterministic: a fixed SVG hash salt, no dates in SVG/PDF metadata, fixed
 fonts, sizes and margins; the same data give the same bytes, drawn in one process or several.
+
+The text is Computer Modern, as in the report: matplotlib's own ``cmr10`` and its mathtext ``cm`` fonts, embedded
+in each PDF as TrueType (Type 42) subsets and drawn as outlines in each SVG (no font is needed to view it).
+The style is derive's alone: a ``matplotlibrc`` in the working folder, ``MATPLOTLIBRC`` or ``MPLCONFIGDIR`` does
+not change a figure (:func:`_mpl` starts from matplotlib's defaults). Names are typeset by
+:mod:`derive.core.names` (``x_engine``, ``m_1``); mathtext is parsed only where a label has maths
+(:class:`Label`), and a name that is not maths is shown as written, ``$`` and all.
 """
 from __future__ import annotations
 
+import functools
+import logging
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
-from ..core.curves import (FrequencyResponse, GeneralSolution, ReductionCurve, RegionMap, Scatter, SchemeComparison, Study,
-                     StiffnessCurve)
+from ..core.curves import (FrequencyResponse, GeneralSolution, ReductionCurve, RegionMap, Scatter, SchemeComparison,
+                           StiffnessCurve, Study)
+from ..core.names import coordinate_sub, is_word, mass_tex, tex_name
 from ..errors import STORAGE, RenderError
 
-__all__ = ["Frame", "Schematic", "figure", "draw", "plot_schematic", "plot_afc", "plot_phase_response",
-           "plot_transmissibility", "plot_reduction", "plot_criterion", "plot_time", "plot_phase_plane"]
+__all__ = ["Label", "Frame", "Part", "Schematic", "SchematicElement", "name_label", "mass_label",
+           "coordinate_labels", "split_items", "part_name", "MAX_CHANNELS", "MAX_COORDINATES", "figure", "draw",
+           "plot_schematic", "plot_afc", "plot_phase_response", "plot_transmissibility", "plot_reduction",
+           "plot_criterion", "plot_time", "plot_phase_plane"]
+
+
+class Label(NamedTuple):
+    """A text as a figure shows it: with ``math`` it is mathtext (maths between ``$``, from
+    :mod:`derive.core.names`), else it is shown literally, every ``$`` included."""
+
+    text: str
+    math: bool = False
+
+
+def name_label(name: str) -> Label:
+    """A name in running text: its symbol (``m1`` -> m₁, ``k_r`` -> k_r, ``eta`` -> η), a word as written
+    (``engine``: upright, as ``\\mathrm`` would set it, without mathtext), anything else literally."""
+    if is_word(name):
+        return Label(name)
+    t = tex_name(name)
+    return Label(f"${t}$", True) if t is not None else Label(name)
+
+
+def mass_label(name: str) -> Label:
+    """A mass's symbol as the report prints it (``m1`` -> m₁, ``engine`` -> m_engine), else the name literally."""
+    t = mass_tex(name)
+    return Label(f"${t}$", True) if t is not None else Label(name)
+
+
+def coordinate_labels(masses: tuple[str, ...], nodes: tuple[str, ...]) -> tuple[tuple[Label, ...], tuple[Label, ...]]:
+    """The displacement and velocity labels of every coordinate (the masses', numbered from 1, then the massless
+    nodes'): ``$x_{1}$``, ``$v_{\\mathrm{engine}}$``; ``x[my mass]`` for a name that is not maths."""
+    xs, vs = [], []
+    for name, index in [(m, i + 1) for i, m in enumerate(masses)] + [(n, None) for n in nodes]:
+        sub = coordinate_sub(name, index)
+        if sub is None:
+            xs.append(Label(f"x[{name}]"))
+            vs.append(Label(f"v[{name}]"))
+        else:
+            xs.append(Label(f"$x_{{{sub}}}$", True))
+            vs.append(Label(f"$v_{{{sub}}}$", True))
+    return tuple(xs), tuple(vs)
 
 
 @dataclass(frozen=True)
 class Frame:
     """What the plots say about the model: coordinate names, load frequencies to mark (rad/s), the
-    reduction's evaluation frequency and output mass."""
+    reduction's evaluation frequency and output mass, and how each coordinate is labelled.
+
+    ``dofs`` are the junctions of the coordinates (masses, then massless nodes), ``x_labels`` / ``v_labels`` each
+    coordinate's displacement / velocity label, ``dof_labels`` each junction's name as running text (a load's
+    "unit force on m₁"). Left out, the labels follow from ``coordinates`` (``x1`` -> x₁, a node's name)."""
 
     coordinates: tuple[str, ...]
     load_omegas: tuple[float, ...]
     reduction_omega: float
     output: str
+    dofs: tuple[str, ...] = ()
+    x_labels: tuple[Label, ...] = ()
+    v_labels: tuple[Label, ...] = ()
+    dof_labels: tuple[Label, ...] = ()
+
+    def __post_init__(self):
+        if len(self.x_labels) != len(self.coordinates) or len(self.v_labels) != len(self.coordinates):
+            n = 0
+            while n < len(self.coordinates) and self.coordinates[n] == f"x{n + 1}":
+                n += 1
+            xs, vs = coordinate_labels(tuple(f"m{i + 1}" for i in range(n)), tuple(self.coordinates[n:]))
+            object.__setattr__(self, "x_labels", xs)
+            object.__setattr__(self, "v_labels", vs)
+        if len(self.dof_labels) != len(self.dofs):
+            object.__setattr__(self, "dof_labels", tuple(name_label(d) for d in self.dofs))
+
+    def junction(self, name: str | None) -> Label:
+        """How the junction ``name`` is named in a label (its symbol, or the name as written)."""
+        if name in self.dofs:
+            return self.dof_labels[self.dofs.index(name)]
+        return name_label(name or "")
 
 
-_SUB = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
-_SUP = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
+#: at most this many load channels (panels) in one amplitude or phase figure: more make afc_2, afc_3, ...
+MAX_CHANNELS = 4
+#: at most this many coordinates (panels) in one time-history or phase-portrait figure: time_v1_2, ...
+MAX_COORDINATES = 12
 
 
-def _sub(name: str) -> str:
-    """``x12`` -> ``x₁₂``: coordinate names with Unicode subscripts (no mathtext: see :func:`_mpl`)."""
-    return name[0] + name[1:].translate(_SUB)
+@dataclass(frozen=True)
+class Part:
+    """The data twin of one figure of a set that shares one data twin (``afc``, ``afc_2``, ...): ``items`` are
+    the load channels (frequency figures) or the coordinates (time histories, phase portraits) it draws,
+    0-based; it is part ``part`` of ``parts``."""
+
+    data: object
+    items: tuple[int, ...]
+    part: int = 1
+    parts: int = 1
 
 
-def _sci(label: str) -> str:
-    """A log-axis tick label from matplotlib's mathtext form, in Unicode: ``$\\mathdefault{10^{-3}}$`` -> 10⁻³."""
-    if not (label.startswith("$\\mathdefault{") and label.endswith("}$")):
-        return label
-    body = label[len("$\\mathdefault{"):-2].replace("\\times", "×")
-    head, _, exp = body.partition("^{")
-    out = head + exp.rstrip("}").translate(_SUP) if exp else head
-    return out.replace("-", "−") if out.startswith("-") else out
+def split_items(n: int, most: int) -> list[tuple[int, ...]]:
+    """``range(n)`` in as few runs of at most ``most`` as there can be, as even as they can be.
+
+    >>> split_items(13, 4), split_items(3, 4)
+    ([(0, 1, 2, 3), (4, 5, 6), (7, 8, 9), (10, 11, 12)], [(0, 1, 2)])
+    """
+    k = max(1, -(-n // most))
+    size, extra = divmod(n, k)
+    out, at = [], 0
+    for g in range(k):
+        m = size + (g < extra)
+        out.append(tuple(range(at, at + m)))
+        at += m
+    return out
 
 
-def _unicode(inner):
-    """matplotlib's own formatter, its labels written in Unicode instead of mathtext (same ticks, same text)."""
-    from matplotlib.ticker import Formatter
-
-    class Unicode(Formatter):
-        def set_axis(self, axis):
-            super().set_axis(axis)
-            inner.set_axis(axis)
-
-        def set_locs(self, locs):
-            inner.set_locs(locs)
-
-        def __call__(self, x, pos=None):
-            return _sci(inner(x, pos))
-
-        def format_ticks(self, values):
-            return [_sci(t) for t in inner.format_ticks(values)]
-
-        def __getattr__(self, name):  # format_data, get_offset, labelOnlyBase, ...
-            return getattr(inner, name)
-
-    return Unicode()
+def part_name(base: str, part: int) -> str:
+    """The file name of part ``part`` (from 1) of figure ``base``: ``afc``, ``afc_2``, ``time_v1_3``."""
+    return base if part == 1 else f"{base}_{part}"
 
 
-def _plain_text(fig) -> None:
-    """Every log axis labelled without mathtext: a mathtext layout costs ~10 ms per label and output format."""
-    from matplotlib.ticker import LogFormatterMathtext
+def _unpart(d, n: int) -> tuple[object, tuple[int, ...]]:
+    """``(data twin, items drawn)`` of a figure's data: a :class:`Part` or a whole data twin (``n`` items)."""
+    return (d.data, tuple(d.items)) if isinstance(d, Part) else (d, tuple(range(n)))
 
-    for ax in [*fig.axes, *(c for a in fig.axes for c in a.child_axes)]:  # child: the Hz axis
-        for axis in (ax.xaxis, ax.yaxis):
-            for get, put in ((axis.get_major_formatter, axis.set_major_formatter),
-                             (axis.get_minor_formatter, axis.set_minor_formatter)):
-                f = get()
-                if isinstance(f, LogFormatterMathtext):
-                    put(_unicode(f))
+
+# -- text: Computer Modern, mathtext only where a label has maths --------------------------------------------
+
+#: characters matplotlib's cmr10 draws as themselves (it is TeX's OT1 font: `<`, `|`, `_`, `{`, `"`, ... and most
+#: of Latin-1 are other glyphs there); a literal text with any other character is set in STIX instead
+_CM_SAFE = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789 !#$%&'()*+,-./:;=?@[]`\n")
+
+
+def _cm_safe(s: str) -> bool:
+    return all(c in _CM_SAFE for c in s)
+
+
+def _plain(lab: Label) -> str:
+    """A rough plain-text form of a mathtext label (``$x_{\\mathrm{engine}}$`` -> ``x_engine``)."""
+    if not lab.math:
+        return lab.text
+    s = lab.text.replace("\\mathrm", "").replace("\\", "").replace("$", "")
+    return s.replace("{", "").replace("}", "")
+
+
+def _cat(*parts) -> Label:
+    """Labels (and literal strings) joined into one label: mathtext if any part is maths."""
+    labs = [p if isinstance(p, Label) else Label(p) for p in parts]
+    if not any(lab.math for lab in labs):
+        return Label("".join(lab.text for lab in labs))
+    if not all(lab.math or _cm_safe(lab.text) for lab in labs):  # a literal part cmr10 cannot set: all literal
+        return Label("".join(_plain(lab) for lab in labs))
+    return Label("".join(lab.text if lab.math else lab.text.replace("$", r"\$") for lab in labs), True)
+
+
+def _wrap(lab: Label, tex: tuple[str, str], plain: tuple[str, str]) -> Label:
+    """``lab`` inside delimiters: ``tex`` around maths (``$|x_{1}|$``), ``plain`` around a literal text."""
+    if lab.math and lab.text.startswith("$") and lab.text.endswith("$") and lab.text.count("$") == 2:
+        return Label("$" + tex[0] + lab.text[1:-1] + tex[1] + "$", True)
+    return _cat(plain[0], lab, plain[1])
+
+
+def _lab(x) -> Label:
+    return x if isinstance(x, Label) else Label(x)
+
+
+def _text(ax, x, y, label, **kw):
+    lab = _lab(label)
+    return ax.text(x, y, lab.text, parse_math=lab.math, **kw)
+
+
+def _xlabel(ax, label, **kw):
+    lab = _lab(label)
+    ax.set_xlabel(lab.text, parse_math=lab.math, **kw)
+
+
+def _ylabel(ax, label, **kw):
+    lab = _lab(label)
+    ax.set_ylabel(lab.text, parse_math=lab.math, **kw)
+
+
+def _line(ax, fn, *args, label=None, **kw):
+    """``fn(*args)`` on ``ax`` (``ax.plot``, ``ax.loglog``, ...) with a legend label that is a :class:`Label`."""
+    if label is not None:
+        lab = _lab(label)
+        if lab.math:
+            ax.__dict__.setdefault("_derive_math", set()).add(lab.text)
+        kw["label"] = lab.text
+    return fn(*args, **kw)
+
+
+def _legend(ax, **kw):
+    """A legend whose labels are literal text unless :func:`_line` said they are maths: derive's style says so,
+    but a notebook draws with the user's rcParams (``m$$1`` failed there)."""
+    leg = ax.legend(**kw)
+    math_ = ax.__dict__.get("_derive_math", set())
+    for t in leg.get_texts():
+        t.set_parse_math(t.get_text() in math_)
+    return leg
+
+
+def _em(lab: Label) -> float:
+    """The width of a label in ems, roughly (a Computer Modern character is about half an em)."""
+    s = lab.text
+    if not lab.math:
+        return 0.5 * len(s)
+    w, i, sub = 0.0, 0, 0
+    while i < len(s):
+        c = s[i]
+        if c == "\\":
+            j = i + 1
+            while j < len(s) and s[j].isalpha():
+                j += 1
+            word = s[i + 1:j]
+            if word not in ("mathrm", "mathdefault", "left", "right"):
+                w += (0.35 if sub else 0.5) if word in ("", ",") or j == i + 1 else (0.7 if sub else 1.0) * 0.6
+            i = max(j, i + 2) if j == i + 1 else j
+            continue
+        if c in "_^":
+            sub = 2 if i + 1 < len(s) and s[i + 1] == "{" else 1
+            i += 1
+            continue
+        if c == "{":
+            i += 1
+            continue
+        if c == "}":
+            sub = 0
+            i += 1
+            continue
+        if c != "$":
+            w += 0.35 if sub else 0.5
+            if sub == 1:
+                sub = 0
+        i += 1
+    return w
+
+
+# -- matplotlib with derive's style ---------------------------------------------------------------------------
+
+_STYLE = {
+    # mathtext where a text has $...$: tick labels (cmr10 has no minus sign; 10^-3) and derive's maths labels;
+    # every text that holds a user's words is made with parse_math=False (see Label)
+    "text.parse_math": True,
+    # cmr10 has no minus sign: a plain tick label's minus (and only that, in derive's own texts) is STIX's; a
+    # log axis's labels (10^-3) are mathtext; mathtext's minus is cmsy10's
+    "font.family": ["cmr10", "STIXGeneral", "DejaVu Serif"], "font.size": 9, "mathtext.fontset": "cm",
+    "axes.formatter.use_mathtext": False, "axes.unicode_minus": True,
+    "svg.hashsalt": "derive", "svg.fonttype": "path",  # the cm fonts' glyphs as outlines: no font needed to view
+    "pdf.fonttype": 42, "ps.fonttype": 42,  # TrueType subsets, not Type 3
+    "pdf.compression": 1,  # zlib level 6 costs ~5x the time of level 1 for ~10% smaller figures
+    "axes.grid": True, "grid.alpha": 0.3, "figure.dpi": 100, "savefig.bbox": "standard",
+    "path.simplify": True, "axes.titlesize": 9, "legend.fontsize": 8, "lines.linewidth": 1.2,
+}
+
+
+def _mpl():
+    """pyplot on the Agg backend with derive's fixed style; returns the ``pyplot`` module.
+
+    The style starts from matplotlib's own defaults, not from whatever matplotlibrc matplotlib read at import
+    (the working folder's, ``MATPLOTLIBRC``, ``MPLCONFIGDIR``'s, the user's): ``text.usetex`` or a line width
+    there changes no figure of derive's.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    matplotlib.rcdefaults()
+    matplotlib.rcParams.update(_STYLE)
+    _share_mathtext()
+    _share_font_subsets()
+    # fontTools, subsetting matplotlib's cm fonts (dated 1970): "'created' timestamp seems very low"
+    logging.getLogger("fontTools.ttLib.tables._h_e_a_d").setLevel(logging.ERROR)
+    # matplotlib's advice for cmr10 (mathtext tick labels, for the minus sign): the minus is STIX's instead
+    warnings.filterwarnings("ignore", message="cmr10 font should ideally be used with mathtext")
+    return plt
+
+
+_PARSE_SIZE = 100.0  # matplotlib's TextToPath.FONT_SCALE: the size at which SVG outlines are parsed
+
+
+@functools.lru_cache(maxsize=None)
+def _share_mathtext() -> None:
+    """One mathtext parse per label and process, instead of one per renderer and size.
+
+    matplotlib caches a parse per parser, and every renderer (each figure, each format) has its own parser: the
+    same ``10^{-3}`` was parsed again for every figure, a few ms each, and twice (the SVG's outlines at 100 pt,
+    the PDF at 9 pt). Here an outline parse is kept per expression, dpi and font properties at 100 pt, and
+    scaled to the size asked for (outlines are linear in the size; both formats then place the glyphs alike).
+    It keeps the fonts' file names, not matplotlib's font objects: those cannot cross a fork (the figure process
+    parses before it forks its drawers), each process opens its own (``get_font``, as mathtext does).
+    """
+    from matplotlib import mathtext
+    from matplotlib.font_manager import get_font
+
+    parser = mathtext.MathTextParser
+    inner = getattr(parser.__dict__.get("_parse_cached"), "__wrapped__", None)
+    if inner is None:  # another matplotlib: its own cache only
+        return
+    store: dict[tuple, tuple] = {}
+
+    def _parse_cached(self, s, dpi, prop, antialiased, load_glyph_flags):
+        if self._output_type != "vector" or prop is None:  # the raster (PNG) parse: matplotlib's own cache
+            return inner(self, s, dpi, prop, antialiased, load_glyph_flags)
+        size = prop.get_size_in_points()
+        at = prop
+        if size != _PARSE_SIZE:
+            at = prop.copy()
+            at.set_size(_PARSE_SIZE)
+        key = (s, dpi, at, antialiased, load_glyph_flags)
+        kept = store.get(key)
+        if kept is None:
+            vp = inner(self, s, dpi, at, antialiased, load_glyph_flags)
+            kept = store[key] = (type(vp), vp.width, vp.height, vp.depth,
+                                 tuple((g[0].fname, *g[1:]) for g in vp.glyphs), tuple(tuple(r) for r in vp.rects))
+        kind, width, height, depth, glyphs, rects = kept
+        k = size / _PARSE_SIZE
+        return kind(width * k, height * k, depth * k,
+                    [(get_font(g[0]), g[1] * k, *g[2:-2], g[-2] * k, g[-1] * k) for g in glyphs],
+                    [tuple(v * k for v in r) for r in rects])
+
+    parser._parse_cached = _parse_cached
+
+
+#: mathtext that most figures have, parsed once in the figure process before it forks its drawers
+_COMMON_MATH = ((9.0, (r"angular frequency $\omega$ (rad/s)", "amplitude (s$^{2}$)", r"$|F_{\mathrm{T}} / F|$",
+                       r"$|K^{*}|$ (N/m)", "time $t$ (s)", r"criterion (11): $b > 2\sqrt{c\, m}$")),
+                (8.0, (r"$|c(\omega)|$ (N/m)", r"$|K^{*}(\omega)|$ (N/m)", r"$b(\omega)$ (N s/m)", r"$b(\omega)$",
+                       r"$2\sqrt{c(\omega)\, m}$", "base ($x_{0}$)")))
+
+
+def _warm_mathtext() -> None:
+    """Parse the log axes' tick labels (10^-12 ... 10^12) and the common axis labels into the shared cache."""
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.mathtext import MathTextParser
+
+    parser = MathTextParser("path")
+    for k in range(-12, 13):  # at the size every other size is scaled from
+        parser.parse(f"$\\mathdefault{{10^{{{k}}}}}$", 72, FontProperties(size=_PARSE_SIZE))
+    for _, texts in _COMMON_MATH:
+        for s in texts:
+            parser.parse(s, 72, FontProperties(size=_PARSE_SIZE))
+
+
+@functools.lru_cache(maxsize=None)
+def _share_font_subsets() -> None:
+    """One TrueType subset per font and glyph set and process, instead of one per PDF (fontTools takes 5 to 50 ms
+    a subset): the cm fonts' few glyphs (a minus, an omega, the digits) recur from figure to figure."""
+    from matplotlib.backends import _backend_pdf_ps as pdf_ps
+
+    inner, results = getattr(pdf_ps, "get_glyphs_subset", None), getattr(pdf_ps, "SubsetResults", None)
+    if inner is None or results is None or not hasattr(results, "_as_cm"):  # another matplotlib: its own way
+        return
+
+    class Saved:
+        """A subset already saved: what matplotlib's font_as_file writes (TTFont.save) is its bytes."""
+
+        def __init__(self, data: bytes):
+            self.data = data
+
+        def save(self, fh, reorderTables=False):
+            fh.write(self.data)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+    cache: dict[tuple, tuple[bytes, dict]] = {}
+
+    def get_glyphs_subset(fontfile, glyphs):
+        glyphs = frozenset(glyphs)
+        key = (str(getattr(fontfile, "path", fontfile)), getattr(fontfile, "face_index", 0), glyphs)
+        hit = cache.get(key)
+        if hit is None:
+            with inner(fontfile, set(glyphs)) as sub:
+                hit = cache[key] = (pdf_ps.font_as_file(sub.font).getvalue(), dict(sub.glyph_index_map))
+        return results(Saved(hit[0]), dict(hit[1]))._as_cm()
+
+    pdf_ps.get_glyphs_subset = get_glyphs_subset
+
+
+_LITERAL_FONTS = ["STIXGeneral", "DejaVu Serif"]  # a serif with Latin, Greek, Cyrillic and ASCII's signs
+
+
+def _texts_in_cm(fig) -> None:
+    """A literal text that cmr10 cannot set (``k_r``, ``|x|``, a Greek or Cyrillic name) in STIX.
+    (The texts are gathered by hand: ``fig.findobj`` would make a tick at every tick location.)"""
+    texts = list(fig.texts)
+    for leg in fig.legends:
+        texts += [*leg.get_texts(), leg.get_title()]
+    for ax in [*fig.axes, *(c for a in fig.axes for c in a.child_axes)]:
+        texts += [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label, *ax.texts]
+        leg = ax.get_legend()
+        if leg is not None:
+            texts += [*leg.get_texts(), leg.get_title()]
+    for t in texts:
+        if not t.get_parse_math() and not _cm_safe(t.get_text()):
+            t.set_fontfamily(_LITERAL_FONTS)
 
 
 def _minor_marks(fig) -> None:
@@ -127,108 +467,197 @@ def _minor_marks(fig) -> None:
                                          markeredgewidth=rc[f"{xy}tick.minor.width"], zorder=2.5))
 
 
-def _mpl():
-    """pyplot on the Agg backend with derive's fixed style; returns the ``pyplot`` module."""
-    import matplotlib
+# -- the network picture ----------------------------------------------------------------------------------------
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+#: inches per drawing unit at a schematic's design size (its texts 8 and 9 pt)
+SCHEMATIC_SCALE = 0.38
+SYMBOL_HALF = 0.2  # half the width of a spring, damper or inerter symbol, in drawing units
 
-    matplotlib.rcParams.update({
-        "text.parse_math": False,  # user names are shown literally, and mathtext is the slowest text path
-        "svg.hashsalt": "derive", "svg.fonttype": "none", "pdf.fonttype": 3, "font.size": 9,
-        "pdf.compression": 1,  # zlib level 6 costs ~5x the time of level 1 for ~10% smaller figures
-        "axes.grid": True, "grid.alpha": 0.3, "figure.dpi": 100, "savefig.bbox": "standard",
-        "path.simplify": True, "axes.titlesize": 9, "legend.fontsize": 8, "lines.linewidth": 1.2,
-    })
-    return plt
+
+class SchematicElement(NamedTuple):
+    """One element as drawn: its rod ``path`` (from node ``a``'s box edge to ``b``'s; the base's end on the
+    ground line), the part of it that carries the symbol, and where its label goes."""
+
+    name: str
+    kind: str  # spring, damper, inerter
+    a: str
+    b: str
+    path: tuple[tuple[float, float], ...]
+    symbol: tuple[float, float, float, float]  # x0, y0, x1, y1: a piece of one segment of the path
+    label: Label
+    anchor: tuple[float, float, str, str]  # x, y, horizontal and vertical alignment of the label
 
 
 @dataclass(frozen=True)
 class Schematic:
-    """Node positions and element drawing order for the network picture."""
+    """The network picture, laid out (by :func:`derive.outputs.figures.schematic_data`), in drawing units with
+    y up and the ground line at y = 0: a box per junction, an element's rod, symbol and label; drawn at
+    ``scale`` inches per unit."""
 
-    nodes: dict[str, tuple[float, float]]
-    elements: tuple[tuple[str, str, str, str, float], ...]  # name, kind, a, b, horizontal offset
-    massless: tuple[str, ...] = ()  # nodes drawn as small circles
-    ratios: tuple[float, ...] = ()  # each element's ratio (empty: all 1)
+    boxes: dict[str, tuple[float, float, float, float]]  # x0, y0, x1, y1 of each mass's / massless node's box
+    elements: tuple[SchematicElement, ...]
+    massless: tuple[str, ...] = ()  # drawn as white boxes
+    labels: tuple[tuple[str, Label], ...] = ()  # each box's label
+    ground: tuple[float, float] = (-1.0, 1.0)  # x span of the ground line
+    extent: tuple[float, float, float, float] = (-1.0, -1.0, 1.0, 1.0)  # x0, y0, x1, y1 of the whole picture
+    scale: float = SCHEMATIC_SCALE
+
+    @property
+    def nodes(self) -> dict[str, tuple[float, float]]:
+        """Each box's centre; the base at the ground line's."""
+        out = {"base": ((self.ground[0] + self.ground[1]) / 2, 0.0)}
+        for n, (x0, y0, x1, y1) in self.boxes.items():
+            out[n] = ((x0 + x1) / 2, (y0 + y1) / 2)
+        return out
+
+    @property
+    def size(self) -> tuple[float, float]:
+        """The figure's width and height in inches."""
+        x0, y0, x1, y1 = self.extent
+        return (x1 - x0) * self.scale, (y1 - y0) * self.scale
 
 
-def _ends(data: Schematic, a: str, b: str, off: float) -> tuple[np.ndarray, np.ndarray]:
-    """Where an element's drawing starts and ends: box edge to box edge (or the ground line)."""
-    (xa, ya), (xb, yb) = data.nodes[a], data.nodes[b]
-    half = {n: (0.2 if n in data.massless else 0.35) for n in (a, b)}
-    if a == "base":
-        xa = xb
-    if b == "base":
-        xb = xa
-    if ya == yb:  # masses side by side: horizontal, parallel elements stacked
-        (xl, nl), (xr, nr) = sorted(((xa, a), (xb, b)))
-        wl, wr = (0.2 if nl in data.massless else 0.8), (0.2 if nr in data.massless else 0.8)
-        return np.array([xl + wl, ya + off / 2]), np.array([xr - wr, ya + off / 2])
-    (ylo, xlo, nlo), (yhi, xhi, nhi) = sorted([(ya, xa + off, a), (yb, xb + off, b)])
-    return (np.array([xlo, ylo + (half[nlo] if ylo > 0 else 0.0)]), np.array([xhi, yhi - half[nhi]]))
+def _symbol(ax, kind: str, p0: np.ndarray, p1: np.ndarray, color: str, zorder: float = 3) -> None:
+    """A spring, damper or inerter from ``p0`` to ``p1`` (the rod's ends outside it are drawn by the caller)."""
+    length = float(np.hypot(*(p1 - p0)))
+    u = (p1 - p0) / max(length, 1e-9)
+    nrm = np.array([-u[1], u[0]])
+    c = (p0 + p1) / 2
+    if kind == "spring":
+        k = 12  # half-waves
+        t = np.concatenate([[0.0, 0.12], 0.12 + (np.arange(k) + 0.5) / k * 0.76, [0.88, 1.0]])
+        amp = np.concatenate([[0.0, 0.0], 0.15 * (-1.0) ** np.arange(k), [0.0, 0.0]])
+        pts = p0 + np.outer(t, p1 - p0) + np.outer(amp, nrm)
+        ax.plot(pts[:, 0], pts[:, 1], color=color, zorder=zorder)
+        return
+    h = length / 2
+    if kind == "inerter":  # rod, a flywheel box with two bars (the inerter symbol)
+        ax.plot([p0[0], p1[0]], [p0[1], p1[1]], color=color, zorder=zorder)
+        s = min(0.22, 0.45 * h)
+        box = [c + a * u + q * nrm for a, q in ((-s, -0.16), (s, -0.16), (s, 0.16), (-s, 0.16), (-s, -0.16))]
+        ax.fill(*np.array(box).T, facecolor="white", edgecolor=color, zorder=zorder + 0.5)
+        for a in (-0.35 * s, 0.35 * s):
+            bar = np.array([c + a * u - 0.16 * nrm, c + a * u + 0.16 * nrm])
+            ax.plot(bar[:, 0], bar[:, 1], color=color, lw=1.5, zorder=zorder + 1)
+        return
+    # a dashpot: rod to the closed end of a cylinder, a piston inside it, its rod out of the open end
+    s = min(0.25, 0.6 * h)
+    bottom, piston = c - s * u, c + 0.2 * s * u
+    ax.plot([p0[0], bottom[0]], [p0[1], bottom[1]], color=color, zorder=zorder)
+    ax.plot([piston[0], p1[0]], [piston[1], p1[1]], color=color, zorder=zorder)
+    cyl = [c + a * u + q * nrm for a, q in ((0.65 * s, -0.18), (-s, -0.18), (-s, 0.18), (0.65 * s, 0.18))]
+    ax.plot(*np.array(cyl).T, color=color, zorder=zorder)
+    bar = np.array([piston - 0.12 * nrm, piston + 0.12 * nrm])
+    ax.plot(bar[:, 0], bar[:, 1], color=color, lw=2.5, zorder=zorder)
+
+
+_KIND_COLOR = {"spring": "C0", "damper": "C3", "inerter": "C2"}
 
 
 def plot_schematic(data: Schematic, plt):
-    fig, ax = plt.subplots(figsize=(4.2, 1.6 + 1.1 * max(y for _, y in data.nodes.values())))
+    """The network: masses as grey boxes, massless nodes as white ones, each element's symbol on its rod."""
+    from matplotlib.patches import Rectangle
+
+    w, h = data.size
+    fig = plt.figure(figsize=(w, h))
+    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
     ax.set_axis_off()
-    xs = [x for x, _ in data.nodes.values()]
-    ratios = data.ratios or (1.0,) * len(data.elements)
-    for (name, kind, a, b, off), r in zip(data.elements, ratios):
-        p0, p1 = _ends(data, a, b, off)
-        u = (p1 - p0) / max(float(np.hypot(*(p1 - p0))), 1e-9)  # along the element
-        nrm = np.array([u[1], -u[0]]) if u[1] > 0 or (u[1] == 0 and u[0] < 0) else np.array([-u[1], u[0]])
-        if u[1] == 0 and off < 0:  # the lower of side-by-side elements: its zigzag and label face down
-            nrm = -nrm
-        t = np.linspace(0, 1, 200)[:, None]
-        c = (p0 + p1) / 2
-        if kind == "spring":
-            zig = 0.15 * np.sign(np.sin(2 * np.pi * 6 * np.clip((t - 0.2) / 0.6, 0, 1))) * ((t > 0.2) & (t < 0.8))
-            pts = p0 + (p1 - p0) * t + zig * nrm
-            ax.plot(pts[:, 0], pts[:, 1], color="C0")
-        elif kind == "inerter":  # rod, a flywheel box with two bars (the inerter symbol)
-            ax.plot([p0[0], p1[0]], [p0[1], p1[1]], color="C2")
-            box = [c + s * u + q * nrm for s, q in ((-0.2, -0.16), (0.2, -0.16), (0.2, 0.16), (-0.2, 0.16), (-0.2, -0.16))]
-            ax.fill(*np.array(box).T, facecolor="white", edgecolor="C2", zorder=3)
-            for s_ in (-0.07, 0.07):
-                bar = np.array([c + s_ * u - 0.16 * nrm, c + s_ * u + 0.16 * nrm])
-                ax.plot(bar[:, 0], bar[:, 1], color="C2", lw=1.5, zorder=4)
-        else:  # a dashpot: rod, cylinder open at one end, piston
-            ax.plot([p0[0], p1[0]], [p0[1], p1[1]], color="C3")
-            cyl = [c + s * u + q * nrm for s, q in ((0.15, -0.18), (-0.25, -0.18), (-0.25, 0.18), (0.15, 0.18))]
-            ax.plot(*np.array(cyl).T, color="C3")
-            piston = np.array([c + 0.05 * u - 0.12 * nrm, c + 0.05 * u + 0.12 * nrm])
-            ax.plot(piston[:, 0], piston[:, 1], color="C3", lw=2.5)
-        tx, ty = c + 0.3 * nrm
-        label = name if r == 1 else f"{name} ×{r:g}"  # acts on x_b - r x_a: a lever in series
-        ax.text(tx, ty, label, fontsize=8, va="center", ha="left" if nrm[0] > 0.5 else "center", parse_math=False)
-    for n, (x, y) in data.nodes.items():
-        if n == "base":
-            continue
-        if n in data.massless:  # a junction without mass
-            ax.add_patch(plt.Circle((x, y), 0.2, facecolor="white", edgecolor="0.2", zorder=5))
-            ax.text(x + 0.3, y, n, ha="left", va="center", fontsize=8, style="italic", parse_math=False)
-            continue
-        ax.add_patch(plt.Rectangle((x - 0.8, y - 0.35), 1.6, 0.7, color="0.85", ec="0.2"))
-        ax.text(x, y, n, ha="center", va="center", fontsize=9, parse_math=False)
-    span = (min(xs) - 1.5, max(xs) + 1.5)
-    ax.fill_between(span, -0.25, 0, hatch="///", facecolor="none", edgecolor="0.4", lw=0)
-    ax.plot(span, [0, 0], color="0.2")
-    ax.text(span[0], -0.5, "base (x₀)", fontsize=8)
-    ax.set_xlim(span[0] - 0.2, span[1] + 0.8)
-    ax.set_ylim(-0.8, max(y for _, y in data.nodes.values()) + 0.8)
-    ax.set_aspect("equal")
+    big = data.scale / SCHEMATIC_SCALE  # texts keep their size relative to the drawing
+    for el in data.elements:
+        color = _KIND_COLOR.get(el.kind, "C0")
+        x0, y0, x1, y1 = el.symbol
+        p0, p1 = np.array([x0, y0]), np.array([x1, y1])
+        path = np.array(el.path, dtype=float)
+        if el.kind == "spring":  # the rod up to the symbol and on from it; the zigzag between
+            k = _segment_of(path, p0, p1)
+            before = np.vstack([path[:k + 1], p0])
+            after = np.vstack([p1, path[k + 1:]])
+            ax.plot(before[:, 0], before[:, 1], color=color, zorder=2)
+            ax.plot(after[:, 0], after[:, 1], color=color, zorder=2)
+        else:
+            ax.plot(path[:, 0], path[:, 1], color=color, zorder=2)
+        _symbol(ax, el.kind, p0, p1, color)
+        tx, ty, ha, va = el.anchor
+        _text(ax, tx, ty, el.label, fontsize=8 * big, ha=ha, va=va, zorder=6)
+    labels = dict(data.labels)
+    for n, (x0, y0, x1, y1) in data.boxes.items():
+        massless = n in data.massless
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor="white" if massless else "0.85",
+                               edgecolor="0.2", lw=0.9 if massless else 1.0, zorder=4))
+        _text(ax, (x0 + x1) / 2, (y0 + y1) / 2, labels.get(n, Label(n)), ha="center", va="center",
+              fontsize=(8 if massless else 9) * big, zorder=5)
+    g0, g1 = data.ground
+    ax.fill_between((g0, g1), -0.22, 0, hatch="///", facecolor="none", edgecolor="0.4", lw=0)
+    ax.plot((g0, g1), (0, 0), color="0.2", zorder=2)
+    _text(ax, g0, -0.3, Label("base ($x_{0}$)", True), fontsize=8 * big, ha="left", va="top")
+    ex0, ey0, ex1, ey1 = data.extent
+    ax.set_xlim(ex0, ex1)
+    ax.set_ylim(ey0, ey1)
     return fig
 
 
-def _fit(fig, top: float = 0.75, hspace: float = 0.55, left: float = 0.8, bottom: float = 0.5):
+def _segment_of(path: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> int:
+    """The index of the path's segment that holds the symbol from ``p0`` to ``p1``."""
+    best, at = 0, math.inf
+    mid = (p0 + p1) / 2
+    for k in range(len(path) - 1):
+        a, b = path[k], path[k + 1]
+        d = b - a
+        t = float(np.clip(np.dot(mid - a, d) / max(float(np.dot(d, d)), 1e-18), 0.0, 1.0))
+        dist = float(np.hypot(*(a + t * d - mid)))
+        if dist < at - 1e-12:
+            best, at = k, dist
+    return best
+
+
+# -- plots ------------------------------------------------------------------------------------------------------
+
+def _fit(fig, top: float = 0.75, hspace: float = 0.55, left: float = 0.8, bottom: float = 0.5, right: float = 0.2):
     """Fixed margins in inches (tight_layout would cost one more full draw of every figure)."""
     w, h = fig.get_size_inches()
     n = max(1, len(fig.axes) and len({ax.get_subplotspec().rowspan.start for ax in fig.axes
                                        if ax.get_subplotspec() is not None}))
-    fig.subplots_adjust(left=left / w, right=1 - 0.2 / w, bottom=bottom / h, top=1 - top / h,
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
                         hspace=hspace * n / max(h - top - bottom, 0.5), wspace=0.45)
+
+
+def _grid(plt, n: int, cols: int, width: float, panel_h: float, *, left: float, right: float, gap_x: float,
+          gap_y: float, top: float, bottom: float, sharex: bool = False):
+    """``n`` axes in rows of ``cols``, placed by fixed margins and gaps in inches (first row on top); returns
+    the figure and the axes in reading order."""
+    rows = -(-n // cols)
+    height = top + bottom + rows * panel_h + (rows - 1) * gap_y
+    fig = plt.figure(figsize=(width, height))
+    aw = (width - left - right - (cols - 1) * gap_x) / cols
+    axes = []
+    for k in range(n):
+        r, c = divmod(k, cols)
+        x0 = left + c * (aw + gap_x)
+        y0 = height - top - (r + 1) * panel_h - r * gap_y
+        share = axes[0] if sharex and axes else None
+        axes.append(fig.add_axes((x0 / width, y0 / height, aw / width, panel_h / height), sharex=share))
+    return fig, axes
+
+
+_DASHES = ("-", "--", "-.", ":")
+
+
+def _style(i: int) -> dict:
+    """The line of coordinate ``i``: the ten colours, then the same dashed, dash-dotted, dotted."""
+    return {"color": f"C{i % 10}", "ls": _DASHES[(i // 10) % len(_DASHES)]}
+
+
+def _side_legend_width(labels: list[Label], ncol: int, size: float = 8.0) -> float:
+    """Inches a legend of ``labels`` in ``ncol`` columns needs beside the axes (handle, text, padding)."""
+    em = size / 72
+    text = max((_em(lab) for lab in labels), default=1.0) * em
+    return 0.1 + ncol * (text + 3.3 * em) + (ncol - 1) * 2.0 * em
+
+
+def _side_columns(n: int, height: float, size: float = 8.0) -> int:
+    """Columns for ``n`` legend entries to fit in ``height`` inches."""
+    per = max(1, int(height / (1.45 * size / 72)))
+    return max(1, -(-n // per))
 
 
 def _w_to_hz(w):
@@ -251,19 +680,11 @@ def _null():
     return NullFormatter()
 
 
-def _legend(ax, **kw):
-    """A legend whose labels (user names among them) are literal text, never mathtext: derive's style says so,
-    but a notebook draws with the user's rcParams (``m$$1`` failed there)."""
-    leg = ax.legend(**kw)
-    for t in leg.get_texts():
-        t.set_parse_math(False)
-    return leg
-
-
-def _title(ax, text: str, top: bool = False):
+def _title(ax, text, top: bool = False):
     """A title at a fixed height (automatic placement costs a layout pass per axes)."""
     # pad in points: above the Hz axis of a top panel; user names in titles are literal, never mathtext
-    ax.set_title(text, y=1.0, pad=30 if top else 3, parse_math=False)
+    lab = _lab(text)
+    ax.set_title(lab.text, y=1.0, pad=30 if top else 3, parse_math=lab.math)
 
 
 def _lean(ax):
@@ -276,74 +697,119 @@ def _marks(ax, f: Frame):
         ax.axvline(w, color="0.6", lw=0.6, ls=":")
 
 
-def _per_channel(fr: FrequencyResponse, f: Frame, plt, values, ylabel, title, label, log_y: bool, height: float):
-    """One panel per load channel, one line per coordinate."""
-    nch = len(fr.channels)
+OMEGA_AXIS = Label(r"angular frequency $\omega$ (rad/s)", True)
+
+
+def _channel(f: Frame, ch) -> Label:
+    """A load channel in words: "unit force on m₁", "unit base acceleration"."""
+    if ch.kind == "force":
+        return _cat("unit force on ", f.junction(ch.on))
+    return Label("unit base acceleration")
+
+
+def _per_channel(d, f: Frame, plt, values, ylabel, title, label, log_y: bool, height: float):
+    """One panel per load channel (of a :class:`Part`: its channels), one line per coordinate."""
+    fr, chans = _unpart(d, len(d.channels) if isinstance(d, FrequencyResponse) else 0)
+    vals = values(fr.H[list(chans)])
+    n = vals.shape[1]
+    labels = [label(f.x_labels[i]) if i < len(f.x_labels) else Label(f"x{i + 1}") for i in range(n)]
+    nch = len(chans)
+    many = n > 5  # then one legend beside the first panels, outside the curves
+    ncol = _side_columns(n, height * nch - 1.0) if many else 1
+    right = _side_legend_width(labels, ncol) + 0.15 if many else 0.2
     fig, axes = plt.subplots(nch, 1, figsize=(6.2, height * nch), sharex=True, squeeze=False)
-    for k, (ax, ch) in enumerate(zip(axes[:, 0], fr.channels)):
-        for i, c in enumerate(f.coordinates):
-            (ax.loglog if log_y else ax.semilogx)(fr.omega, values[k, i], label=label(c))
-        ax.set_ylabel(ylabel(ch))
+    for k, (ax, c) in enumerate(zip(axes[:, 0], chans)):
+        ch = fr.channels[c]
+        fn = ax.loglog if log_y else ax.semilogx
+        for i in range(n):
+            _line(ax, fn, fr.omega, vals[k, i], label=labels[i], **(_style(i) if n > 10 else {}))
+        _ylabel(ax, ylabel(ch))
         _title(ax, title(ch), k == 0)
         _lean(ax)
         _marks(ax, f)
         if k == 0:  # the same lines in every panel: one legend (each one costs a layout per format)
-            _legend(ax, loc="best")
+            if many:
+                _legend(ax, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, ncol=ncol)
+            else:
+                _legend(ax, loc="best")
             _hz_axis(ax)
-    axes[-1, 0].set_xlabel("angular frequency ω (rad/s)")
-    _fit(fig)
+    _xlabel(axes[-1, 0], OMEGA_AXIS)
+    _fit(fig, right=right)
     return fig
 
 
-def plot_afc(fr: FrequencyResponse, f: Frame, plt):
-    return _per_channel(fr, f, plt, fr.amplitude, lambda ch: f"amplitude ({ch.unit.replace('^2', '²')})",
-                        lambda ch: f"response to a {ch.label}", lambda c: f"|{_sub(c)}|", True, 2.2)
+def _amplitude_unit(ch) -> Label:
+    return Label("amplitude (m/N)") if ch.kind == "force" else Label("amplitude (s$^{2}$)", True)
 
 
-def plot_phase_response(fr: FrequencyResponse, f: Frame, plt):
-    return _per_channel(fr, f, plt, fr.phase_deg, lambda ch: "phase (deg)",
-                        lambda ch: f"phase, {ch.label} (unwrapped)", lambda c: _sub(c), False, 2.0)
+def plot_afc(fr, f: Frame, plt):
+    """Amplitudes |X_i| per unit load: one panel per load channel (a :class:`Part`'s channels)."""
+    return _per_channel(fr, f, plt, np.abs, _amplitude_unit, lambda ch: _cat("response to a ", _channel(f, ch)),
+                        lambda lab: _wrap(lab, ("|", "|"), ("|", "|")), True, 2.2)
+
+
+def _phase_deg(H: np.ndarray) -> np.ndarray:
+    return np.degrees(np.unwrap(np.angle(H), axis=-1))
+
+
+def plot_phase_response(fr, f: Frame, plt):
+    """Phases of the responses (unwrapped): one panel per load channel (a :class:`Part`'s channels)."""
+    return _per_channel(fr, f, plt, _phase_deg, lambda ch: "phase (deg)",
+                        lambda ch: _cat("phase, ", _channel(f, ch), " (unwrapped)"), lambda lab: lab, False, 2.0)
 
 
 def plot_transmissibility(fr: FrequencyResponse, f: Frame, plt):
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6), sharex=True)
-    tr = fr.transmissibility
-    for k, ch in enumerate(fr.channels):
-        if ch.kind == "force":
-            ax1.loglog(fr.omega, tr[k], label=f"{ch.label}")
+    forces = [k for k, ch in enumerate(fr.channels) if ch.kind == "force"]
+    n = len(f.coordinates)
+    many = max(len(forces), n) > 5
+    if many:  # short entries beside the panels: the junction's name, |x/x0|
+        top = [f.junction(fr.channels[k].on) for k in forces]
+    else:
+        top = [_channel(f, fr.channels[k]) for k in forces]
+    bottom = [_wrap(f.x_labels[i], ("|", " / x_{0}|"), ("|", " / x0|")) for i in range(n)]
+    entries = max(len(forces), n)
+    panel = min(3.4, max(1.9, 0.17 * entries + 0.3)) if many else 1.9  # room beside a panel for its legend
+    ncol = max(_side_columns(len(top), panel), _side_columns(len(bottom), panel)) if many else 1
+    right = max(_side_legend_width(top, ncol), _side_legend_width(bottom, ncol)) + 0.15 if many else 0.2
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6 + 2 * (panel - 1.9)), sharex=True)
+    tr = np.abs(fr.transmitted[forces])
+    for j, k in enumerate(forces):
+        _line(ax1, ax1.loglog, fr.omega, tr[j], label=top[j], **(_style(j) if len(forces) > 10 else {}))
     ax1.axhline(1.0, color="0.3", lw=0.8, ls="--")
-    ax1.set_ylabel("|Fₜ / F|")  # transmitted over applied force
+    _ylabel(ax1, Label(r"$|F_{\mathrm{T}} / F|$", True))  # transmitted over applied force
     _title(ax1, "force transmissibility to the base", True)
-    _legend(ax1, loc="best")
+    side = {"loc": "upper left", "bbox_to_anchor": (1.02, 1.0), "borderaxespad": 0.0, "ncol": ncol}
+    _legend(ax1, **(side | {"title": "unit force on", "title_fontsize": 8} if many else {"loc": "best"}))
     _hz_axis(ax1)
-    for i, c in enumerate(f.coordinates):
-        ax2.loglog(fr.omega, np.abs(fr.base_motion[i]), label=f"|{_sub(c)} / x₀|")
+    for i in range(n):
+        _line(ax2, ax2.loglog, fr.omega, np.abs(fr.base_motion[i]), label=bottom[i], **(_style(i) if n > 10 else {}))
     ax2.axhline(1.0, color="0.3", lw=0.8, ls="--")
-    ax2.set_ylabel("motion transmissibility")
+    _ylabel(ax2, "motion transmissibility")
     _title(ax2, "response to base motion")
-    ax2.set_xlabel("angular frequency ω (rad/s)")
-    _legend(ax2, loc="best")
+    _xlabel(ax2, OMEGA_AXIS)
+    _legend(ax2, **(side if many else {"loc": "best"}))
     for ax in (ax1, ax2):
         _marks(ax, f)
         _lean(ax)
-    _fit(fig)
+    _fit(fig, right=right)
     return fig
 
 
 def plot_reduction(cur: ReductionCurve, f: Frame, plt):
     fig, axes = plt.subplots(3, 1, figsize=(6.2, 6.0), sharex=True)
     w0 = f.reduction_omega
-    axes[0].loglog(cur.omega, np.abs(cur.c), label="|c(ω)| (N/m)")
-    axes[0].loglog(cur.omega, cur.modulus, label="|K*(ω)| (N/m)")
-    _title(axes[0], f"single-mass equivalent on {f.output}", True)
+    _line(axes[0], axes[0].loglog, cur.omega, np.abs(cur.c), label=Label(r"$|c(\omega)|$ (N/m)", True))
+    _line(axes[0], axes[0].loglog, cur.omega, cur.modulus, label=Label(r"$|K^{*}(\omega)|$ (N/m)", True))
+    _title(axes[0], _cat("single-mass equivalent on ", f.junction(f.output)), True)
     _legend(axes[0], loc="best")
     _hz_axis(axes[0])
     damped = bool(np.any(np.abs(cur.b) > 0))  # an undamped network has b = 0: no log axis for it
-    (axes[1].loglog if damped else axes[1].semilogx)(cur.omega, np.abs(cur.b), color="C2", label="b(ω) (N s/m)")
+    _line(axes[1], axes[1].loglog if damped else axes[1].semilogx, cur.omega, np.abs(cur.b), color="C2",
+          label=Label(r"$b(\omega)$ (N s/m)", True))
     _legend(axes[1], loc="best")
     axes[2].semilogx(cur.omega, cur.loss_angle_deg, color="C3")
-    axes[2].set_ylabel("loss angle (deg)")
-    axes[2].set_xlabel("angular frequency ω (rad/s)")
+    _ylabel(axes[2], "loss angle (deg)")
+    _xlabel(axes[2], OMEGA_AXIS)
     for ax in axes:
         ax.axvline(w0, color="0.5", lw=0.8, ls="--")
         _lean(ax)
@@ -354,15 +820,15 @@ def plot_reduction(cur: ReductionCurve, f: Frame, plt):
 def plot_criterion(cur: ReductionCurve, f: Frame, plt):
     fig, ax = plt.subplots(figsize=(6.2, 3.0))
     damped = bool(np.any(np.abs(cur.b) > 0))
-    (ax.loglog if damped else ax.semilogx)(cur.omega, np.abs(cur.b), label="b(ω)")
-    ax.plot(cur.omega, cur.bound, label="2√(c(ω) m)")
+    _line(ax, ax.loglog if damped else ax.semilogx, cur.omega, np.abs(cur.b), label=Label(r"$b(\omega)$", True))
+    _line(ax, ax.plot, cur.omega, cur.bound, label=Label(r"$2\sqrt{c(\omega)\, m}$", True))
     ok = cur.holds
     ax.fill_between(cur.omega, 1e-300, 1, where=ok, transform=ax.get_xaxis_transform(), color="C2", alpha=0.12,
                     label="criterion (11) holds")
     ax.axvline(f.reduction_omega, color="0.5", lw=0.8, ls="--")
-    ax.set_xlabel("angular frequency ω (rad/s)")
-    ax.set_ylabel("N s/m")
-    _title(ax, "criterion (11): b > 2√(c m)", True)
+    _xlabel(ax, OMEGA_AXIS)
+    _ylabel(ax, "N s/m")
+    _title(ax, Label(r"criterion (11): $b > 2\sqrt{c\, m}$", True), True)
     _lean(ax)
     _legend(ax, loc="best")
     _hz_axis(ax)
@@ -370,31 +836,95 @@ def plot_criterion(cur: ReductionCurve, f: Frame, plt):
     return fig
 
 
-def plot_time(gs: GeneralSolution, f: Frame, plt):
-    n = len(f.coordinates)
-    fig, axes = plt.subplots(n, 1, figsize=(6.2, 1.9 * n + 0.4), sharex=True, squeeze=False)
-    for i, (ax, c) in enumerate(zip(axes[:, 0], f.coordinates)):
-        ax.plot(gs.t, gs.x[i], label="from the initial state", lw=0.9)
-        ax.plot(gs.t, gs.x_steady[i], label="steady state", lw=0.8, ls="--")
-        ax.set_ylabel(f"{_sub(c)} (m)")
-    _legend(axes[0, 0], loc="upper right")  # the same two lines in every panel
-    axes[-1, 0].set_xlabel("time t (s)")
-    _fit(fig, top=0.2, hspace=0.25)
+def _scaled(*arrays: np.ndarray) -> tuple[float, int]:
+    """``(factor, e)``: the data times ``factor`` = 10^-e reads 1 to 10 at most (e = 0 from 0.01 to 999), so that
+    an axis says "(10^-4 m)" in its label instead of an offset text that narrow panels have no room for."""
+    big = max((float(np.nanmax(np.abs(a))) for a in arrays if a.size and np.any(np.isfinite(a))), default=0.0)
+    if not np.isfinite(big) or big == 0.0:
+        return 1.0, 0
+    e = math.floor(math.log10(big))
+    return (1.0, 0) if -2 <= e <= 2 else (10.0 ** -e, e)
+
+
+def _with_unit(lab: Label, e: int, unit: str) -> Label:
+    return _cat(lab, f" ({unit})") if e == 0 else _cat(lab, Label(f" ($10^{{{e}}}$ {unit})", True))
+
+
+def _typeset(tex: str, text: str) -> Label:
+    """derive's own words with $maths$ as mathtext where matplotlib can set them, else their plain-text form."""
+    if "$" not in tex:
+        return Label(tex) if _cm_safe(tex) else Label(text)
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.mathtext import MathTextParser
+
+    try:
+        MathTextParser("path").parse(tex, 72, FontProperties(size=_PARSE_SIZE))
+    except ValueError:
+        return Label(text)
+    return Label(tex, True)
+
+
+def _coordinates_of(d, f: Frame) -> tuple[GeneralSolution, tuple[int, ...]]:
+    return _unpart(d, len(f.coordinates))
+
+
+def plot_time(d, f: Frame, plt):
+    """x(t) of each coordinate (of a :class:`Part`: its coordinates): from the initial state and the steady state;
+    one column up to four panels, two columns beyond."""
+    gs, items = _coordinates_of(d, f)
+    m = len(items)
+    cols = 1 if m <= 4 else 2
+    fig, axes = _grid(plt, m, cols, 6.2, 1.5 if cols == 1 else 1.05, left=0.85, right=0.15, gap_x=0.85,
+                      gap_y=0.3, top=0.45 if cols > 1 else 0.3, bottom=0.45, sharex=True)
+    rows = -(-m // cols)
+    for k, (ax, i) in enumerate(zip(axes, items)):
+        k_x, e_x = _scaled(gs.x[i], gs.x_steady[i])
+        ax.plot(gs.t, k_x * gs.x[i], label="from the initial state", lw=0.9)
+        ax.plot(gs.t, k_x * gs.x_steady[i], label="steady state", lw=0.8, ls="--")
+        _ylabel(ax, _with_unit(f.x_labels[i], e_x, "m"))
+        r, c = divmod(k, cols)
+        last = r == rows - 1 or k + cols >= m  # the lowest panel of its column: the time axis is labelled
+        if last:
+            _xlabel(ax, Label("time $t$ (s)", True))
+        else:
+            ax.tick_params(labelbottom=False)
+    _shared_legend(fig, axes, cols)  # the same two lines in every panel
     return fig
 
 
-def plot_phase_plane(gs: GeneralSolution, f: Frame, plt):
-    n = len(f.coordinates)
-    fig, axes = plt.subplots(1, n, figsize=(3.1 * n, 3.0), squeeze=False)
-    for i, (ax, c) in enumerate(zip(axes[0], f.coordinates)):
-        ax.plot(gs.x[i], gs.v[i], lw=0.7, label="from the initial state")
-        ax.plot(gs.x_steady[i], gs.v_steady[i], lw=0.7, ls="--", label="steady state")
+def _shared_legend(fig, axes, cols: int) -> None:
+    """The legend of lines that every panel has: in the first panel, or above a grid of panels."""
+    if cols == 1:
+        _legend(axes[0], loc="upper right")
+        return
+    w, h = fig.get_size_inches()
+    handles, labels = axes[0].get_legend_handles_labels()
+    leg = fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 1 - 0.04 / h), ncol=len(labels),
+                     frameon=False)
+    for t in leg.get_texts():
+        t.set_parse_math(False)
+
+
+def plot_phase_plane(d, f: Frame, plt):
+    """v against x of each coordinate (of a :class:`Part`: its coordinates), at most three in a row."""
+    gs, items = _coordinates_of(d, f)
+    m = len(items)
+    cols = m if m <= 2 else (2 if m == 4 else 3)
+    panel = {1: 2.6, 2: 2.2, 3: 1.55}[cols]
+    fig, axes = _grid(plt, m, cols, 6.2, panel, left=0.75, right=0.1, gap_x=0.7, gap_y=0.6,
+                      top=0.5 if m > 2 else 0.25, bottom=0.5)
+    for ax, i in zip(axes, items):
+        k_x, e_x = _scaled(gs.x[i], gs.x_steady[i])
+        k_v, e_v = _scaled(gs.v[i], gs.v_steady[i])
+        ax.plot(k_x * gs.x[i], k_v * gs.v[i], lw=0.7, label="from the initial state")
+        ax.plot(k_x * gs.x_steady[i], k_v * gs.v_steady[i], lw=0.7, ls="--", label="steady state")
         ax.plot([0], [0], "k+")
-        ax.set_xlabel(f"{_sub(c)} (m)")
-        ax.set_ylabel(f"{_sub('v' + c[1:])} (m/s)")
-        ax.ticklabel_format(style="sci", scilimits=(-2, 3))
-    _legend(axes[0, 0], loc="best")
-    _fit(fig, top=0.2, left=0.9)
+        _xlabel(ax, _with_unit(f.x_labels[i], e_x, "m"))
+        _ylabel(ax, _with_unit(f.v_labels[i], e_v, "m/s"))
+    if m > 2:
+        _shared_legend(fig, axes, cols)
+    else:
+        _legend(axes[0], loc="best")
     return fig
 
 
@@ -402,23 +932,28 @@ def plot_stiffness(sc: StiffnessCurve, f: Frame, plt):
     """|K*| and the loss angle against frequency in Hz, the notch and the peak marked."""
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6), sharex=True)
     ax1.semilogy(sc.f_hz, sc.modulus, color="C0")
-    ax1.set_ylabel("|K*| (N/m)")
-    _title(ax1, f"dynamic stiffness at {sc.output}", True)
+    _ylabel(ax1, Label(r"$|K^{*}|$ (N/m)", True))
     ax2.plot(sc.f_hz, sc.loss_deg, color="C3")
-    ax2.set_ylabel("loss angle (deg)")
-    ax2.set_xlabel("frequency (Hz)")
-    for fz, what in [(x, "notch") for x in sc.notches_hz] + [(x, "peak") for x in sc.peaks_hz]:
+    _ylabel(ax2, "loss angle (deg)")
+    _xlabel(ax2, "frequency (Hz)")
+    for fz in [*sc.notches_hz, *sc.peaks_hz]:  # marked by lines, listed under the title (labels would crowd)
         for ax in (ax1, ax2):
             ax.axvline(fz, color="0.4", lw=0.8, ls="--")
-        ax1.annotate(f"{what} {fz:.3g} Hz", (fz, float(np.interp(fz, sc.f_hz, sc.modulus))), xytext=(4, 6),
-                     textcoords="offset points", fontsize=8)
+    said = "; ".join(f"{what} {', '.join(f'{x:.3g}' for x in xs)} Hz" for what, xs in
+                     (("notches" if len(sc.notches_hz) > 1 else "notch", sc.notches_hz),
+                      ("peaks" if len(sc.peaks_hz) > 1 else "peak", sc.peaks_hz)) if xs)
+    title = _cat("dynamic stiffness at ", f.junction(sc.output))
+    ax1.set_title(title.text, y=1.0, pad=15 if said else 3, parse_math=title.math)
+    if said:
+        ax1.text(0.0, 1.015, said, transform=ax1.transAxes, ha="left", va="bottom", fontsize=8, parse_math=False)
     if sc.loss_peak is not None:
         fz, deg = sc.loss_peak
         ax2.plot([fz], [deg], "o", color="C3", ms=4)
-        ax2.annotate(f"{deg:.3g}° at {fz:.3g} Hz", (fz, deg), xytext=(6, -10), textcoords="offset points", fontsize=8)
+        ax2.annotate(f"${deg:.3g}^{{\\circ}}$ at {fz:.3g} Hz", (fz, deg), xytext=(6, -10), textcoords="offset points",
+                     fontsize=8, parse_math=True)
     for ax in (ax1, ax2):
         _lean(ax)
-    _fit(fig)
+    _fit(fig, top=0.35)
     return fig
 
 
@@ -427,17 +962,17 @@ def plot_schemes(sc: SchemeComparison, f: Frame, plt):
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6), sharex=True)
     ax1.semilogy(sc.f_hz, sc.k_network, color="C0", label="network (inerter to the base)")
     ax1.semilogy(sc.f_hz, sc.k_mass_only, color="C1", ls="--", label="mass-only scheme")
-    ax1.set_ylabel("|K*| (N/m)")
-    _title(ax1, "base fixed: the same dynamic stiffness", True)
+    _ylabel(ax1, Label(r"$|K^{*}|$ (N/m)", True))
+    _title(ax1, "base fixed: the same dynamic stiffness")
     _legend(ax1, loc="best")
     ax2.semilogy(sc.f_hz, sc.t_network, color="C0", label="network")
     ax2.semilogy(sc.f_hz, sc.t_mass_only, color="C1", ls="--", label="mass-only scheme")
-    ax2.set_ylabel(f"|X/X0| at {sc.output}")
-    ax2.set_xlabel("frequency (Hz)")
+    _ylabel(ax2, _cat(Label(r"$|X/X_{0}|$", True), " at ", f.junction(sc.output)))
+    _xlabel(ax2, "frequency (Hz)")
     _legend(ax2, loc="best")
     for ax in (ax1, ax2):
         _lean(ax)
-    _fit(fig)
+    _fit(fig, top=0.35)
     return fig
 
 
@@ -452,7 +987,8 @@ def plot_region(rm: RegionMap, f: Frame, plt):
     ax.pcolormesh(X, Y, rm.code, cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest", rasterized=rm.code.size > 4096)
     if np.any(np.isfinite(rm.ratio)) and np.nanmin(rm.ratio) < 1 < np.nanmax(rm.ratio):
         cs = ax.contour(X, Y, rm.ratio, levels=[1.0], colors="k", linewidths=1.6)
-        ax.clabel(cs, fmt={1.0: "b = 2√(cm)"}, fontsize=7)
+        for t in ax.clabel(cs, fmt={1.0: r"$b = 2\sqrt{c\,m}$"}, fontsize=7):
+            t.set_parse_math(True)
     if np.any(np.isfinite(rm.peak)):
         lv = np.unique(np.round(np.nanpercentile(rm.peak, [10, 30, 50, 70, 90]), 3))
         if lv.size > 1:
@@ -462,15 +998,16 @@ def plot_region(rm: RegionMap, f: Frame, plt):
               "stable": ("C3", ":", 1.4)}
     for bd in rm.curves:  # the closed forms' curves over the sampled map (the (11) one on its contour)
         color, ls, lw = styles.get(bd.key, ("k", "-", 1.0))
-        ax.plot(bd.x, bd.y, color=color, ls=ls, lw=lw, label=bd.text + " (closed form)")
+        _line(ax, ax.plot, bd.x, bd.y, color=color, ls=ls, lw=lw, label=_cat(_typeset(bd.label, bd.text), " (closed form)"))
     ax.plot([rm.point[0]], [rm.point[1]], "k*", ms=10, label="the file's design")
     if rm.x_log:
         ax.set_xscale("log")
     if rm.y_log:
         ax.set_yscale("log")
-    ax.set_xlabel(rm.x_name)
-    ax.set_ylabel(rm.y_name)
-    _title(ax, "red: unstable · yellow: stable · light green: + margin W > 3 or (11) · green: all three", True)
+    _xlabel(ax, name_label(rm.x_name))
+    _ylabel(ax, name_label(rm.y_name))
+    _title(ax, Label("red: unstable; yellow: stable; light green: + margin $W > 3$ or (11); green: all three", True),
+           True)
     _legend(ax, loc="upper right")  # "best" would test every one of a million cells for overlap
     _lean(ax)
     _fit(fig, top=0.6, left=0.9)
@@ -488,8 +1025,8 @@ def plot_scatter(sc: Scatter, f: Frame, plt):
         ax.axvline(x0, color="k", lw=1.2, label="nominal design")
         if lim is not None:
             ax.axvline(lim, color="C3", lw=1.0, ls="--", label=f"threshold {lim:g}")
-        ax.set_xlabel(name)
-        ax.set_ylabel("designs")
+        _xlabel(ax, name)
+        _ylabel(ax, "designs")
         _legend(ax, loc="upper right")
         _lean(ax)
     _fit(fig, top=0.3, hspace=0.9)
@@ -500,8 +1037,9 @@ def plot_study(sd: Study, f: Frame, plt):
     """Margins, the criterion ratio, the peak and the roots of Q against the one varied parameter."""
     fig, axes = plt.subplots(4, 1, figsize=(6.2, 8.0), sharex=True)
     x = sd.x
-    for ax, y, label, lim in ((axes[0], sd.W_min, "min W", 3.0), (axes[1], sd.criterion_ratio, "b/(2√(cm))", 1.0),
-                              (axes[2], sd.peak, "peak |X/X0|", None)):
+    for ax, y, label, lim in ((axes[0], sd.W_min, Label("min $W$", True), 3.0),
+                              (axes[1], sd.criterion_ratio, Label(r"$b / (2\sqrt{c\,m})$", True), 1.0),
+                              (axes[2], sd.peak, Label("peak $|X/X_{0}|$", True), None)):
         ax.plot(x, y, color="C0")
         fin = y[np.isfinite(y)]
         if fin.size and fin.min() > 0 and fin.max() > 100 * fin.min():  # e.g. W over decades of a damper
@@ -509,25 +1047,28 @@ def plot_study(sd: Study, f: Frame, plt):
         if lim is not None:
             ax.axhline(lim, color="0.5", ls="--", lw=0.8, label=f"threshold {lim:g}")
             _legend(ax, loc="best" if x.size < 2000 else "upper right")
-        ax.set_ylabel(label)
+        _ylabel(ax, label)
     ax = axes[3]
     lam = sd.roots
     rate = -lam.real
     osc = np.abs(lam.imag) > 1e-7 * np.abs(lam)
     shown = rate > 0
     xx = np.broadcast_to(x[:, None], lam.shape)
-    ax.scatter(xx[shown & ~osc], rate[shown & ~osc], s=3, color="C0", label="real root: −λ")
-    ax.scatter(xx[shown & osc], rate[shown & osc], s=3, color="C3", label="complex pair: −Re λ")
+    _line(ax, ax.scatter, xx[shown & ~osc], rate[shown & ~osc], s=3, color="C0",
+          label=Label(r"real root: $-\lambda$", True))
+    _line(ax, ax.scatter, xx[shown & osc], rate[shown & osc], s=3, color="C3",
+          label=Label(r"complex pair: $-\mathrm{Re}\,\lambda$", True))
     if np.any(shown):
         ax.set_yscale("log")
-    ax.set_ylabel("decay rates (1/s)")
-    ax.set_xlabel(sd.name)
+    _ylabel(ax, "decay rates (1/s)")
+    _xlabel(ax, name_label(sd.name))
     _legend(ax, loc="upper right")
     for a in axes:
         a.axvline(sd.point, color="k", lw=0.8, ls=":")
         if sd.log:
             a.set_xscale("log")
-    axes[0].set_title(f"dotted: the file's {sd.name}", loc="left", fontsize=8, parse_math=False)
+    lab = _cat("dotted: the file's ", name_label(sd.name))
+    axes[0].set_title(lab.text, loc="left", fontsize=8, parse_math=lab.math)
     _fit(fig, top=0.4, hspace=0.35)
     return fig
 
@@ -540,9 +1081,13 @@ _PLOTS: dict[str, Callable] = {"schematic": lambda d, f, plt: plot_schematic(d, 
 
 
 def _kind(name: str) -> str:
-    """``time_v2`` -> ``time``, ``phase_v1`` -> ``phase``; other names are their own kind."""
+    """``time_v2`` -> ``time``, ``phase_v1`` -> ``phase``, a part ``afc_2`` -> ``afc``, ``time_v1_3`` -> ``time``;
+    other names are their own kind."""
     if name.startswith(("region_", "study_")):  # a sweep's figures, named after their parameters
         return "sweep_map" if name.startswith("region_") else "study"
+    head, _, tail = name.rpartition("_")
+    if head and tail.isdigit():
+        name = head
     return name.split("_v")[0] if name.startswith(("time_v", "phase_v")) else name
 
 
@@ -636,8 +1181,9 @@ def _save(fig, folder: Path, name: str, formats: tuple[str, ...]) -> None:
 
 
 def _finish(fig) -> None:
-    """What every figure gets before it is saved: Unicode log labels, minor ticks as marks."""
-    _plain_text(fig)
+    """What every figure gets before it is saved: literal texts in a font that has their characters, minor
+    ticks as marks."""
+    _texts_in_cm(fig)
     _minor_marks(fig)
 
 
