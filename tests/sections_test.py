@@ -68,9 +68,13 @@ def test_every_figure_is_numbered_captioned_and_referred_to(rendered):
         figs = [b for s in rep.sections for b in s.blocks if isinstance(b, sections.Figure)]
         assert [f.number for f in figs] == list(range(1, len(figs) + 1)), name
         assert text["tex"].count(r"\includegraphics") == text["tex"].count(r"\caption{") == len(figs)
+        prose = re.sub(r"\*Figure \d+\. .*", "", text["md"])  # the text without the captions
+        cited = {int(x) for x in re.findall(r"Figure (\d+)", prose)}
+        for lo, hi in re.findall(r"Figures (\d+)-(\d+)", prose):
+            cited |= set(range(int(lo), int(hi) + 1))
         for f in figs:
             assert f"*Figure {f.number}. " in text["md"], (name, f.name)
-            assert f"Figure {f.number}" in re.sub(r"\*Figure \d+\. .*", "", text["md"]), (name, f.name)
+            assert f.number in cited, (name, f.name)
 
 
 def test_no_trailing_point_zero_and_no_coefficient_one_in_the_maths(rendered):

@@ -69,8 +69,13 @@ def tex(s: str) -> str:
     >>> tex("run `derive check-paper` on " + quote("a`b"))
     'run \\\\texttt{derive check-paper} on a\\\\textasciigrave{}b'
     """
-    return "".join(f"${p}$" if kind == "math" else r"\texttt{" + tex_escape(p) + "}" if kind == "code"
-                   else tex_escape(p) for kind, p in _parts(s))
+    return "".join(f"${p}$" if kind == "math" else r"\texttt{" + _breakable_code(tex_escape(p)) + "}"
+                   if kind == "code" else tex_escape(p) for kind, p in _parts(s))
+
+
+def _breakable_code(escaped: str) -> str:
+    """Typewriter text that may break after a dot or an opening parenthesis (an API path is long)."""
+    return re.sub(r"([.(/])(?=.)", r"\1\\allowbreak{}", escaped)
 
 
 # what GitHub's Markdown would read before MathJax sees the maths: a tag, a table cell's end

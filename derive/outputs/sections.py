@@ -33,6 +33,7 @@ from ..core.solution import steady_state
 from ..core.verdicts import conclusions, peaks
 from ..audit.paper import report_data
 from ..sweep.report import report_section
+from .figures import MANY, figure_names, shown_channels, shown_coordinates
 from .mathbreak import LINE, break_sum, fits, width
 
 __all__ = ["Para", "Display", "Table", "Figure", "Items", "Heading", "Code", "Section", "Report", "build",
@@ -265,6 +266,7 @@ class _Builder:
         self.a, self.m, self.num = a, a.model, a.numeric
         m = self.m
         self.L = Latexer.for_model(m)
+        self.names = figure_names(a)  # the figure files the drawing makes, parts included
         self.title = title or m.title
         self.figures = 0
         self.network = not m.is_plain
@@ -279,6 +281,22 @@ class _Builder:
     def fig(self, name: str, caption: str, width: float = 0.85) -> Figure:
         self.figures += 1
         return Figure(name, caption, self.figures, width)
+
+    def figset(self, of: str, caption: str) -> list[Figure]:
+        """A figure that the drawing splits into parts (many channels or coordinates): one captioned figure
+        per part, each caption saying which part it is."""
+        parts = [(n, d) for n, d in self.names if n == of or re.fullmatch(re.escape(of) + r"_\d+", n)]
+        if len(parts) <= 1:
+            return [self.fig(of, caption)]
+        return [self.fig(n, caption.rstrip(".") + f"; {quote(d.split(', ', 1)[1] if ', ' in d else d)}.")
+                for n, d in parts]
+
+    def refs(self, count: int) -> str:
+        """"Figure n" or "Figures n-m" for the next ``count`` figures."""
+        return f"Figure {self.figures + 1}" if count == 1 else f"Figures {self.figures + 1}-{self.figures + count}"
+
+    def count(self, of: str) -> int:
+        return max(1, sum(1 for n, _ in self.names if n == of or re.fullmatch(re.escape(of) + r"_\d+", n)))
 
     def ref(self, offset: int = 1) -> str:
         """"Figure n" for the figure about to be placed (offset 1) or one after it."""
@@ -408,12 +426,19 @@ class _Builder:
             eom += break_sum(self.cx(coords[i], 2), terms)
             eom_num += break_sum(self.cx(coords[i], 2), nterms)
         blocks.append(Display(tuple(eom)))
-        rows = []
-        for k, v in d.coefficients.items():
-            if v == 0 and n > 2:
-                continue
-            rows.append((_m(f"{k[0]}_{{{k[1:]}}}"), _m(L(v, fold_short_frac=True)), _numcell(num.coefficients[k], 7)))
-        blocks.append(Table(("coefficient", "formula", "value"), tuple(rows), "lpr", (0, 9.0, 0)))
+        rows = []  # b_ij beside c_ij: half the length
+        for ij in dict.fromkeys(k[1:] for k in d.coefficients):
+            cells: tuple[str, ...] = ()
+            for p in ("b", "c"):
+                v = d.coefficients.get(p + ij)
+                if v is None or (v == 0 and n > 2):
+                    cells += ("", "", "")
+                else:
+                    cells += (_m(f"{p}_{{{ij}}}"), _inline_ratio(L, v), _numcell(num.coefficients[p + ij], 7))
+            if any(cells):
+                rows.append(cells)
+        blocks.append(Table(("", "formula", "value (1/s)", "", "formula", "value (1/s$^2$)"), tuple(rows),
+                            "lprlpr", (0, 4.2, 0, 0, 4.2, 0)))
         if n > 2:
             blocks.append(Para("Coefficients not listed are zero (no element joins the two masses)."))
         blocks.append(Para("With the numbers (the paper's (6)):"))
@@ -584,6 +609,11 @@ class _Builder:
         crit = []
         for c in a.stability.criteria:
             vals = ", ".join(_m(_num(v)) for v in c.values) if c.values else "--"
+            if len(c.values) > 8:  # a 12-mass network's Hurwitz minors: say the range, results.json has them all
+                known = [v for v in c.values if v is not None]
+                lo, hi = min(known, key=abs), max(known, key=abs)
+                vals = (f"{len(c.values)} values, from {_m(_num(lo))} to {_m(_num(hi))} in magnitude "
+                        "(all in `results.json`)")
             crit.append((c.name, f"{c.logic} for {quote(c.property)}", vals, c.threshold,
                          "holds" if c.holds else "fails"))
         blocks.append(Table(("test", "proves", "values", "threshold", "verdict"), tuple(crit), "ppppl",
@@ -626,26 +656,51 @@ class _Builder:
                 if terms and terms[0].startswith("+ "):
                     terms[0] = terms[0][2:]
                 rows += break_sum(rf"{self.cx(c)}(t)", terms or ["0"])
-            nt, nf = self.ref(), self.ref(2)
+            nt = self.refs(self.count(f"time_v{vi}"))
+            nf = f"Figure {self.figures + self.count(f'time_v{vi}') + 1}"
+            if self.count(f"phase_v{vi}") > 1:
+                nf = (f"Figures {self.figures + self.count(f'time_v{vi}') + 1}-"
+                      f"{self.figures + self.count(f'time_v{vi}') + self.count(f'phase_v{vi}')}")
             ref = "; the paper's (8), (10)" if not self.network else ""
-            blocks.append(Para(f"Steady state (particular solution{ref}), in metres; {nt} shows "
-                               f"the motion from the variant's initial state, {nf} its phase trajectories:"))
+            blocks.append(Para(f"Steady state (particular solution{ref}), in metres; {nt} shows the motion from "
+                               f"the variant's initial state, {nf} its phase trajectories:"))
             blocks.append(Display(tuple(rows), small=True))
-            blocks.append(self.fig(f"time_v{vi}", f"Variant {quote(v.name)}: displacements against time from the "
-                                   "initial state (general solution), with the steady state dashed."))
-            blocks.append(self.fig(f"phase_v{vi}", f"Variant {quote(v.name)}: phase trajectories, velocity "
-                                   "against displacement of each coordinate."))
+            shown = shown_coordinates(a, v)
+            sel = ""
+            if len(shown) < len(m.coordinates):
+                sel = ("; shown for " + ", ".join(f"${self.cx(m.coordinates[i])}$" for i in shown)
+                       + " (the loaded junctions, the impedance output and the largest amplitudes; every coordinate: "
+                       "`derive.analyze(...).general_solution(variant)`)")
+            blocks += self.figset(f"time_v{vi}", f"Variant {quote(v.name)}: displacements against time from the "
+                                  "initial state (general solution), and the steady state alone" + sel + ".")
+            blocks += self.figset(f"phase_v{vi}", f"Variant {quote(v.name)}: phase trajectories, velocity "
+                                  "against displacement" + sel + ".")
         return Section("Solutions", tuple(blocks))
 
     # ------------------------------------------------------------------ 6. frequency response
     def response_section(self) -> Section:
         a = self.a
+        na, nph = self.count("afc"), self.count("phase_response")
+        fa = self.refs(na)
+        self.figures += na
+        fp = self.refs(nph)
+        self.figures += nph
+        ft = self.refs(1)
+        self.figures -= na + nph
         blocks: list[Any] = [Para(f"Receptances of every coordinate to a unit force on each mass and to a unit base "
-                                  f"acceleration ({self.ref()}), their phases ({self.ref(2)}) and the transmissibility "
-                                  f"({self.ref(3)}); the peaks and notches are the interior extrema of each curve.")]
-        blocks.append(self.fig("afc", "Amplitude-frequency characteristics: the amplitude of each coordinate per unit "
-                               "load, for each load channel; vertical lines mark the load frequencies."))
-        blocks.append(self.fig("phase_response", "Phase of each receptance against frequency."))
+                                  f"acceleration ({fa}), their phases ({fp}) and the transmissibility ({ft}); the "
+                                  "peaks and notches are the interior extrema of each curve.")]
+        m = self.m
+        chans = shown_channels(m)
+        sel = ""
+        if len(chans) < len(m.dofs) + 1:
+            words = [f"unit force on ${self.cx(m.coordinates[i])}$" for i in chans if i < len(m.dofs)]
+            sel = ("; shown for the loads the variants apply (" + ", ".join(words + ["unit base acceleration"])
+                   + f"): above {MANY} coordinates the other channels are in the API, "
+                   "`derive.analyze(...).frequency_response()`")
+        blocks += self.figset("afc", "Amplitude-frequency characteristics: the amplitude of each coordinate per unit "
+                              "load, for each load channel; vertical lines mark the load frequencies" + sel + ".")
+        blocks += self.figset("phase_response", "Phase of each receptance against frequency" + sel + ".")
         blocks.append(self.fig("transmissibility", "Force transmitted to the base per unit applied force, and the "
                                "motion transmissibility of the impedance output."))
         rows = []
@@ -844,6 +899,22 @@ class _Builder:
         subject = (f"Vibration analysis of a {m.n}-mass isolator network on a moving base: equations of motion, "
                    "characteristic polynomial, stability, steady state, impedance reduction")
         return Report(self.title, Path(m.source).name, __version__, subject, tuple(secs), self.L)
+
+
+def _inline_ratio(L: Latexer, expr: sp.Expr) -> str:
+    """A ratio for a table cell, as a notation string: ``$(b + b_1)/m_1$`` with plain parentheses (inline maths
+    breaks after a + inside a wrapping column; ``\\left(...\\right)`` would not), or its size past
+    :data:`FORMULA_TERMS` terms."""
+    top, bottom = sp.fraction(sp.together(expr))
+    terms = sym_terms(L, sp.expand(top))
+    if len(terms) > FORMULA_TERMS:
+        return f"a sum of {len(terms)} terms over ${L(bottom)}$"
+    body = " ".join(terms)
+    if bottom == 1:
+        return _m(body)
+    den = L(bottom)
+    den = f"({den})" if isinstance(bottom, (sp.Mul, sp.Add)) and not isinstance(bottom, sp.Pow) else den
+    return _m((f"({body})" if len(terms) > 1 else body) + "/" + den)
 
 
 def _operator_terms(L: Latexer, op: sp.Expr, D: sp.Symbol, g: str) -> list[str]:
