@@ -47,7 +47,7 @@ def test_the_per_mass_form_only_for_plain_networks(rendered):
     for name, (a, _, text) in rendered.items():
         for fmt in ("md", "tex"):
             assert ("Divided by the masses, in the paper's form (1)-(2)" in text[fmt]) == a.model.is_plain, name
-            assert ("There is no per-mass form" in text[fmt]) == (not a.model.is_plain), name
+            assert ("there is no per-mass form" in text[fmt]) == (not a.model.is_plain), name
             assert (r"\det K(\lambda)/\kappa" in text[fmt]) == (not a.model.is_plain), name
 
 

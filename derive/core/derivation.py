@@ -49,6 +49,7 @@ __all__ = [
     "symbols_of",
     "generic_characteristic",
     "paper_determinant_forms",
+    "coefficient_key",
     "term_counts",
 ]
 
@@ -241,15 +242,27 @@ def coefficient_names(n: int) -> list[str]:
     return [f"{p}{i}{j}" for p in "bc" for i in range(1, n + 1) for j in range(0, n + 1)]
 
 
+def coefficient_key(p: str, i: int, j: int, n: int) -> str:
+    """The name of a per-mass coefficient (``p`` is ``b`` or ``c``, ``i`` from 1, ``j`` from 0): ``b12`` as the
+    paper writes it, ``b1_10`` from ten masses on (``b110`` would be both b_1,10 and b_11,0).
+
+    >>> coefficient_key("b", 1, 2, 2), coefficient_key("c", 11, 0, 12), coefficient_key("b", 1, 10, 12)
+    ('b12', 'c11_0', 'b1_10')
+    """
+    return f"{p}{i}_{j}" if n >= 10 else f"{p}{i}{j}"
+
+
 def coefficients(net: Network) -> dict[str, sp.Expr]:
-    """Per-mass coefficients with the paper's signs: x_i'' = b_i0 x0' - b_ii x_i' + b_ij x_j' + ..."""
+    """Per-mass coefficients with the paper's signs: x_i'' = b_i0 x0' - b_ii x_i' + b_ij x_j' + ...
+    (keys by :func:`coefficient_key`)."""
     out: dict[str, sp.Expr] = {}
+    n = net.n
     for p, mat, base in (("b", net.B, net.b0), ("c", net.C, net.c0)):
-        for i in range(net.n):
+        for i in range(n):
             m = net.M[i, i]
-            out[f"{p}{i + 1}0"] = base[i] / m
-            for j in range(net.n):
-                out[f"{p}{i + 1}{j + 1}"] = (mat[i, j] if i == j else -mat[i, j]) / m
+            out[coefficient_key(p, i + 1, 0, n)] = base[i] / m
+            for j in range(n):
+                out[coefficient_key(p, i + 1, j + 1, n)] = (mat[i, j] if i == j else -mat[i, j]) / m
     return out
 
 

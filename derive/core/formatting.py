@@ -11,7 +11,6 @@ placeholders that each format fills with its own escaping, so one ``sympy.latex`
 from __future__ import annotations
 
 import math
-import re
 from typing import Iterable, Mapping
 
 import sympy as sp

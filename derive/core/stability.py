@@ -177,7 +177,8 @@ def assess(a: Sequence[sp.Expr]) -> Stability:
             "Lipatov & Sokolov 1978; Xie & Nie")
         add("paper_W_margin", "Paper: $W_i > 3$ ('stability and quality margin')", STAB, HEUR,
             "$W_1, \\ldots, W_{n-2}$", W, "all $> 3$", positive and _all(W, lambda v: v > 3),
-            "no source found; the paper's heuristic", note="$\\min W > 2$ is already sufficient for $n = 4$")
+            "no source found; the paper's heuristic",
+            note="$\\min W > 2$ is already sufficient for $n = 4$" if n == 4 else "")
     add("hutchinson_kurtz", "Hutchinson-Kurtz $\\Omega_i > 4$", APER, SUF, "$\\Omega_1, \\ldots, \\Omega_{n-1}$", Om,
         "all $> 4$", positive and _all(Om, lambda v: v > 4), "Hutchinson (1926), Kurtz (1992)",
         note="the converse fails: $(\\lambda+1)^4$ has $\\Omega = 2.67, 2.25, 2.67$")

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from .analysis import Analysis
+from .formatting import num_tex
 from .notation import quote
 
 __all__ = ["peaks", "conclusions"]
@@ -40,6 +41,11 @@ def peaks(a: Analysis) -> list[dict]:
     return out
 
 
+def _num(x, digits: int = 4) -> str:
+    """A number as maths in a notation string: ``$2440$``, ``$2.44 \\cdot 10^{5}$`` (never ``2.44e+05``)."""
+    return f"${num_tex(x, digits)}$"
+
+
 def conclusions(a: Analysis) -> list[str]:
     """Sentences that state what the numbers support, including where the paper's reasoning does not hold
     (notation strings: :mod:`derive.core.notation` renders them per format)."""
@@ -59,8 +65,9 @@ def conclusions(a: Analysis) -> list[str]:
         out.append(f"Every root is real and negative: the free motion is aperiodic, without oscillation; {kurtz}.")
     elif spc.oscillatory():
         z = min(md.damping_ratio for md in spc.oscillatory())
-        out.append(f"There are {len(spc.oscillatory())} oscillatory mode pair(s); the least damped has a damping "
-                   f"ratio of {z:.3g}.")
+        k = len(spc.oscillatory())
+        out.append(f"There {'is one oscillatory mode pair' if k == 1 else f'are {k} oscillatory mode pairs'}; the "
+                   f"least damped has a damping ratio of {_num(z, 3)}.")
     try:
         wnec = st.criterion("paper_W_necessary")
         if wnec.holds and spc.stable:
@@ -79,23 +86,33 @@ def conclusions(a: Analysis) -> list[str]:
     if not pk:
         out.append("No receptance has an interior peak on the analysed frequency range: no resonance there.")
     else:
-        ws = sorted({round(float(w), 6) for p in pk for w in p["peaks"]})
-        shown = ", ".join(f"{w:.4g}" for w in ws[:8]) + (", ..." if len(ws) > 8 else "")
-        out.append(f"The receptances have resonance peaks at {len(ws)} frequenc{'y' if len(ws) == 1 else 'ies'} "
-                   f"on the analysed range ({shown} rad/s; per coordinate and load channel in the table of the "
+        ws = sorted(float(w) for p in pk for w in p["peaks"])
+        groups: list[list[float]] = []  # a mode peaks at slightly different frequencies in different curves
+        for w in ws:
+            if groups and w <= groups[-1][0] * 1.1:
+                groups[-1].append(w)
+            else:
+                groups.append([w])
+        shown = ", ".join(_num(g[0], 4) if len(g) == 1 else f"{_num(g[0], 3)}-{_num(g[-1], 3)}" for g in groups[:8])
+        shown += ", ..." if len(groups) > 8 else ""
+        out.append(f"The receptances peak in {len(groups)} frequency band{'' if len(groups) == 1 else 's'} on the "
+                   f"analysed range ({shown} rad/s; per coordinate and load channel in the table of the "
                    "amplitude-frequency characteristics).")
     r = a.reduction
     if r.bound is None:
-        out.append(f"At {float(r.omega):g} rad/s the reduced stiffness $c$ is not positive: criterion (11) has no meaning there.")
+        out.append(f"At {_num(r.omega)} rad/s the reduced stiffness $c$ is not positive: criterion (11) has no "
+                   "meaning there (no single-mass equivalent with a real critical damping).")
     else:
         verb = "holds" if r.holds else "does not hold"
-        out.append(f"Criterion (11) $b > 2\\sqrt{{c m}}$ {verb} at {float(r.omega):g} rad/s: $b = {float(r.b):.5g}$ N s/m "
-                   f"against $2\\sqrt{{c m}} = {r.bound:.5g}$ N s/m (ratio {r.damping_ratio:.3g}); it is exact only "
-                   "for a true single-mass system, here $c$ and $b$ depend on frequency.")
+        out.append(f"Criterion (11) $b > 2\\sqrt{{c m}}$ {verb} at {_num(r.omega)} rad/s: $b =$ {_num(r.b, 5)} N s/m "
+                   f"against $2\\sqrt{{c m}} =$ {_num(r.bound, 5)} N s/m (ratio {_num(r.damping_ratio, 3)}); it is "
+                   "exact only for a true single-mass system, here $c$ and $b$ depend on frequency.")
         cur = a.reduction_curve()
         frac = float(np.mean(cur.holds))
-        out.append(f"Over {cur.omega[0]:.3g} to {cur.omega[-1]:.3g} rad/s the criterion holds on {100 * frac:.0f}% of "
-                   "the (logarithmic) frequency grid.")
+        out.append(f"Over {_num(cur.omega[0], 3)} to {_num(cur.omega[-1], 3)} rad/s the criterion holds on "
+                   f"{100 * frac:.0f}% of the (logarithmic) frequency grid"
+                   + (f"; $c \\le 0$ on {100 * float(np.mean(np.asarray(cur.c) <= 0)):.0f}% of it, where it has no "
+                      "meaning." if np.any(np.asarray(cur.c) <= 0) else "."))
     for v in a.model.variants:
         if a.resonance.get(v.name):
             out.append(f"Variant {quote(v.name)}: {quote(a.resonance[v.name])}.")

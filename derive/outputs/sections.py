@@ -20,12 +20,12 @@ import numpy as np
 import sympy as sp
 
 from .. import __version__
-from ..core import notation
 from ..core.analysis import Analysis
-from ..core.derivation import LAMBDA, assemble, coefficients, paper_determinant_forms, symbols_of, term_counts
+from ..core.derivation import (assemble, coefficient_key, coefficients, paper_determinant_forms, symbols_of,
+                               term_counts)
 from ..core.formatting import Latexer, num_tex
 from ..core.impedance import reduction_symbolic
-from ..core.model import UNITS, Model, preset_path
+from ..core.model import UNITS, preset_path
 from ..core.mounts import has_base_inerters, scheme_comparison, stiffness_curve
 from ..core.names import coordinate_sub
 from ..core.notation import quote
@@ -40,6 +40,10 @@ __all__ = ["Para", "Display", "Table", "Figure", "Items", "Heading", "Code", "Se
            "TERM_BUDGET", "MATRIX_BUDGET"]
 
 SIG = 7
+#: What the paper's equation numbers refer to (said once, in the model section of a plain network).
+PAPER_NOTE = ("The method and the equation numbers quoted below, (1) to (11), are those of the paper \u201cNonnatural "
+              "vibrations of hydraulic shock-absorbers\u201d, which analyses a two-mass network of this kind by hand; "
+              "derive carries its steps out exactly, for any number of masses.")
 #: Q(lambda) is printed in the physical symbols (with the decoupled equations) up to this many terms in all.
 TERM_BUDGET = 600
 #: The matrices M, B, C are derived for the report up to this many coordinates.
@@ -259,6 +263,15 @@ def _matrix(L: Latexer, name: str, M: sp.Matrix) -> list[str] | None:
 
 # --------------------------------------------------------------------------- the builder
 
+@dataclass(frozen=True)
+class _Light:
+    """What the report needs of the derivation when Q is too long to print: the matrices and the per-mass
+    coefficients in the symbols (no determinant, no adjugate)."""
+
+    network: Any
+    coefficients: Any
+
+
 class _Builder:
     """Collects the sections; figures are numbered as they are placed."""
 
@@ -307,7 +320,7 @@ class _Builder:
 
     # ------------------------------------------------------------------ derivation needed
     def prepare(self) -> None:
-        m, num = self.m, self.num
+        m = self.m
         if self.network:
             counts = term_counts(m) if len(m.dofs) <= MATRIX_BUDGET else None
         else:
@@ -319,7 +332,7 @@ class _Builder:
             self.d = self.a.derivation
         elif len(m.dofs) <= MATRIX_BUDGET or not self.network:
             net = assemble(m, symbols_of(m))
-            self.d = type("Light", (), {"network": net, "coefficients": coefficients(net) if not self.network else {}})
+            self.d = _Light(net, coefficients(net) if not self.network else {})
         else:
             self.d = None
 
@@ -346,7 +359,8 @@ class _Builder:
         else:
             blocks.append(Para(f"{masses} on a moving base (displacement $x_0$), connected by springs and viscous "
                                f"dampers. {self.ref()} shows the network."))
-        blocks.append(self.fig("schematic", "The network: masses as boxes" + (", massless nodes as circles"
+        blocks.append(Para(PAPER_NOTE))
+        blocks.append(self.fig("schematic", "The network: masses as boxes" + (", massless nodes as white boxes"
                                if m.nodes else "") + ", the base at the bottom, each element between the two "
                                "junctions it joins.", 0.5 if m.n + len(m.nodes) <= 3 else 0.7))
         blocks.append(Table(("mass", "name", "coordinate", "value (kg)"),
@@ -360,6 +374,16 @@ class _Builder:
             rows.append((_m(L.name(e.name)), quote(e.name), e.kind, f"{quote(e.nodes[0])} -- {quote(e.nodes[1])}")
                         + r + (_numcell(e.value), _m(_unit(UNITS[e.kind]))))
         blocks.append(Table(head, tuple(rows), "llll" + ("r" if ratio else "") + "rl"))
+        starts = []
+        for v in m.variants:
+            if any(v.x_init) or any(v.v_init):
+                xs = ", ".join(f"{self.cx(c)}(0) = {num_tex(x)}" for c, x in zip(m.coordinates, v.x_init) if x)
+                vs = ", ".join(f"{_deriv(self.coord[c], 1)}(0) = {num_tex(x)}" for c, x in zip(m.coordinates, v.v_init)
+                               if x)
+                starts.append(f"variant {quote(v.name)}: " + "; ".join(f"${t}$" for t in (xs, vs) if t))
+        blocks.append(Para("The general solution of each variant starts from rest" if not starts else
+                           "The general solution of each variant starts from rest, except " + "; ".join(starts)
+                           + " (m, m/s; every other coordinate and velocity zero)."))
         return Section("Model", tuple(blocks))
 
     # ------------------------------------------------------------------ 2. equations of motion
@@ -368,12 +392,15 @@ class _Builder:
         n = m.n
         blocks: list[Any] = []
         if self.network:
-            blocks.append(Para("Force form over the masses' coordinates and then the nodes': "
-                               "$M\\ddot{x} + B\\dot{x} + Cx = m_0\\ddot{x}_0 + b_0\\dot{x}_0 + c_0 x_0 + F$; $M$ holds "
-                               "the masses and the inerters" + (" (a massless node's row has only inerters, or "
-                                                               "nothing)" if m.nodes else "") +
-                               ". There is no per-mass form (the paper's (1)-(2)): the equations are used as they "
-                               "stand."))
+            inerters = any(e.kind == "inerter" for e in m.elements)
+            why = ", ".join(w for w, has in (("inerters", inerters), ("massless nodes", bool(m.nodes)),
+                                             ("levers (ratios)", any(e.ratio != 1 for e in m.elements))) if has)
+            blocks.append(Para("Force form over the masses' coordinates" + (" and then the nodes'" if m.nodes else "")
+                               + ": $M\\ddot{x} + B\\dot{x} + Cx = m_0\\ddot{x}_0 + b_0\\dot{x}_0 + c_0 x_0 + F$; $M$ "
+                               "holds the masses" + (" and the inerters" if inerters else "")
+                               + (" (a massless node's row has only inerters, or nothing)" if m.nodes else "")
+                               + f". With {why} there is no per-mass form (the paper's (1)-(2)): the equations are "
+                               "used as they stand."))
             keys = ("M", "B", "C", "m0", "b0", "c0")
         else:
             blocks.append(Para("Force form: $M\\ddot{x} + B\\dot{x} + Cx = b_0\\dot{x}_0 + c_0 x_0 + F$."))
@@ -405,36 +432,37 @@ class _Builder:
         coords = m.coordinates
         eom, eom_num = [], []
         for i in range(n):
-            terms = [rf"b_{{{i + 1}0}} \dot{{x}}_{{0}}", rf"+ c_{{{i + 1}0}} x_{{0}}"]
+            terms = [rf"b_{{{_ij(i + 1, 0, n)}}} \dot{{x}}_{{0}}", rf"+ c_{{{_ij(i + 1, 0, n)}}} x_{{0}}"]
             nterms = []
             for p, dk in (("b", 1), ("c", 0)):
                 for j in range(n):
                     sgn = "-" if i == j else "+"
-                    if d.coefficients[f"{p}{i + 1}{j + 1}"] != 0:
-                        terms.append(rf"{sgn} {p}_{{{i + 1}{j + 1}}} {self.cx(coords[j], dk)}")
-                    val = num.coefficients[f"{p}{i + 1}{j + 1}"] * (-1 if i == j else 1)
+                    if d.coefficients[coefficient_key(p, i + 1, j + 1, n)] != 0:
+                        terms.append(rf"{sgn} {p}_{{{_ij(i + 1, j + 1, n)}}} {self.cx(coords[j], dk)}")
+                    val = num.coefficients[coefficient_key(p, i + 1, j + 1, n)] * (-1 if i == j else 1)
                     if val != 0:
                         nterms.append(rf"{'-' if val < 0 else '+'} {num_tex(abs(val), SIG)}\, {self.cx(coords[j], dk)}")
-                base = num.coefficients[f"{p}{i + 1}0"]
+                base = num.coefficients[coefficient_key(p, i + 1, 0, n)]
                 if base != 0:
                     x0 = r"\dot{x}_{0}" if p == "b" else "x_{0}"
                     nterms.append(rf"+ {num_tex(base, SIG)}\, {x0}")
             terms.append(f"+ f_{{{i + 1}}}")
-            nterms.append(f"+ f_{{{i + 1}}}")
+            nterms.append(f"+ f_{{{i + 1}}}")  # f_i: the specific force on mass i
             if nterms[0].startswith("+ "):
                 nterms[0] = nterms[0][2:]
             eom += break_sum(self.cx(coords[i], 2), terms)
             eom_num += break_sum(self.cx(coords[i], 2), nterms)
         blocks.append(Display(tuple(eom)))
         rows = []  # b_ij beside c_ij: half the length
-        for ij in dict.fromkeys(k[1:] for k in d.coefficients):
+        for ij in dict.fromkeys(k[1:] for k in d.coefficients):  # the keys' subscripts, b's and c's alike
             cells: tuple[str, ...] = ()
             for p in ("b", "c"):
                 v = d.coefficients.get(p + ij)
                 if v is None or (v == 0 and n > 2):
                     cells += ("", "", "")
                 else:
-                    cells += (_m(f"{p}_{{{ij}}}"), _inline_ratio(L, v), _numcell(num.coefficients[p + ij], 7))
+                    cells += (_m(f"{p}_{{{_key_ij(ij, n)}}}"), _inline_ratio(L, v),
+                              _numcell(num.coefficients[p + ij], 7))
             if any(cells):
                 rows.append(cells)
         blocks.append(Table(("", "formula", "value (1/s)", "", "formula", "value (1/s$^2$)"), tuple(rows),
@@ -538,9 +566,8 @@ class _Builder:
             g = "F"
         else:
             intro = (f"Every coordinate obeys its own decoupled equation of order {deg} (the paper's (3)-(4)), "
-                     "$Q(D)\\,x_i = \\sum_j \\operatorname{adj} Z(D)_{ij}\\, g_j$, with "
-                     + ", ".join(rf"$g_{{{i + 1}}} = f_{{{i + 1}}} + b_{{{i + 1}0}} \dot{{x}}_{{0}} + "
-                                 rf"c_{{{i + 1}0}} x_{{0}}$" for i in range(m.n)))
+                     "$Q(D)\\,x_i = \\sum_j \\operatorname{adj} Z(D)_{ij}\\, g_j$, with $g_i = f_i + b_{i0} \\dot{x}_0 "
+                     "+ c_{i0} x_0$ (the load and the base's pull on mass $i$ per unit mass)")
             g = "g"
         rows: list[str] = []
         if self.full:
@@ -602,10 +629,15 @@ class _Builder:
             z = num_tex(r.real, 10)
             if r.imag:
                 z += rf" {'+' if r.imag > 0 else '-'} {num_tex(abs(r.imag), 10)}\,i"
-            rows.append((_m(z), md.kind, str(md.multiplicity), _numcell(md.natural_frequency),
+            fn = None if md.natural_frequency is None else md.natural_frequency / (2 * np.pi)
+            rows.append((_m(z), md.kind, str(md.multiplicity), _numcell(md.natural_frequency), _numcell(fn, 4),
                          _numcell(md.damping_ratio, 4), _numcell(md.time_constant)))
-        blocks.append(Table(("root", "kind", "mult.", "$\\omega_n$ (rad/s)", "$\\zeta$", "$\\tau$ (s)"), tuple(rows),
-                            "llrrrr", small=True))
+        blocks.append(Table(("root", "kind", "mult.", "$\\omega_n$ (rad/s)", "$f_n$ (Hz)", "$\\zeta$", "$\\tau$ (s)"),
+                            tuple(rows), "llrrrrr", small=True))
+        blocks.append(Para("With $Q(\\lambda) = a_n \\lambda^n + \\ldots + a_0$ the tests below use the paper's indices "
+                           "$s_i = a_{i-1}/a_{i+1}$, $W_i = s_{i+1}/s_i$, $\\alpha_i = 1/W_i$ and "
+                           "$\\Omega_i = a_i^2/(a_{i-1} a_{i+1})$, and the Hurwitz minors $H_k$; each test says what "
+                           "it proves (necessary, sufficient, both, or a heuristic)."))
         crit = []
         for c in a.stability.criteria:
             vals = ", ".join(_m(_num(v)) for v in c.values) if c.values else "--"
@@ -637,7 +669,8 @@ class _Builder:
                 where = {"force": rf"F_{{{m.dofs.index(ld.on) + 1}}}" if ld.on else "",
                          "specific_force": rf"f_{{{m.dofs.index(ld.on) + 1}}}" if ld.on else "",
                          "base_acceleration": r"\ddot{x}_{0}"}[ld.kind]
-                loads.append(_m(rf"{where} = {num_tex(ld.amplitude, SIG)} {fn}({w} t{ph}),\ {w} = "
+                amp = "" if ld.amplitude == 1 else ("-" if ld.amplitude == -1 else num_tex(ld.amplitude, SIG) + r"\,")
+                loads.append(_m(rf"{where} = {amp}{fn}({w} t{ph}),\ {w} = "
                                 rf"{num_tex(ld.omega, SIG)}\ \mathrm{{rad/s}}"))
             blocks.append(Para("Loads: " + "; ".join(loads) + "."))
             if a.resonance.get(v.name):
@@ -701,12 +734,12 @@ class _Builder:
         blocks += self.figset("afc", "Amplitude-frequency characteristics: the amplitude of each coordinate per unit "
                               "load, for each load channel; vertical lines mark the load frequencies" + sel + ".")
         blocks += self.figset("phase_response", "Phase of each receptance against frequency" + sel + ".")
-        blocks.append(self.fig("transmissibility", "Force transmitted to the base per unit applied force, and the "
-                               "motion transmissibility of the impedance output."))
+        blocks.append(self.fig("transmissibility", "Force transmitted to the base per unit force on each junction, "
+                               "and the motion transmissibility $|X/X_0|$ of each coordinate under base motion."))
         rows = []
         pk_all = peaks(a)
         edge = {"low": " (band's lower edge)", "high": " (band's upper edge)"}
-        if len(self.m.dofs) <= 4:
+        if len(pk_all) <= 12:  # one row per curve; beyond, one row per load channel
             for p in pk_all:
                 pk = ", ".join(_m(num_tex(w, 4)) for w in p["peaks"]) or "none"
                 nt = ", ".join(_m(num_tex(w, 4)) for w in p["notches"]) or "none"
@@ -724,7 +757,7 @@ class _Builder:
                 rows.append((quote(ch), pk, _m(self.cx(top["coordinate"])),
                              _m(num_tex(top["max"], 4) + r"\ " + _unit(top["unit"])),
                              _m(num_tex(top["at"], 4)) + edge.get(top["where"], "")))
-            blocks.append(Para("With this many coordinates the table gives, for each load channel, the frequencies at "
+            blocks.append(Para("With this many curves the table gives, for each load channel, the frequencies at "
                                "which any coordinate peaks and the coordinate that moves most; every coordinate's "
                                "peaks and notches are `derive.core.verdicts.peaks(a)` in the API."))
             blocks.append(Table(("load channel", "peaks of any coordinate (rad/s)", "largest", "amplitude",
@@ -766,7 +799,8 @@ class _Builder:
             ("loss angle", _numcell(r.loss_angle_deg, 5), "$^{\\circ}$"),
             ("$2\\sqrt{cm}$", _numcell(r.bound, 7), "$\\mathrm{N\\,s/m}$"),
             ("ratio $b / 2\\sqrt{cm}$", ratio, ""),
-            ("criterion (11) $b > 2\\sqrt{cm}$", "holds" if r.holds else "fails", "")), "lrl"))
+            ("criterion (11) $b > 2\\sqrt{cm}$", "holds" if r.holds else "fails" if r.bound is not None else
+             "undefined ($c \\le 0$)", "")), "lrl"))
         blocks.append(Para(f"{self.ref()} shows $c$, $b$ and the loss angle over frequency, {self.ref(2)} the two "
                            "sides of criterion (11)."))
         blocks.append(self.fig("reduction", "The single-mass reduction over frequency: reduced stiffness $c(\\omega)$, "
@@ -781,7 +815,8 @@ class _Builder:
         r = a.reduction
         out = self.cx(m.coordinates[m.dofs.index(r.output)]) if r.output in m.dofs else quote(r.output)
         sc = stiffness_curve(a)
-        text = (f"$K^*(\\omega)$ at ${out}$ (base fixed) from {_m(num_tex(sc.f_hz[0], 3))} to "
+        text = (f"The driving-point dynamic stiffness $K^*(\\omega)$ at ${out}$, the base fixed (the whole path to "
+                f"the base, not one element), from {_m(num_tex(sc.f_hz[0], 3))} to "
                 f"{_m(num_tex(sc.f_hz[-1], 3))} Hz")
         if sc.notches_hz:
             text += ": notch (smallest $|K^*|$) at " + ", ".join(_m(num_tex(x, 4)) for x in sc.notches_hz) + " Hz"
@@ -793,6 +828,9 @@ class _Builder:
                      f"{_m(num_tex(sc.loss_peak[0], 4))} Hz")
         text += (f". $|K^*|$ is {_m(num_tex(sc.modulus[0], 4))} N/m at the low end and "
                  f"{_m(num_tex(sc.modulus[-1], 4))} N/m at the high end ({self.ref()}).")
+        if sc.loss_peak and sc.loss_peak[1] > 90:
+            text += (" A loss angle above $90^{\\circ}$ means $\\mathrm{Re}\\, K^* < 0$: there the path is "
+                     "mass-controlled (inertia outweighs stiffness).")
         blocks: list[Any] = [Para(text), self.fig("stiffness", "Dynamic stiffness $|K^*|$ and loss angle of the "
                                                   "mount against frequency, the base fixed.")]
         if has_base_inerters(m):
@@ -810,7 +848,7 @@ class _Builder:
                                f"{_m(num_tex(float(c.t_mass_only[i]), 4))}; {self.ref()})."))
             blocks.append(self.fig("schemes", "The network against the paper's mass-only scheme: dynamic stiffness "
                                    "(equal) and motion transmissibility (different)."))
-        return Section("Dynamic stiffness of the mount", tuple(blocks))
+        return Section("Dynamic stiffness at the impedance output", tuple(blocks))
 
     # ------------------------------------------------------------------ 9. sweep
     def sweep_section(self) -> Section | None:
@@ -823,8 +861,8 @@ class _Builder:
         shares = "; ".join(f"{quote(s['label'])}: " + f"{100 * s['share']:.1f}".removesuffix(".0") + " %"
                            for s in sec["summary"])
         blocks: list[Any] = [Para(f"Criterion (11) and the margins over {sec['designs']} designs: {axes}. {shares}. "
-                                  "The black line is the closed form of the boundary of (11), "
-                                  f"$b(\\omega) = 2\\sqrt{{c(\\omega)\\,m}}$; `{quote(sec['command'])}` writes every "
+                                  "The lines are the verdicts' boundaries from their closed forms (that "
+                                  f"of (11) is $b(\\omega) = 2\\sqrt{{c(\\omega)\\,m}}$); `{quote(sec['command'])}` writes every "
                                   "design (Parquet), the sensitivities and a report of its own"
                                   + (f" ({self.ref()})." if sec["map"] is not None else "."))]
         if sec["map"] is not None:
@@ -877,9 +915,10 @@ class _Builder:
         blocks.append(Para(text))
         if code:
             blocks.append(Code(code))
-        blocks.append(Items(tuple(f"({quote(cl['where'])}) \u201c{cl['claim']}\u201d: {cl['verdict']}"
-                                  for cl in data["claims"]),
-                            tuple("true" if cl["holds"] else "false" for cl in data["claims"])))
+        leads = tuple("partly true" if cl["verdict"].startswith("partly true") else "true" if cl["holds"] else "false"
+                      for cl in data["claims"])
+        blocks.append(Items(tuple(f"({quote(cl['where'])}) \u201c{cl['claim']}\u201d: "
+                                  + cl["verdict"].removeprefix("partly true: ") for cl in data["claims"]), leads))
         return Section("Errata and verification", tuple(blocks))
 
     def build(self) -> Report:
@@ -899,6 +938,16 @@ class _Builder:
         subject = (f"Vibration analysis of a {m.n}-mass isolator network on a moving base: equations of motion, "
                    "characteristic polynomial, stability, steady state, impedance reduction")
         return Report(self.title, Path(m.source).name, __version__, subject, tuple(secs), self.L)
+
+
+def _ij(i: int, j: int, n: int) -> str:
+    """The subscript of a coefficient b_ij: ``12``, or ``10,11`` from ten masses on (b_1011 would be ambiguous)."""
+    return f"{i},{j}" if n >= 10 else f"{i}{j}"
+
+
+def _key_ij(ij: str, n: int) -> str:
+    """The subscript of a coefficient key's digits (``12`` of ``b12``; ``1_10`` of ``b1_10`` is ``1,10``)."""
+    return ij.replace("_", ",")
 
 
 def _inline_ratio(L: Latexer, expr: sp.Expr) -> str:
