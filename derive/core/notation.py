@@ -73,6 +73,7 @@ def tex(s: str) -> str:
                    if kind == "code" else tex_escape(p) for kind, p in _parts(s))
 
 
+
 def _breakable_code(escaped: str) -> str:
     """Typewriter text that may break after a dot or an opening parenthesis (an API path is long)."""
     return re.sub(r"([.(/])(?=.)", r"\1\\allowbreak{}", escaped)

@@ -165,7 +165,7 @@ def assess(a: Sequence[sp.Expr]) -> Stability:
             "$< 1$ (with all $a_k > 0$)", positive and val is not None and val < 1, "Hurwitz $H_3 > 0$ for $n = 4$")
     if n >= 3:
         chain = positive and None not in s and all(s[i] < s[i + 1] for i in range(len(s) - 1))
-        add("paper_s_chain", "Paper: $s_1 < s_2 < \\ldots$ (the paper's 'necessary' conditions)", STAB, NEC,
+        add("paper_s_chain", "Paper: $s_1 < s_2 < \\ldots$ (the paper's \u2018necessary\u2019 conditions)", STAB, NEC,
             "$s_1, \\ldots, s_{n-1}$", s, "increasing", chain, "equivalent to $W_i > 1$ and to $\\alpha_i < 1$")
         add("paper_W_necessary", "Paper: $W_i > 1$ (the paper calls it sufficient: it is only necessary)", STAB, NEC,
             "$W_1, \\ldots, W_{n-2}$", W, "all $> 1$", positive and _all(W, lambda v: v > 1),
@@ -175,7 +175,7 @@ def assess(a: Sequence[sp.Expr]) -> Stability:
         add("xie_nie", "Xie-Nie / Lipatov-Sokolov $\\alpha_i < 0.4655$", STAB, SUF, "$\\alpha_1, \\ldots, \\alpha_{n-2}$",
             alpha, "all $< 0.4655$ (with all $a_k > 0$)", positive and _all(alpha, lambda v: v < XIE_NIE_BOUND),
             "Lipatov & Sokolov 1978; Xie & Nie")
-        add("paper_W_margin", "Paper: $W_i > 3$ ('stability and quality margin')", STAB, HEUR,
+        add("paper_W_margin", "Paper: $W_i > 3$ (\u2018stability and quality margin\u2019)", STAB, HEUR,
             "$W_1, \\ldots, W_{n-2}$", W, "all $> 3$", positive and _all(W, lambda v: v > 3),
             "no source found; the paper's heuristic",
             note="$\\min W > 2$ is already sufficient for $n = 4$" if n == 4 else "")

@@ -36,7 +36,7 @@ def peaks(a: Analysis) -> list[dict]:
             pk, nt = _extrema(amp, fr.omega)
             j = int(np.argmax(amp))
             where = "low" if j == 0 else "high" if j == len(amp) - 1 else "interior"  # a band edge is no peak
-            out.append({"channel": ch.label, "coordinate": c, "peaks": pk, "notches": nt,
+            out.append({"channel": ch.label, "on": ch.on, "coordinate": c, "peaks": pk, "notches": nt,
                         "max": float(amp[j]), "at": float(fr.omega[j]), "where": where, "unit": ch.unit})
     return out
 

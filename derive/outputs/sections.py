@@ -315,6 +315,14 @@ class _Builder:
         """"Figure n" for the figure about to be placed (offset 1) or one after it."""
         return f"Figure {self.figures + offset}"
 
+    def channel(self, p: dict) -> str:
+        """A load channel of the frequency responses in words with its junction's symbol."""
+        on = p.get("on")
+        if on is None:
+            return quote(p["channel"])
+        sym = self.L.mass(on) if on in self.m.mass_names else self.cx(on)
+        return f"unit force on ${sym}$"
+
     def cx(self, c: str, k: int = 0) -> str:
         return _deriv(self.coord[c], k)
 
@@ -381,7 +389,7 @@ class _Builder:
                 vs = ", ".join(f"{_deriv(self.coord[c], 1)}(0) = {num_tex(x)}" for c, x in zip(m.coordinates, v.v_init)
                                if x)
                 starts.append(f"variant {quote(v.name)}: " + "; ".join(f"${t}$" for t in (xs, vs) if t))
-        blocks.append(Para("The general solution of each variant starts from rest" if not starts else
+        blocks.append(Para("The general solution of each variant starts from rest." if not starts else
                            "The general solution of each variant starts from rest, except " + "; ".join(starts)
                            + " (m, m/s; every other coordinate and velocity zero)."))
         return Section("Model", tuple(blocks))
@@ -743,7 +751,7 @@ class _Builder:
             for p in pk_all:
                 pk = ", ".join(_m(num_tex(w, 4)) for w in p["peaks"]) or "none"
                 nt = ", ".join(_m(num_tex(w, 4)) for w in p["notches"]) or "none"
-                rows.append((quote(p["channel"]), _m(self.cx(p["coordinate"])), pk, nt,
+                rows.append((self.channel(p), _m(self.cx(p["coordinate"])), pk, nt,
                              _m(num_tex(p["max"], 4) + r"\ " + _unit(p["unit"])),
                              _m(num_tex(p["at"], 4)) + edge.get(p["where"], "")))
             blocks.append(Table(("load channel", "coord.", "peaks (rad/s)", "notches (rad/s)", "largest amplitude",
@@ -751,10 +759,11 @@ class _Builder:
         else:  # one row per load channel: a table of every coordinate would run for pages
             for ch in dict.fromkeys(p["channel"] for p in pk_all):
                 group = [p for p in pk_all if p["channel"] == ch]
+                ch = self.channel(group[0])
                 ws = sorted({round(float(w), 9) for p in group for w in p["peaks"]})
                 top = max(group, key=lambda p: p["max"])
                 pk = ", ".join(_m(num_tex(w, 4)) for w in ws) or "none"
-                rows.append((quote(ch), pk, _m(self.cx(top["coordinate"])),
+                rows.append((ch, pk, _m(self.cx(top["coordinate"])),
                              _m(num_tex(top["max"], 4) + r"\ " + _unit(top["unit"])),
                              _m(num_tex(top["at"], 4)) + edge.get(top["where"], "")))
             blocks.append(Para("With this many curves the table gives, for each load channel, the frequencies at "
