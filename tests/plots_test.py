@@ -81,18 +81,24 @@ def test_minor_marks_are_the_minor_ticks_matplotlib_would_draw():
     plt.close(fig)
 
 
-def test_labelled_minor_ticks_are_kept():
-    """Under a decade of range matplotlib labels the minor ticks (4.1e3, 4.2e3, ...): those stay real ticks, their
-    labels mathtext (cmr10 has neither the minus sign nor superscripts: the tick labels are set by mathtext)."""
-    plt, fig, ax = _loglog(4000.0, 4300.0)
-    fig.canvas.draw()
-    before = ax.yaxis.get_minorticklocs()
-    plots._minor_marks(fig)
-    assert np.array_equal(ax.yaxis.get_minorticklocs(), before) and before.size > 0
-    fig.canvas.draw()
-    ticks = [t for t in ax.yaxis.get_ticklabels(minor=True) if t.get_text()]
-    assert ticks and all(t.get_parse_math() for t in ticks) and any(r"\times10^{3}" in t.get_text() for t in ticks)
-    plt.close(fig)
+def test_short_log_ranges_get_plain_ticks():
+    """Under a decade of range matplotlib labels the minor ticks (4.1e3, 4.2e3, ...), and they crowd: a few plain
+    major ticks instead ("4000 4100 ...", or mantissa times a power of ten in mathtext), no minor ticks, no overlap."""
+    for lo, hi, plain in ((4000.0, 4300.0, True), (2.1e5, 6.3e5, False), (2.5e3, 4.4e3, True)):
+        plt, fig, ax = _loglog(lo, hi)
+        fig.canvas.draw()
+        plots._minor_marks(fig)
+        assert ax.yaxis.get_minorticklocs().size == 0
+        fig.canvas.draw()
+        ticks = [t for t in ax.yaxis.get_ticklabels() if t.get_text()]
+        assert 2 <= len(ticks) <= 6, [t.get_text() for t in ticks]
+        if plain:
+            assert all(t.get_text().replace(".", "").isdigit() for t in ticks), [t.get_text() for t in ticks]
+        else:
+            assert all(r"\times10^{5}" in t.get_text() and t.get_parse_math() for t in ticks)
+        boxes = sorted((t.get_window_extent().y0, t.get_window_extent().y1) for t in ticks)
+        assert all(a[1] <= b[0] for a, b in zip(boxes, boxes[1:]))  # no two labels overlap
+        plt.close(fig)
 
 
 def test_no_mathtext_reaches_the_files():
@@ -274,3 +280,78 @@ def test_the_merged_save_falls_back_to_savefig(data, tmp_path, monkeypatch):
 def test_render_all_without_a_painter_draws_every_figure(paper_analysis, data, tmp_path):
     names = figures.render_all(paper_analysis, tmp_path, ("svg",), data=data[0], workers=2)
     assert sorted(names) == sorted(data[0]) and sorted(p.stem for p in tmp_path.glob("*.svg")) == sorted(data[0])
+
+
+def _legends(fig):
+    return [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend() is not None)]
+
+
+def test_legends_are_outside_the_panels(paper_analysis):
+    """No legend lies over a plotting area (it hid curves, the start marker of a phase portrait)."""
+    fr, data = figures.frame(paper_analysis), figures.figure_data(paper_analysis)
+    plt = plots._mpl()
+    seen = set()
+    for name, d in data.items():
+        if d is None or name == "schematic":
+            continue
+        fig = plots.figure(name, d, fr, plt)
+        fig.canvas.draw()
+        r = fig.canvas.get_renderer()
+        legs = _legends(fig)
+        assert legs, name
+        for leg in legs:
+            box = leg.get_window_extent(r)
+            for ax in fig.axes:
+                a = ax.get_window_extent(r)
+                assert not box.overlaps(a), (name, [t.get_text() for t in leg.get_texts()])
+            assert box.y1 <= fig.bbox.y1 + 1 and box.x0 >= -1 and box.x1 <= fig.bbox.x1 + 1, name  # on the page
+        seen.add(plots._kind(name))
+        plt.close(fig)
+    assert {"afc", "time", "phase", "criterion", "reduction", "transmissibility", "sweep_map"} <= seen
+
+
+def _criterion_texts(c, b):
+    from derive.core.curves import ReductionCurve
+
+    w = np.logspace(0, 3, 200)
+    cur = ReductionCurve("m1", w, c(w), b(w), 1.0)
+    f = plots.Frame(("x1",), (), 30.0, "m1")
+    plt = plots._mpl()
+    fig = plots.figure("criterion", cur, f, plt)
+    texts = [t.get_text() for leg in _legends(fig) for t in leg.get_texts()]
+    plt.close(fig)
+    return texts
+
+
+def test_criterion_legend_names_only_what_is_drawn():
+    """An empty "(11) holds" band gets no entry; where c <= 0 the band is shaded and named."""
+    nowhere = _criterion_texts(lambda w: 1e4 + 0 * w, lambda w: 1.0 + 0 * w)  # b far below 2 sqrt(c m)
+    assert "criterion (11) holds" not in nowhere and not any("undefined" in t for t in nowhere)
+    some = _criterion_texts(lambda w: 1e4 - 20 * w, lambda w: 1e3 + 0 * w)  # c < 0 above 500 rad/s
+    assert "criterion (11) holds" in some and any(r"$c \leq 0$: (11) undefined" == t for t in some)
+
+
+def test_stiffness_notch_and_peak_differ_and_annotations_sit_in_the_legend():
+    import derive
+
+    a = derive.analyze(derive.preset("hydromount"))
+    fr, data = figures.frame(a), figures.figure_data(a)
+    plt = plots._mpl()
+    fig = plots.figure("stiffness", data["stiffness"], fr, plt)
+    assert all(not ax.texts for ax in fig.axes)  # no text in a panel, where lines and curves are
+    styles = {ln.get_linestyle() for ax in fig.axes for ln in ax.lines if len(ln.get_xdata()) == 2}
+    assert {"--", ":"} <= styles
+    texts = [t.get_text() for leg in _legends(fig) for t in leg.get_texts()]
+    assert any(t.startswith("notch") for t in texts) and any(t.startswith("peak") for t in texts)
+    assert any("largest loss angle" in t for t in texts)
+    plt.close(fig)
+
+
+def test_region_axes_have_units(paper_analysis):
+    fr, data = figures.frame(paper_analysis), figures.figure_data(paper_analysis)
+    assert dict(fr.units)["m1"] == "kg" and dict(fr.units)["c1"] == "N/m" and dict(fr.units)["b"] == "N s/m"
+    plt = plots._mpl()
+    fig = plots.figure("sweep_map", data["sweep_map"], fr, plt)
+    ax = fig.axes[0]
+    assert ax.get_xlabel().endswith(")") and ax.get_ylabel().endswith(")")
+    plt.close(fig)

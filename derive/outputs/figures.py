@@ -26,7 +26,7 @@ from .plots import (MAX_CHANNELS, MAX_COORDINATES, SCHEMATIC_SCALE, SYMBOL_HALF,
                     plot_criterion, plot_phase_plane, plot_phase_response, plot_reduction, plot_schematic, plot_time,
                     plot_transmissibility, split_items)
 
-__all__ = ["Frame", "Schematic", "Part", "frame", "schematic_data", "figure_names", "figure_data", "render_all",
+__all__ = ["Frame", "Schematic", "Part", "frame", "units", "schematic_data", "figure_names", "figure_data", "render_all",
            "plot_schematic", "plot_afc", "plot_phase_response", "plot_transmissibility", "plot_reduction",
            "plot_criterion", "plot_time", "plot_phase_plane"]
 
@@ -38,7 +38,17 @@ def frame(a: Analysis) -> Frame:
     xs, vs = coordinate_labels(m.mass_names, m.nodes)
     return Frame(tuple(m.coordinates), tuple(sorted({float(ld.omega) for v in m.variants for ld in v.loads})),
                  float(a.reduction.omega), m.impedance.output, dofs=tuple(m.dofs), x_labels=xs, v_labels=vs,
-                 dof_labels=tuple(name_label(d) for d in m.dofs))
+                 dof_labels=tuple(name_label(d) for d in m.dofs), units=units(m))
+
+
+#: what an element's value is in, by its kind
+_UNITS = {"spring": "N/m", "damper": "N s/m", "inerter": "kg"}
+
+
+def units(m: Model) -> tuple[tuple[str, str], ...]:
+    """The unit of every parameter a sweep can vary: masses in kg, each element's value by its kind."""
+    return (*((n, "kg") for n in m.mass_names),
+            *((e.name, _UNITS[e.kind]) for e in m.elements if e.kind in _UNITS))
 
 
 # -- which figures -------------------------------------------------------------------------------------------

@@ -90,6 +90,7 @@ class Frame:
     x_labels: tuple[Label, ...] = ()
     v_labels: tuple[Label, ...] = ()
     dof_labels: tuple[Label, ...] = ()
+    units: tuple[tuple[str, str], ...] = ()  # (parameter name, its unit): masses kg, springs N/m, ...
 
     def __post_init__(self):
         if len(self.x_labels) != len(self.coordinates) or len(self.v_labels) != len(self.coordinates):
@@ -218,11 +219,11 @@ def _line(ax, fn, *args, label=None, **kw):
     return fn(*args, **kw)
 
 
-def _legend(ax, **kw):
+def _legend(ax, *args, math_=None, **kw):
     """A legend whose labels are literal text unless :func:`_line` said they are maths: derive's style says so,
     but a notebook draws with the user's rcParams (``m$$1`` failed there)."""
-    leg = ax.legend(**kw)
-    math_ = ax.__dict__.get("_derive_math", set())
+    leg = ax.legend(*args, **kw)
+    math_ = ax.__dict__.get("_derive_math", set()) if math_ is None else math_
     for t in leg.get_texts():
         t.set_parse_math(t.get_text() in math_)
     return leg
@@ -454,7 +455,10 @@ def _minor_marks(fig) -> None:
             lo, hi = sorted(axis.get_view_interval())
             locs = [v for v in axis.get_minorticklocs() if lo <= v <= hi]
             if any(axis.get_minor_formatter().format_ticks(locs)):
-                continue  # a range of under a decade or so: the minor ticks carry the labels, keep them
+                # a range of under a decade or so: matplotlib would label the minor ticks (2x10^3 3x10^3 ...,
+                # crowded); a few plain, evenly spaced ticks instead, and no minor ones
+                _plain_log_ticks(axis)
+                continue
             axis.set_minor_locator(NullLocator())
             if not locs:
                 continue
@@ -465,6 +469,28 @@ def _minor_marks(fig) -> None:
             host.add_artist(lines.Line2D(xs, ys, transform=tr, marker=marker, linestyle="none", clip_on=False,
                                          markersize=rc[f"{xy}tick.minor.size"], color=rc[f"{xy}tick.color"],
                                          markeredgewidth=rc[f"{xy}tick.minor.width"], zorder=2.5))
+
+
+def _plain_tick(v: float, pos=None) -> str:
+    """A tick label: ``%g`` from 0.01 to 9999, else mantissa times a power of ten in mathtext."""
+    if v <= 0 or not np.isfinite(v):
+        return ""
+    if 1e-2 <= v < 1e4:
+        return f"{v:g}"
+    e = math.floor(math.log10(v) + 1e-9)
+    mant = round(v / 10.0 ** e, 3)
+    return f"$10^{{{e}}}$" if mant == 1 else f"${mant:g}\\times10^{{{e}}}$"
+
+
+def _plain_log_ticks(axis) -> None:
+    """A log axis of less than a decade or so: at most five ticks at round values, plain numbers
+    ("200 300 400", "2x10^5 4x10^5": no offset text, which would collide with a Hz axis on top), no minor ticks."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullFormatter, NullLocator
+
+    axis.set_major_locator(MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
+    axis.set_major_formatter(FuncFormatter(_plain_tick))
+    axis.set_minor_locator(NullLocator())
+    axis.set_minor_formatter(NullFormatter())
 
 
 # -- the network picture ----------------------------------------------------------------------------------------
@@ -654,6 +680,42 @@ def _side_legend_width(labels: list[Label], ncol: int, size: float = 8.0) -> flo
     return 0.1 + ncol * (text + 3.3 * em) + (ncol - 1) * 2.0 * em
 
 
+_LEG_ROW = 0.17  # inches per row of a legend above the panels (8 pt entries)
+_LEG_PAD = 0.06  # from the figure's top edge to that legend, and from the legend to what is below it
+
+
+def _top_rows(labels: list[Label], width: float = 6.2) -> tuple[int, int]:
+    """``(ncol, rows)`` of a legend of ``labels`` set in one block across a figure ``width`` inches wide."""
+    n = max(1, len(labels))
+    em = 8.0 / 72
+    texts = [_em(lab) for lab in labels] or [1.0]
+    for ncol in range(n, 0, -1):
+        rows = -(-n // ncol)
+        cols = [max(texts[c:c + rows]) for c in range(0, n, rows)]  # matplotlib fills the columns in turn
+        if em * (sum(cols) + len(cols) * 2.8 + (len(cols) - 1) * 1.5) <= width - 0.3:
+            return ncol, rows
+    return 1, n
+
+
+def _top_height(labels: list[Label], width: float = 6.2) -> float:
+    """Inches a legend above the panels takes from the top of the figure."""
+    return 2 * _LEG_PAD + _top_rows(labels, width)[1] * _LEG_ROW
+
+
+def _top_legend(ax, labels: list[Label], handles=None):
+    """The legend of ``ax`` (or of ``handles`` labelled ``labels``) above everything, outside every panel: it
+    cannot hide a curve or a marker. The figure must have :func:`_top_height` inches at its top for it."""
+    fig = ax.figure
+    w, h = fig.get_size_inches()
+    ncol, _ = _top_rows(labels, w)
+    kw = {"loc": "upper center", "bbox_to_anchor": (0.5, 1 - _LEG_PAD / h), "bbox_transform": fig.transFigure,
+          "ncol": ncol, "frameon": False, "borderaxespad": 0.0, "borderpad": 0.0, "columnspacing": 1.5}
+    if handles is None:
+        return _legend(ax, **kw)
+    labs = [_lab(x) for x in labels]
+    return _legend(ax, handles, [x.text for x in labs], math_={x.text for x in labs if x.math}, **kw)
+
+
 def _side_columns(n: int, height: float, size: float = 8.0) -> int:
     """Columns for ``n`` legend entries to fit in ``height`` inches."""
     per = max(1, int(height / (1.45 * size / 72)))
@@ -717,7 +779,8 @@ def _per_channel(d, f: Frame, plt, values, ylabel, title, label, log_y: bool, he
     many = n > 5  # then one legend beside the first panels, outside the curves
     ncol = _side_columns(n, height * nch - 1.0) if many else 1
     right = _side_legend_width(labels, ncol) + 0.15 if many else 0.2
-    fig, axes = plt.subplots(nch, 1, figsize=(6.2, height * nch), sharex=True, squeeze=False)
+    lh = 0.0 if many else _top_height(labels)  # a short legend goes above the panels, outside the curves
+    fig, axes = plt.subplots(nch, 1, figsize=(6.2, height * nch + lh), sharex=True, squeeze=False)
     for k, (ax, c) in enumerate(zip(axes[:, 0], chans)):
         ch = fr.channels[c]
         fn = ax.loglog if log_y else ax.semilogx
@@ -731,10 +794,10 @@ def _per_channel(d, f: Frame, plt, values, ylabel, title, label, log_y: bool, he
             if many:
                 _legend(ax, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, ncol=ncol)
             else:
-                _legend(ax, loc="best")
+                _top_legend(ax, labels)
             _hz_axis(ax)
     _xlabel(axes[-1, 0], OMEGA_AXIS)
-    _fit(fig, right=right)
+    _fit(fig, right=right, top=0.75 + max(0.0, lh - 0.15))
     return fig
 
 
@@ -762,15 +825,13 @@ def plot_transmissibility(fr: FrequencyResponse, f: Frame, plt):
     forces = [k for k, ch in enumerate(fr.channels) if ch.kind == "force"]
     n = len(f.coordinates)
     many = max(len(forces), n) > 5
-    if many:  # short entries beside the panels: the junction's name, |x/x0|
-        top = [f.junction(fr.channels[k].on) for k in forces]
-    else:
-        top = [_channel(f, fr.channels[k]) for k in forces]
+    # the legends beside the panels (inside, they covered curves): short entries, the junction's name, |x/x0|
+    top = [f.junction(fr.channels[k].on) for k in forces]
     bottom = [_wrap(f.x_labels[i], ("|", " / x_{0}|"), ("|", " / x0|")) for i in range(n)]
     entries = max(len(forces), n)
     panel = min(3.4, max(1.9, 0.17 * entries + 0.3)) if many else 1.9  # room beside a panel for its legend
-    ncol = max(_side_columns(len(top), panel), _side_columns(len(bottom), panel)) if many else 1
-    right = max(_side_legend_width(top, ncol), _side_legend_width(bottom, ncol)) + 0.15 if many else 0.2
+    ncol = max(_side_columns(len(top), panel), _side_columns(len(bottom), panel))
+    right = max(_side_legend_width(top, ncol), _side_legend_width(bottom, ncol), 0.95) + 0.15
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6 + 2 * (panel - 1.9)), sharex=True)
     tr = np.abs(fr.transmitted[forces])
     for j, k in enumerate(forces):
@@ -779,7 +840,7 @@ def plot_transmissibility(fr: FrequencyResponse, f: Frame, plt):
     _ylabel(ax1, Label(r"$|F_{\mathrm{T}} / F|$", True))  # transmitted over applied force
     _title(ax1, "force transmissibility to the base", True)
     side = {"loc": "upper left", "bbox_to_anchor": (1.02, 1.0), "borderaxespad": 0.0, "ncol": ncol}
-    _legend(ax1, **(side | {"title": "unit force on", "title_fontsize": 8} if many else {"loc": "best"}))
+    _legend(ax1, **(side | {"title": "unit force on", "title_fontsize": 8}))
     _hz_axis(ax1)
     for i in range(n):
         _line(ax2, ax2.loglog, fr.omega, np.abs(fr.base_motion[i]), label=bottom[i], **(_style(i) if n > 10 else {}))
@@ -787,7 +848,7 @@ def plot_transmissibility(fr: FrequencyResponse, f: Frame, plt):
     _ylabel(ax2, "motion transmissibility")
     _title(ax2, "response to base motion")
     _xlabel(ax2, OMEGA_AXIS)
-    _legend(ax2, **(side if many else {"loc": "best"}))
+    _legend(ax2, **side)
     for ax in (ax1, ax2):
         _marks(ax, f)
         _lean(ax)
@@ -796,43 +857,57 @@ def plot_transmissibility(fr: FrequencyResponse, f: Frame, plt):
 
 
 def plot_reduction(cur: ReductionCurve, f: Frame, plt):
-    fig, axes = plt.subplots(3, 1, figsize=(6.2, 6.0), sharex=True)
+    labels = [Label(r"$|c(\omega)|$ (N/m)", True), Label(r"$|K^{*}(\omega)|$ (N/m)", True),
+              Label(r"$b(\omega)$ (N s/m)", True), Label(r"reduction frequency $\omega_{0}$", True)]
+    lh = _top_height(labels)
+    fig, axes = plt.subplots(3, 1, figsize=(6.2, 6.0 + lh), sharex=True)
     w0 = f.reduction_omega
-    _line(axes[0], axes[0].loglog, cur.omega, np.abs(cur.c), label=Label(r"$|c(\omega)|$ (N/m)", True))
-    _line(axes[0], axes[0].loglog, cur.omega, cur.modulus, label=Label(r"$|K^{*}(\omega)|$ (N/m)", True))
+    handles = [*_line(axes[0], axes[0].loglog, cur.omega, np.abs(cur.c), label=labels[0]),
+               *_line(axes[0], axes[0].loglog, cur.omega, cur.modulus, label=labels[1])]
     _title(axes[0], _cat("single-mass equivalent on ", f.junction(f.output)), True)
-    _legend(axes[0], loc="best")
     _hz_axis(axes[0])
     damped = bool(np.any(np.abs(cur.b) > 0))  # an undamped network has b = 0: no log axis for it
-    _line(axes[1], axes[1].loglog if damped else axes[1].semilogx, cur.omega, np.abs(cur.b), color="C2",
-          label=Label(r"$b(\omega)$ (N s/m)", True))
-    _legend(axes[1], loc="best")
+    handles += _line(axes[1], axes[1].loglog if damped else axes[1].semilogx, cur.omega, np.abs(cur.b), color="C2",
+                     label=labels[2])
     axes[2].semilogx(cur.omega, cur.loss_angle_deg, color="C3")
     _ylabel(axes[2], "loss angle (deg)")
     _xlabel(axes[2], OMEGA_AXIS)
     for ax in axes:
-        ax.axvline(w0, color="0.5", lw=0.8, ls="--")
+        mark = ax.axvline(w0, color="0.5", lw=0.8, ls="--")
         _lean(ax)
-    _fit(fig)
+    _top_legend(axes[0], labels, [*handles, mark])  # one legend above the panels, over no curve
+    _fit(fig, top=0.75 + lh - 0.15)
     return fig
 
 
 def plot_criterion(cur: ReductionCurve, f: Frame, plt):
-    fig, ax = plt.subplots(figsize=(6.2, 3.0))
+    ok = np.asarray(cur.holds, bool)
+    undefined = np.asarray(cur.c) <= 0  # c(omega) <= 0: no real 2 sqrt(c m), (11) says nothing there
+    labels = [Label(r"$b(\omega)$", True), Label(r"$2\sqrt{c(\omega)\, m}$", True)]
+    if np.any(ok):
+        labels.append(Label("criterion (11) holds"))
+    if np.any(undefined):
+        labels.append(Label(r"$c \leq 0$: (11) undefined", True))
+    labels.append(Label(r"reduction frequency $\omega_{0}$", True))
+    lh = _top_height(labels)
+    fig, ax = plt.subplots(figsize=(6.2, 3.0 + lh))
     damped = bool(np.any(np.abs(cur.b) > 0))
-    _line(ax, ax.loglog if damped else ax.semilogx, cur.omega, np.abs(cur.b), label=Label(r"$b(\omega)$", True))
-    _line(ax, ax.plot, cur.omega, cur.bound, label=Label(r"$2\sqrt{c(\omega)\, m}$", True))
-    ok = cur.holds
-    ax.fill_between(cur.omega, 1e-300, 1, where=ok, transform=ax.get_xaxis_transform(), color="C2", alpha=0.12,
-                    label="criterion (11) holds")
-    ax.axvline(f.reduction_omega, color="0.5", lw=0.8, ls="--")
+    handles = [*_line(ax, ax.loglog if damped else ax.semilogx, cur.omega, np.abs(cur.b), label=labels[0]),
+               *_line(ax, ax.plot, cur.omega, cur.bound, label=labels[1])]
+    if np.any(ok):  # an entry only for a band that is drawn
+        handles.append(ax.fill_between(cur.omega, 1e-300, 1, where=ok, transform=ax.get_xaxis_transform(),
+                                       color="C2", alpha=0.12, lw=0))
+    if np.any(undefined):
+        handles.append(ax.fill_between(cur.omega, 1e-300, 1, where=undefined, transform=ax.get_xaxis_transform(),
+                                       facecolor="0.85", edgecolor="0.55", hatch="//", lw=0, alpha=0.6))
+    handles.append(ax.axvline(f.reduction_omega, color="0.5", lw=0.8, ls="--"))
     _xlabel(ax, OMEGA_AXIS)
     _ylabel(ax, "N s/m")
     _title(ax, Label(r"criterion (11): $b > 2\sqrt{c\, m}$", True), True)
     _lean(ax)
-    _legend(ax, loc="best")
+    _top_legend(ax, labels, handles)
     _hz_axis(ax)
-    _fit(fig, top=0.8)
+    _fit(fig, top=0.8 + lh - 0.15)
     return fig
 
 
@@ -875,7 +950,7 @@ def plot_time(d, f: Frame, plt):
     m = len(items)
     cols = 1 if m <= 4 else 2
     fig, axes = _grid(plt, m, cols, 6.2, 1.5 if cols == 1 else 1.05, left=0.85, right=0.15, gap_x=0.85,
-                      gap_y=0.3, top=0.45 if cols > 1 else 0.3, bottom=0.45, sharex=True)
+                      gap_y=0.3, top=0.45, bottom=0.45, sharex=True)
     rows = -(-m // cols)
     for k, (ax, i) in enumerate(zip(axes, items)):
         k_x, e_x = _scaled(gs.x[i], gs.x_steady[i])
@@ -893,10 +968,7 @@ def plot_time(d, f: Frame, plt):
 
 
 def _shared_legend(fig, axes, cols: int) -> None:
-    """The legend of lines that every panel has: in the first panel, or above a grid of panels."""
-    if cols == 1:
-        _legend(axes[0], loc="upper right")
-        return
+    """The legend of lines that every panel has, above the panels (in a panel it covered the curves)."""
     w, h = fig.get_size_inches()
     handles, labels = axes[0].get_legend_handles_labels()
     leg = fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 1 - 0.04 / h), ncol=len(labels),
@@ -912,7 +984,7 @@ def plot_phase_plane(d, f: Frame, plt):
     cols = m if m <= 2 else (2 if m == 4 else 3)
     panel = {1: 2.6, 2: 2.2, 3: 1.55}[cols]
     fig, axes = _grid(plt, m, cols, 6.2, panel, left=0.75, right=0.1, gap_x=0.7, gap_y=0.6,
-                      top=0.5 if m > 2 else 0.25, bottom=0.5)
+                      top=0.5, bottom=0.5)
     for ax, i in zip(axes, items):
         k_x, e_x = _scaled(gs.x[i], gs.x_steady[i])
         k_v, e_v = _scaled(gs.v[i], gs.v_steady[i])
@@ -921,72 +993,92 @@ def plot_phase_plane(d, f: Frame, plt):
         ax.plot([0], [0], "k+")
         _xlabel(ax, _with_unit(f.x_labels[i], e_x, "m"))
         _ylabel(ax, _with_unit(f.v_labels[i], e_v, "m/s"))
-    if m > 2:
-        _shared_legend(fig, axes, cols)
-    else:
-        _legend(axes[0], loc="best")
+    _shared_legend(fig, axes, cols)  # above the panels: in one it hid the start and the curves
     return fig
 
 
 def plot_stiffness(sc: StiffnessCurve, f: Frame, plt):
-    """|K*| and the loss angle against frequency in Hz, the notch and the peak marked."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6), sharex=True)
+    """|K*| and the loss angle against frequency in Hz, the notch (dashed), the peak (dotted) and the largest loss
+    angle marked; their values in a legend above the panels, where no curve or line is drawn."""
+    marks = [(xs, ls, what + ("es" if what == "notch" and len(xs) > 1 else "s" if what == "peak" and len(xs) > 1
+                             else "")) for xs, ls, what in ((sc.notches_hz, "--", "notch"), (sc.peaks_hz, ":", "peak"))
+             if len(xs)]
+    labels = [Label(f"{what} {', '.join(f'{x:.3g}' for x in xs)} Hz") for xs, _, what in marks]
+    if sc.loss_peak is not None:
+        fz, deg = sc.loss_peak
+        labels.append(Label(f"largest loss angle ${deg:.3g}^{{\\circ}}$ at {fz:.3g} Hz", True))
+    lh = _top_height(labels) if labels else 0.0
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6 + lh), sharex=True)
     ax1.semilogy(sc.f_hz, sc.modulus, color="C0")
     _ylabel(ax1, Label(r"$|K^{*}|$ (N/m)", True))
     ax2.plot(sc.f_hz, sc.loss_deg, color="C3")
     _ylabel(ax2, "loss angle (deg)")
     _xlabel(ax2, "frequency (Hz)")
-    for fz in [*sc.notches_hz, *sc.peaks_hz]:  # marked by lines, listed under the title (labels would crowd)
-        for ax in (ax1, ax2):
-            ax.axvline(fz, color="0.4", lw=0.8, ls="--")
-    said = "; ".join(f"{what} {', '.join(f'{x:.3g}' for x in xs)} Hz" for what, xs in
-                     (("notches" if len(sc.notches_hz) > 1 else "notch", sc.notches_hz),
-                      ("peaks" if len(sc.peaks_hz) > 1 else "peak", sc.peaks_hz)) if xs)
-    title = _cat("dynamic stiffness at ", f.junction(sc.output))
-    ax1.set_title(title.text, y=1.0, pad=15 if said else 3, parse_math=title.math)
-    if said:
-        ax1.text(0.0, 1.015, said, transform=ax1.transAxes, ha="left", va="bottom", fontsize=8, parse_math=False)
+    handles = []
+    for xs, ls, _ in marks:  # notches dashed, peaks dotted
+        for x in xs:
+            for ax in (ax1, ax2):
+                h = ax.axvline(x, color="0.4", lw=0.8 if ls == "--" else 1.0, ls=ls)
+        handles.append(h)
     if sc.loss_peak is not None:
-        fz, deg = sc.loss_peak
-        ax2.plot([fz], [deg], "o", color="C3", ms=4)
-        ax2.annotate(f"${deg:.3g}^{{\\circ}}$ at {fz:.3g} Hz", (fz, deg), xytext=(6, -10), textcoords="offset points",
-                     fontsize=8, parse_math=True)
+        handles += ax2.plot([fz], [deg], "o", color="C3", ms=4)
+    title = _cat("dynamic stiffness at ", f.junction(sc.output))
+    ax1.set_title(title.text, y=1.0, pad=3, parse_math=title.math)
+    if labels:
+        _top_legend(ax1, labels, handles)
     for ax in (ax1, ax2):
         _lean(ax)
-    _fit(fig, top=0.35)
+    _fit(fig, top=0.18 + lh)
     return fig
 
 
 def plot_schemes(sc: SchemeComparison, f: Frame, plt):
     """The network against its mass-only scheme: the same |K*|, another base-excited |X/X0|."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6), sharex=True)
+    labels = [Label("network (inerter to the base)"), Label("mass-only scheme")]
+    lh = _top_height(labels)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6 + lh), sharex=True)
     ax1.semilogy(sc.f_hz, sc.k_network, color="C0", label="network (inerter to the base)")
     ax1.semilogy(sc.f_hz, sc.k_mass_only, color="C1", ls="--", label="mass-only scheme")
     _ylabel(ax1, Label(r"$|K^{*}|$ (N/m)", True))
     _title(ax1, "base fixed: the same dynamic stiffness")
-    _legend(ax1, loc="best")
+    _top_legend(ax1, labels)  # the same two lines in both panels: one legend above them
     ax2.semilogy(sc.f_hz, sc.t_network, color="C0", label="network")
     ax2.semilogy(sc.f_hz, sc.t_mass_only, color="C1", ls="--", label="mass-only scheme")
     _ylabel(ax2, _cat(Label(r"$|X/X_{0}|$", True), " at ", f.junction(sc.output)))
     _xlabel(ax2, "frequency (Hz)")
-    _legend(ax2, loc="best")
     for ax in (ax1, ax2):
         _lean(ax)
-    _fit(fig, top=0.35)
+    _fit(fig, top=0.35 + lh)
     return fig
+
+
+_REGIONS = ("red: unstable", "yellow: stable", r"light green: + margin $W > 3$ or (11)", "green: all three")
+#: a boundary's colour, dashes and width; drawn in this order, each narrower than the one before, so that two
+#: boundaries that coincide show as a wide line with a narrow one inside it
+_BOUNDARY = {"criterion_11": ("C1", "-", 3.4), "margin": ("C0", "--", 2.2), "aperiodic": ("C4", "-.", 1.3),
+             "stable": ("C3", ":", 1.3)}
+
+
+def _with_param_unit(name: str, f: Frame) -> Label:
+    unit = dict(f.units).get(name)
+    return name_label(name) if unit is None else _cat(name_label(name), f" ({unit})")
 
 
 def plot_region(rm: RegionMap, f: Frame, plt):
     """Verdict regions of a grid sweep, the closed-form boundary of (11) and contours of the peak."""
     from matplotlib.colors import ListedColormap
 
-    fig, ax = plt.subplots(figsize=(6.2, 4.6))
+    order = list(_BOUNDARY)
+    curves = sorted(rm.curves, key=lambda bd: order.index(bd.key) if bd.key in order else len(order))
+    labels = [_cat(_typeset(bd.label, bd.text), " (closed form)") for bd in curves] + [Label("the file's design")]
+    lh = _top_height(labels)
+    fig, ax = plt.subplots(figsize=(6.2, 4.6 + lh))
     X, Y = np.meshgrid(rm.x, rm.y)
     cmap = ListedColormap(["#f4cccc", "#fff2cc", "#d9ead3", "#b6d7a8"])
     # a raster inside the vector file: a 1000 x 1000 grid would otherwise be a million SVG rectangles
     ax.pcolormesh(X, Y, rm.code, cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest", rasterized=rm.code.size > 4096)
     if np.any(np.isfinite(rm.ratio)) and np.nanmin(rm.ratio) < 1 < np.nanmax(rm.ratio):
-        cs = ax.contour(X, Y, rm.ratio, levels=[1.0], colors="k", linewidths=1.6)
+        cs = ax.contour(X, Y, rm.ratio, levels=[1.0], colors="k", linewidths=0.8)
         for t in ax.clabel(cs, fmt={1.0: r"$b = 2\sqrt{c\,m}$"}, fontsize=7):
             t.set_parse_math(True)
     if np.any(np.isfinite(rm.peak)):
@@ -994,23 +1086,24 @@ def plot_region(rm: RegionMap, f: Frame, plt):
         if lv.size > 1:
             c2 = ax.contour(X, Y, rm.peak, levels=lv, colors="0.35", linewidths=0.7, linestyles="--")
             ax.clabel(c2, fontsize=6, fmt="%.3g")
-    styles = {"criterion_11": ("C1", "--", 1.2), "margin": ("C0", "-", 1.2), "aperiodic": ("C4", "-.", 1.2),
-              "stable": ("C3", ":", 1.4)}
-    for bd in rm.curves:  # the closed forms' curves over the sampled map (the (11) one on its contour)
-        color, ls, lw = styles.get(bd.key, ("k", "-", 1.0))
-        _line(ax, ax.plot, bd.x, bd.y, color=color, ls=ls, lw=lw, label=_cat(_typeset(bd.label, bd.text), " (closed form)"))
-    ax.plot([rm.point[0]], [rm.point[1]], "k*", ms=10, label="the file's design")
+    handles = []
+    for k, bd in enumerate(curves):  # the closed forms' curves over the sampled map (the (11) one on its contour)
+        color, ls, lw = _BOUNDARY.get(bd.key, ("k", "-", 1.0))
+        handles += ax.plot(bd.x, bd.y, color=color, ls=ls, lw=lw, alpha=0.75 if lw > 2 else 1.0, zorder=2.2 + 0.01 * k,
+                           solid_capstyle="butt")
+    handles += ax.plot([rm.point[0]], [rm.point[1]], "k*", ms=10)
     if rm.x_log:
         ax.set_xscale("log")
     if rm.y_log:
         ax.set_yscale("log")
-    _xlabel(ax, name_label(rm.x_name))
-    _ylabel(ax, name_label(rm.y_name))
-    _title(ax, Label("red: unstable; yellow: stable; light green: + margin $W > 3$ or (11); green: all three", True),
-           True)
-    _legend(ax, loc="upper right")  # "best" would test every one of a million cells for overlap
+    _xlabel(ax, _with_param_unit(rm.x_name, f))
+    _ylabel(ax, _with_param_unit(rm.y_name, f))
+    codes = {int(c) for c in np.unique(rm.code[np.isfinite(rm.code)]) if 0 <= c < len(_REGIONS)}
+    key = "; ".join(_REGIONS[c] for c in sorted(codes))  # only the colours the map shows
+    _title(ax, Label(key, "$" in key))  # no Hz axis on top: the title just above the map
+    _top_legend(ax, labels, handles)  # above the map: inside, it covered regions and contours
     _lean(ax)
-    _fit(fig, top=0.6, left=0.9)
+    _fit(fig, top=0.3 + lh, left=0.9)
     return fig
 
 
@@ -1018,6 +1111,8 @@ def plot_scatter(sc: Scatter, f: Frame, plt):
     """Histograms of the metrics of a tolerance run: the nominal design and each verdict's threshold marked."""
     fig, axes = plt.subplots(len(sc.names), 1, figsize=(6.2, 1.9 * len(sc.names) + 0.6))
     axes = np.atleast_1d(axes)
+    labels = [Label("nominal design")] + [Label(f"threshold {lim:g}") for lim in sc.limits if lim is not None]
+    right = _side_legend_width(labels, 1) + 0.15  # legends beside the panels: inside, they covered bars
     for ax, name, v, x0, lim in zip(axes, sc.names, sc.values, sc.nominal, sc.limits):
         v = v[np.isfinite(v)]
         if v.size:
@@ -1027,9 +1122,9 @@ def plot_scatter(sc: Scatter, f: Frame, plt):
             ax.axvline(lim, color="C3", lw=1.0, ls="--", label=f"threshold {lim:g}")
         _xlabel(ax, name)
         _ylabel(ax, "designs")
-        _legend(ax, loc="upper right")
+        _legend(ax, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
         _lean(ax)
-    _fit(fig, top=0.3, hspace=0.9)
+    _fit(fig, top=0.3, hspace=0.9, right=right)
     return fig
 
 
@@ -1037,6 +1132,8 @@ def plot_study(sd: Study, f: Frame, plt):
     """Margins, the criterion ratio, the peak and the roots of Q against the one varied parameter."""
     fig, axes = plt.subplots(4, 1, figsize=(6.2, 8.0), sharex=True)
     x = sd.x
+    side = {"loc": "upper left", "bbox_to_anchor": (1.02, 1.0), "borderaxespad": 0.0}  # beside, not over, the data
+    right = _side_legend_width([Label(r"complex pair: $-\mathrm{Re}\,\lambda$", True)], 1) + 0.15
     for ax, y, label, lim in ((axes[0], sd.W_min, Label("min $W$", True), 3.0),
                               (axes[1], sd.criterion_ratio, Label(r"$b / (2\sqrt{c\,m})$", True), 1.0),
                               (axes[2], sd.peak, Label("peak $|X/X_{0}|$", True), None)):
@@ -1046,7 +1143,7 @@ def plot_study(sd: Study, f: Frame, plt):
             ax.set_yscale("log")
         if lim is not None:
             ax.axhline(lim, color="0.5", ls="--", lw=0.8, label=f"threshold {lim:g}")
-            _legend(ax, loc="best" if x.size < 2000 else "upper right")
+            _legend(ax, **side)
         _ylabel(ax, label)
     ax = axes[3]
     lam = sd.roots
@@ -1062,14 +1159,14 @@ def plot_study(sd: Study, f: Frame, plt):
         ax.set_yscale("log")
     _ylabel(ax, "decay rates (1/s)")
     _xlabel(ax, name_label(sd.name))
-    _legend(ax, loc="upper right")
+    _legend(ax, **side)
     for a in axes:
         a.axvline(sd.point, color="k", lw=0.8, ls=":")
         if sd.log:
             a.set_xscale("log")
     lab = _cat("dotted: the file's ", name_label(sd.name))
     axes[0].set_title(lab.text, loc="left", fontsize=8, parse_math=lab.math)
-    _fit(fig, top=0.4, hspace=0.35)
+    _fit(fig, top=0.4, hspace=0.35, right=right)
     return fig
 
 

@@ -21,6 +21,7 @@ from ..guard import check_sweep_folder
 from ..sweep.report import region_data, sensitivities, study_data, tolerance_data, varied_names
 from ..sweep.spec import SweepSpec
 from .painter import Painter
+from .figures import units
 from .plots import Frame
 from .render import compile_pdf, needs_unicode, render_template
 
@@ -104,7 +105,8 @@ def write_sweep_report(model: Model, spec: SweepSpec, dig: dict, out: Path, resu
         figs.mkdir(parents=True, exist_ok=True)
     own = painter is None
     painter = Painter(workers=1) if own else painter
-    frame = Frame(tuple(model.coordinates), (), float(model.impedance.omega), model.impedance.output)
+    frame = Frame(tuple(model.coordinates), (), float(model.impedance.omega), model.impedance.output,
+                  units=units(model))
     painter.paint(twins, frame, figs, suffixes)
     ctx = sweep_context(model, spec, dig, result, twins, best)
     ctx["unicode"] = needs_unicode(ctx)
