@@ -233,3 +233,36 @@ def test_a_description_left_by_the_run_is_derives_marker(tmp_path):
     run(model, spec, tmp_path / "s", checks=0)
     desc = json.loads((tmp_path / "s" / "sweep.json").read_text(encoding="utf-8"))
     assert desc["axes"][0]["name"] == "b" and is_sweep_manifest(tmp_path / "s" / "sweep.json")
+
+
+# -- sizes are bounded before anything is allocated (issue 20) ------------------------------------------------
+
+def test_four_axes_of_65536_points_are_counted_exactly_and_refused(capsys):
+    """65536**4 = 2**64 wrapped to 0 in int64, passed the limit and ended in exit 70 (reproduced first)."""
+    vary = ["b=1e3:1e5:65536", "c1=500:5000:65536", "c0=1e4:3e4:65536", "m2=50:90:65536"]
+    model = derive.preset()
+    assert spec_from(None, set(model.values()), source="x", vary=vary, has_scheduler=True).size == 2**64
+    args = ["sweep", "paper"] + [a for v in vary for a in ("--vary", v)] + ["--out", "never-written"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "1.84e+19 designs" in err and "more than 1e+08" in err
+    assert not Path("never-written").exists()
+
+
+def test_report_evaluates_a_large_sweep_table_on_a_bounded_grid(tmp_path):
+    """A file whose [sweep] asks for 1e7 designs: derive report built them all in memory (2.3 GB); now at
+    most REPORT_DESIGNS, on a coarser grid over the same ranges, and the report says how many of how many."""
+    from derive.sweep.report import REPORT_DESIGNS, bounded, report_section
+    from derive.outputs.report import render
+
+    f = tmp_path / "big.toml"
+    f.write_text(_paper_text() + '[sweep]\nvary = ["b=1e3:1e5:4000:log", "c1=500:5000:2500"]\n', encoding="utf-8")
+    model = derive.load(f)
+    sec = report_section(model)
+    assert sec["designs"] == 10_000_000 and 0 < sec["evaluated"] <= REPORT_DESIGNS
+    assert [ax["n"] for ax in sec["axes"]] == [4000, 2500]  # the file's own axes are reported
+    spec = spec_from(json.loads(model.sweep), set(model.values()), source=str(f), has_scheduler=True)
+    coarse = bounded(spec)
+    assert [(a.lo, a.hi, a.log) for a in coarse.axes] == [(a.lo, a.hi, a.log) for a in spec.axes]
+    text = render(derive.analyze(model), "md")
+    assert f"the report evaluates {sec['evaluated']} of them" in text

@@ -869,7 +869,11 @@ class _Builder:
                          f"({ax['n']} points{', log' if ax['log'] else ''})" for ax in sec["axes"])
         shares = "; ".join(f"{quote(s['label'])}: " + f"{100 * s['share']:.1f}".removesuffix(".0") + " %"
                            for s in sec["summary"])
-        blocks: list[Any] = [Para(f"Criterion (11) and the margins over {sec['designs']} designs: {axes}. {shares}. "
+        coarse = ("" if sec["evaluated"] == sec["designs"] else
+                  f" (the report evaluates {sec['evaluated']} of them, a coarser grid over the same ranges or the "
+                  "first designs of the sample; `derive sweep` evaluates all)")
+        blocks: list[Any] = [Para(f"Criterion (11) and the margins over {sec['designs']} designs{coarse}: {axes}. "
+                                  f"{shares}. "
                                   "The lines are the verdicts' boundaries from their closed forms (that "
                                   f"of (11) is $b(\\omega) = 2\\sqrt{{c(\\omega)\\,m}}$); `{quote(sec['command'])}` writes every "
                                   "design (Parquet), the sensitivities and a report of its own"

@@ -6,6 +6,8 @@ and the section ``derive report`` adds for a file with a ``[sweep]`` table. Rend
 from __future__ import annotations
 
 import json
+import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +26,7 @@ from .run import designs, grid_omega
 from .spec import SweepSpec, spec_from
 
 __all__ = ["digest", "summary", "sensitivities", "region_data", "study_data", "tolerance_data", "report_section",
-           "VERDICTS", "varied_names"]
+           "bounded", "VERDICTS", "varied_names"]
 
 VERDICTS = (("stable", "stable"), ("paper_W_margin", "margin W > 3"), ("aperiodic", "aperiodic"),
             ("criterion_11", "(11) holds"))
@@ -48,7 +50,7 @@ def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
     counts = {k: 0 for k, _ in VERDICTS}
     keep: dict[str, list] = {}
     step = max(1, total // MAX_SAMPLE)
-    rest = int(np.prod([a.n for a in spec.axes[2:]], dtype=np.int64)) if spec.method == "grid" else 1
+    rest = math.prod(a.n for a in spec.axes[2:]) if spec.method == "grid" else 1
     plane = spec.method == "grid" and len(spec.axes) >= 2
     n2 = spec.axes[1].n if plane else 1
     s1, s2 = ((-(-spec.axes[0].n // MAP_CELLS), -(-spec.axes[1].n // MAP_CELLS)) if plane else (1, 1))
@@ -176,6 +178,32 @@ def tolerance_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model):
 _SECTION: dict = {}
 
 
+#: Designs ``derive report`` evaluates of a file's ``[sweep]`` at most, in memory (1e7 took 2.3 GB, 1e8 was
+#: killed): a larger grid is evaluated on a coarser grid over the same ranges, a larger sample on its first
+#: designs; ``derive sweep`` evaluates every design.
+REPORT_DESIGNS = 250_000
+
+
+def bounded(spec: SweepSpec, limit: int = REPORT_DESIGNS) -> SweepSpec:
+    """``spec`` with at most ``limit`` designs: the longest axes of a grid halved in turn (ends kept), a sample
+    cut to its first ``limit`` designs.
+
+    >>> from derive.sweep.spec import Axis
+    >>> s = bounded(SweepSpec((Axis("b", 1.0, 2.0, 4000), Axis("c", 1.0, 2.0, 2500))))
+    >>> [a.n for a in s.axes], s.size <= REPORT_DESIGNS
+    ([500, 313], True)
+    """
+    if spec.size <= limit:
+        return spec
+    if spec.method != "grid" or not spec.axes:
+        return replace(spec, samples=limit)
+    ns = [a.n for a in spec.axes]
+    while math.prod(ns) > limit and max(ns) > 2:
+        i = max(range(len(ns)), key=lambda j: ns[j])
+        ns[i] = (ns[i] + 1) // 2
+    return replace(spec, axes=tuple(replace(a, n=n) for a, n in zip(spec.axes, ns)))
+
+
 def report_section(model: Model) -> dict | None:
     """For ``derive report`` of a file with a ``[sweep]`` table: the sweep evaluated in memory (no Parquet), its
     region map's data twin and the verdict shares; None without a table. Computed once per model."""
@@ -185,12 +213,14 @@ def report_section(model: Model) -> dict | None:
     hit = _SECTION.get(key)
     if hit is not None:
         return hit
-    spec = spec_from(json.loads(model.sweep), set(model.values()), source=model.source, has_scheduler=True)
+    full = spec_from(json.loads(model.sweep), set(model.values()), source=model.source, has_scheduler=True)
+    spec = bounded(full)
     cp = compile_model(model, grid_omega(model, spec.n_omega))
     params = designs(spec, model, 0, spec.size)
     cols = {"design": np.arange(spec.size), **params, **cp.evaluate(params)}
-    out = {"map": region_data(cols, spec, model), "summary": summary(cols), "designs": spec.size,
-           "axes": [{"name": a.name, "lo": a.lo, "hi": a.hi, "n": a.n, "log": a.log} for a in spec.axes],
+    out = {"map": region_data(cols, spec, model), "summary": summary(cols), "designs": full.size,
+           "evaluated": spec.size,
+           "axes": [{"name": a.name, "lo": a.lo, "hi": a.hi, "n": a.n, "log": a.log} for a in full.axes],
            "command": "derive sweep " + Path(model.source).name}
     _SECTION.clear()
     _SECTION[key] = out

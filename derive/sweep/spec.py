@@ -10,9 +10,10 @@ once, at the boundary (one-line errors naming the source, the key and the rule; 
 """
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
-import numpy as np
 
 from ..core.sweep_schema import columns as parse_columns
 from ..core.sweep_schema import (DEFAULT_N, MAX_AXIS_POINTS, METHODS, REPORT_COLUMNS, Axis, Tolerance, axis,
@@ -49,7 +50,7 @@ class SweepSpec:
         if self.tolerances and not self.axes:
             return int(self.samples or 10_000)
         if self.method == "grid":
-            return int(np.prod([a.n for a in self.axes], dtype=np.int64)) if self.axes else 1
+            return math.prod(a.n for a in self.axes)  # exact: 4 axes of 65,536 points wrapped to 0 in int64
         return int(self.samples or 1000)
 
 
