@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -150,8 +151,13 @@ def _sweep_with(args: argparse.Namespace, painter) -> int:
     spec = spec_from(table, set(model.values()), source=model.source, vary=args.vary, method=args.method,
                      samples=args.samples, seed=args.seed, tolerances=args.tolerance,
                      has_scheduler=bool(args.scheduler), columns=args.columns)
-    if args.workers is not None and not 1 <= args.workers <= 256:
-        raise ParameterError("--workers", "", f"must be between 1 and 256, got {args.workers}")
+    cores = os.cpu_count() or 1  # each worker is a process of 0.2-0.3 GB: more than the cores only wait
+    if args.workers is not None and args.scheduler:
+        raise ParameterError("--workers", "", "cannot be given with --scheduler (the scheduler's cluster has its "
+                                              "own workers)")
+    if args.workers is not None and not 1 <= args.workers <= cores:
+        raise ParameterError("--workers", "", f"must be between 1 and {cores} (the cores of this machine; for more, "
+                                              f"a cluster of your own: --scheduler ADDRESS), got {args.workers}")
     if args.format is None:
         formats = ("md", "tex", "pdf") if shutil.which("latexmk") else ("md", "tex")
     else:

@@ -266,3 +266,29 @@ def test_report_evaluates_a_large_sweep_table_on_a_bounded_grid(tmp_path):
     assert [(a.lo, a.hi, a.log) for a in coarse.axes] == [(a.lo, a.hi, a.log) for a in spec.axes]
     text = render(derive.analyze(model), "md")
     assert f"the report evaluates {sec['evaluated']} of them" in text
+
+
+@pytest.mark.parametrize("extra", [["--workers", "256"], ["--workers", "0"],
+                                   ["--workers", "1", "--scheduler", "tcp://127.0.0.1:8786"]])
+def test_workers_are_bounded_by_the_cores_and_exclude_a_scheduler(extra, capsys, tmp_path):
+    """--workers 256 was accepted on a 2-core machine (0.2-0.3 GB a process); with --scheduler it was ignored."""
+    import os
+
+    if extra[1] == "256" and (os.cpu_count() or 1) >= 256:
+        pytest.skip("a machine with 256 cores")
+    assert main(["sweep", "paper", "--vary", "b=1e3:1e5:3", "--out", str(tmp_path / "s"), *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith("derive: ") and "--workers" in err
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("name", ["stable", "design", "W_min", "amp_I_x1_eta"])
+def test_a_varied_name_that_is_a_column_is_refused_in_one_line(name, tmp_path, capsys):
+    """An element named like a column (stable, design, ...) gave exit 70: the varied column overwrote the metric
+    and the run's check against derive.analyze failed (reproduced first)."""
+    f = _file_with_name(tmp_path, name)
+    assert main(["sweep", str(f), "--vary", f"{name}=500:5000:3", "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "is also a column of the sweep's dataset" in err
+    assert main(["sweep", str(f), "--tolerance", f"{name}=5", "--out", str(tmp_path / "t")]) == 2
+    assert "is also a column" in capsys.readouterr().err

@@ -124,6 +124,9 @@ def known_name(name: str, known, source: str, key: str) -> None:
         near = difflib.get_close_matches(name, sorted(known), n=1)
         hint = f" (did you mean '{near[0]}'?)" if near else f" (parameters: {', '.join(sorted(known))})"
         _fail(source, key, f"unknown parameter {name!r}{hint}")
+    if name in METRICS or name == "design" or name.startswith("amp_"):  # its column would clash with a metric's
+        _fail(source, key, f"{name!r} is also a column of the sweep's dataset (design, the metrics, amp_*): rename "
+                           "that element or mass in the parameter file to vary it")
 
 
 def axis(text: str, known, source: str = "--vary", key: str = "") -> Axis:
