@@ -156,6 +156,15 @@ def _find_unescaped(s: str, token: str, start: int) -> int:
         i += 1
 
 
+def _dollar_span(s: str, i: int, spans: list[tuple[int, int]]) -> int:
+    """The ``$..$`` or ``$$..$$`` maths opening at ``s[i]``: its span appended, the index after it returned."""
+    d = 2 if s.startswith("$$", i) else 1
+    e = _find_unescaped(s, "$" * d, i + d)
+    e = len(s) if e < 0 else e
+    spans.append((i + d, e))
+    return e + d
+
+
 def tex_math_spans(tex: str) -> list[tuple[int, int]]:
     """The (start, end) offsets of the maths of a LaTeX text: ``$..$``, ``$$..$$``, ``\\(..\\)``, ``\\[..\\]``
     and the display environments (equation, align, gather, multline, ..., starred or not). Comments are
@@ -193,16 +202,7 @@ def tex_math_spans(tex: str) -> list[tuple[int, int]]:
             i += 2
             continue
         if c == "$":
-            if s.startswith("$$", i):
-                e = _find_unescaped(s, "$$", i + 2)
-                e = n if e < 0 else e
-                spans.append((i + 2, e))
-                i = e + 2
-            else:
-                e = _find_unescaped(s, "$", i + 1)
-                e = n if e < 0 else e
-                spans.append((i + 1, e))
-                i = e + 1
+            i = _dollar_span(s, i, spans)
             continue
         i += 1
     return spans
@@ -240,16 +240,7 @@ def md_math_spans(md: str) -> list[tuple[int, int]]:
             i = n if e < 0 else e + len(run)
             continue
         if c == "$":
-            if md.startswith("$$", i):
-                e = _find_unescaped(md, "$$", i + 2)
-                e = n if e < 0 else e
-                spans.append((i + 2, e))
-                i = e + 2
-            else:
-                e = _find_unescaped(md, "$", i + 1)
-                e = n if e < 0 else e
-                spans.append((i + 1, e))
-                i = e + 1
+            i = _dollar_span(md, i, spans)
             continue
         i += 1
     return spans

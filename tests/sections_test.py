@@ -4,6 +4,8 @@ the LaTeX log in corpus_test.py; these tests check the content itself, without T
 from __future__ import annotations
 
 import re
+import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -137,26 +139,50 @@ def test_a_broken_sum_keeps_every_row_within_its_budget_and_every_term(terms, bu
     assert joined.count(r"\, ") == len(tex)
 
 
-def test_the_line_budget_fits_the_page_for_the_widest_corpus_rows(rendered):
-    """The estimate stays below the page: every displayed row of the corpus within LINE (the log check in
-    corpus_test.py is the real oracle; this keeps the estimate honest without TeX)."""
-    for name, (_, rep, _) in rendered.items():
-        for s in rep.sections:
-            for b in s.blocks:
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("pdflatex") is None, reason="needs TeX")
+def test_every_display_row_fits_the_page_as_tex_measures_it(rendered, tmp_path):
+    """The width estimate against TeX itself: every row the builder displays, set in the report's fonts at
+    the report's size, is narrower than the text (17 cm). Independent of the estimate that broke the rows."""
+    rows = []
+    for _, (_, rep, _) in rendered.items():
+        for sec in rep.sections:
+            for b in sec.blocks:
                 if isinstance(b, sections.Display):
-                    for row in b.lines:
-                        if "bmatrix" not in row and row.count("+") + row.count("-") > 1:  # broken sums
-                            assert width(row) <= LINE + 8, (name, row[:100])
+                    rows += [rep.latexer.finish(r, "tex").replace("&", "") for r in b.lines]
+    body = "\n".join(rf"\setbox0\hbox{{$\displaystyle {r}$}}\typeout{{ROW{k}:\the\wd0}}" for k, r in enumerate(rows))
+    doc = (r"\documentclass[10pt,a4paper]{article}\usepackage[T1]{fontenc}\usepackage{lmodern}"
+           r"\usepackage[margin=2cm]{geometry}\usepackage{amsmath,amssymb}\begin{document}"
+           rf"\typeout{{TEXT:\the\textwidth}}{body}\end{{document}}")
+    (tmp_path / "w.tex").write_text(doc, encoding="utf-8")
+    subprocess.run(["pdflatex", "-interaction=nonstopmode", "w.tex"], cwd=tmp_path, capture_output=True, timeout=300)
+    log = (tmp_path / "w.log").read_text(errors="replace")
+    text = float(re.search(r"TEXT:([\d.]+)pt", log).group(1))
+    got = {int(k): float(w) for k, w in re.findall(r"ROW(\d+):([\d.]+)pt", log)}
+    assert len(got) == len(rows) > 100
+    wide = [(w, rows[k][:80]) for k, w in got.items() if w > text]
+    assert not wide, wide
+
+
+def _one_mass(zeta: float) -> str:
+    """m = 1 kg on k = 1e4 N/m (omega_n = 100 rad/s) and a damper of damping ratio ``zeta``, forced at 50 rad/s."""
+    return (f'title = "one mass"\n[masses]\nm1 = 1.0\n'
+            f'[[elements]]\nname = "k"\nkind = "spring"\nbetween = ["base", "m1"]\nvalue = 1.0e4\n'
+            f'[[elements]]\nname = "b"\nkind = "damper"\nbetween = ["base", "m1"]\nvalue = {2 * zeta * 100.0}\n'
+            '[[variants]]\nname = "I"\nloads = [{ kind = "force", on = "m1", amplitude = 1.0, omega = 50.0 }]\n'
+            '[impedance]\noutput = "m1"\nomega = 50.0\n[analysis]\nomega_min = 1.0\nomega_max = 1000.0\n')
 
 
 def test_a_largest_amplitude_on_a_band_edge_is_named_as_such():
+    """The textbook single mass: |X/F| = 1/|k - m w^2 + i b w| peaks at w_n sqrt(1 - 2 zeta^2) when
+    zeta < 1/sqrt(2), and falls from w = 0 on otherwise, so its largest value on [1, 1000] rad/s is there
+    (zeta = 0.05: 99.75 rad/s) or at the band's lower edge (zeta = 1)."""
     from derive.core.verdicts import peaks
 
-    a = derive.analyze(derive.preset("paper"))
-    for p in peaks(a):
-        j = list(a.frequency_response().omega).index(p["at"])
-        n = len(a.frequency_response().omega)
-        assert p["where"] == ("low" if j == 0 else "high" if j == n - 1 else "interior")
-    _, _, text = (None, None, {"md": render(a, "md")})
-    if any(p["where"] == "low" for p in peaks(a)):
-        assert "(band's lower edge)" in text["md"]
+    light = [p for p in peaks(derive.analyze(derive.loads(_one_mass(0.05)))) if p["channel"].startswith("unit force")]
+    assert light[0]["where"] == "interior" and abs(light[0]["at"] - 100 * (1 - 2 * 0.05**2) ** 0.5) < 1.5
+    heavy = derive.analyze(derive.loads(_one_mass(1.0)))
+    p = [p for p in peaks(heavy) if p["channel"].startswith("unit force")][0]
+    assert p["where"] == "low" and p["at"] == 1.0 and not p["peaks"]
+    assert "(band's lower edge)" in render(heavy, "md") and "(band's lower edge)" not in render(
+        derive.analyze(derive.loads(_one_mass(0.05))), "md").split("| unit force")[1].split("\n")[0]

@@ -129,15 +129,22 @@ def known_name(name: str, known, source: str, key: str) -> None:
                            "that element or mass in the parameter file to vary it")
 
 
-def axis(text: str, known, source: str = "--vary", key: str = "") -> Axis:
-    """Parse ``NAME=LO:HI[:N][:log]``; ``known`` are the names that may vary (masses and element values)."""
+def _named(text, form: str, example: str, known, source: str, key: str) -> tuple[str, str]:
+    """``NAME=REST`` split, the name a parameter that may vary (:func:`known_name`); one-line errors naming
+    ``form`` and an ``example``."""
     if not isinstance(text, str):
-        _fail(source, key, f'must be a "NAME=LO:HI[:N][:log]" string, not {type(text).__name__}')
-    name, sep, rng = text.partition("=")
+        _fail(source, key, f'must be a "{form}" string, not {type(text).__name__}')
+    name, sep, rest = text.partition("=")
     name = name.strip()
     if not sep or not name:
-        _fail(source, key, f"{text!r}: write NAME=LO:HI[:N][:log], e.g. b=1e3:1e5:40:log")
+        _fail(source, key, f"{text!r}: write {form}, e.g. {example}")
     known_name(name, known, source, key)
+    return name, rest
+
+
+def axis(text: str, known, source: str = "--vary", key: str = "") -> Axis:
+    """Parse ``NAME=LO:HI[:N][:log]``; ``known`` are the names that may vary (masses and element values)."""
+    name, rng = _named(text, "NAME=LO:HI[:N][:log]", "b=1e3:1e5:40:log", known, source, key)
     parts = [p.strip() for p in rng.split(":")]
     log = bool(parts) and parts[-1] == "log"
     if log:
@@ -162,13 +169,7 @@ def axis(text: str, known, source: str = "--vary", key: str = "") -> Axis:
 
 def tolerance(text: str, known, source: str = "--tolerance", key: str = "") -> Tolerance:
     """Parse ``NAME=PCT[:normal|uniform]``."""
-    if not isinstance(text, str):
-        _fail(source, key, f'must be a "NAME=PCT[:normal|uniform]" string, not {type(text).__name__}')
-    name, sep, rest = text.partition("=")
-    name = name.strip()
-    if not sep or not name:
-        _fail(source, key, f"{text!r}: write NAME=PCT[:normal|uniform], e.g. c0=15")
-    known_name(name, known, source, key)
+    name, rest = _named(text, "NAME=PCT[:normal|uniform]", "c0=15", known, source, key)
     pct_text, _, dist = rest.partition(":")
     pct = _number(pct_text, source, key)
     if not 0 < pct < 100:

@@ -96,7 +96,6 @@ class Figure:
     name: str
     caption: str
     number: int
-    width: float = 0.85
     kind: str = "figure"
 
 
@@ -209,15 +208,12 @@ def _printable(lines_terms: list[str], limit: int = FORMULA_TERMS) -> bool:
     return len(lines_terms) <= limit and all(fits(t) for t in lines_terms)
 
 
-_WIDTHS: dict[str, float] = {}  # the estimated width of each matrix printed whole, by name (set by _matrix)
-
-
-def _pack(rows: list[tuple[str, list[str]]]) -> list[str]:
-    """Matrices printed whole side by side, as many to a display row as fit; entry lists on rows of their own."""
+def _pack(mats: list[tuple[list[str], float | None]]) -> list[str]:
+    """Matrices printed whole (their width known) side by side, as many to a display row as fit; entry lists
+    on rows of their own."""
     out: list[str] = []
     used = LINE + 1
-    for name, r in rows:
-        w = _WIDTHS.get(name) if len(r) == 1 and "bmatrix" in r[0] else None
+    for r, w in mats:
         if w is not None and out and used + w + 2 <= LINE:
             out[-1] += r",\qquad " + r[0].replace("&=", "=", 1)
             used += w + 2
@@ -227,24 +223,23 @@ def _pack(rows: list[tuple[str, list[str]]]) -> list[str]:
     return out
 
 
-def _matrix(L: Latexer, name: str, M: sp.Matrix) -> list[str] | None:
-    """A matrix as one display row when it fits, else its nonzero entries (upper triangle of a symmetric
-    matrix) as rows broken by width; None when an entry is wider than a line."""
+def _matrix(L: Latexer, name: str, M: sp.Matrix) -> tuple[list[str], float | None] | None:
+    """A matrix as one display row when it fits (with its estimated width), else its nonzero entries (upper
+    triangle of a symmetric matrix) as rows broken by width (width None); None when an entry is wider than a
+    line."""
     if M.cols == 1 and M.rows > 1:  # a column vector: printed as a transposed row
         if all(v == 0 for v in M):
-            return [f"{name} &= 0"]
-        row = _matrix(L, name, M.T)
-        if row is not None and len(row) == 1 and row[0].endswith(r"\end{bmatrix}"):
-            _WIDTHS[name] += 1
-            return [row[0] + r"^{\mathsf{T}}"]
-        return row
+            return [f"{name} &= 0"], None
+        got = _matrix(L, name, M.T)
+        if got is not None and got[1] is not None:
+            return [got[0][0] + r"^{\mathsf{T}}"], got[1] + 1
+        return got
     cells = [[L(M[i, j]) for j in range(M.cols)] for i in range(M.rows)]
     cw = [max(width(cells[i][j]) for i in range(M.rows)) for j in range(M.cols)]
     wide = sum(cw) + 1.5 * M.cols + width(name) + 3
     if wide <= LINE:
         body = r" \\ ".join(" & ".join(r) for r in cells)
-        _WIDTHS[name] = wide
-        return [rf"{name} &= \begin{{bmatrix}} {body} \end{{bmatrix}}"]
+        return [rf"{name} &= \begin{{bmatrix}} {body} \end{{bmatrix}}"], wide
     sym = M.rows == M.cols and M.is_symmetric()
     rows: list[str] = [rf"{name} &= {name}^{{\mathsf{{T}}}}:\ \text{{its entries on and above the diagonal}}"] if sym else []
     base, _, sub = name.partition("_")
@@ -258,7 +253,7 @@ def _matrix(L: Latexer, name: str, M: sp.Matrix) -> list[str] | None:
             if not _printable(terms):
                 return None
             rows += break_sum(lhs, terms)
-    return rows or [f"{name} &= 0"]
+    return (rows or [f"{name} &= 0"]), None
 
 
 # --------------------------------------------------------------------------- the builder
@@ -291,9 +286,9 @@ class _Builder:
             sub = coordinate_sub(nd, None)
             self.coord[nd] = f"x_{{{sub if sub is not None else self.L.name(nd)}}}"
 
-    def fig(self, name: str, caption: str, width: float = 0.85) -> Figure:
+    def fig(self, name: str, caption: str) -> Figure:
         self.figures += 1
-        return Figure(name, caption, self.figures, width)
+        return Figure(name, caption, self.figures)
 
     def figset(self, of: str, caption: str) -> list[Figure]:
         """A figure that the drawing splits into parts (many channels or coordinates): one captioned figure
@@ -304,16 +299,13 @@ class _Builder:
         return [self.fig(n, caption.rstrip(".") + f"; {quote(d.split(', ', 1)[1] if ', ' in d else d)}.")
                 for n, d in parts]
 
-    def refs(self, count: int) -> str:
-        """"Figure n" or "Figures n-m" for the next ``count`` figures."""
-        return f"Figure {self.figures + 1}" if count == 1 else f"Figures {self.figures + 1}-{self.figures + count}"
+    def refs(self, count: int = 1, skip: int = 0) -> str:
+        """"Figure n" or "Figures n-m" for the ``count`` figures placed after the next ``skip`` ones."""
+        first = self.figures + skip + 1
+        return f"Figure {first}" if count == 1 else f"Figures {first}-{first + count - 1}"
 
     def count(self, of: str) -> int:
         return max(1, sum(1 for n, _ in self.names if n == of or re.fullmatch(re.escape(of) + r"_\d+", n)))
-
-    def ref(self, offset: int = 1) -> str:
-        """"Figure n" for the figure about to be placed (offset 1) or one after it."""
-        return f"Figure {self.figures + offset}"
 
     def channel(self, p: dict) -> str:
         """A load channel of the frequency responses in words with its junction's symbol."""
@@ -363,14 +355,14 @@ class _Builder:
             if any(e.ratio != 1 for e in m.elements):
                 text += ("; an element between $a$ and $b$ with ratio $r$ acts on $x_b - r\\,x_a$ (an area-ratio "
                          "transformer, or lever, in series with it)")
-            blocks.append(Para(text + f". {self.ref()} shows the network."))
+            blocks.append(Para(text + f". {self.refs()} shows the network."))
         else:
             blocks.append(Para(f"{masses} on a moving base (displacement $x_0$), connected by springs and viscous "
-                               f"dampers. {self.ref()} shows the network."))
+                               f"dampers. {self.refs()} shows the network."))
         blocks.append(Para(PAPER_NOTE))
         blocks.append(self.fig("schematic", "The network: masses as boxes" + (", massless nodes as white boxes"
                                if m.nodes else "") + ", the base at the bottom, each element between the two "
-                               "junctions it joins.", 0.5 if m.n + len(m.nodes) <= 3 else 0.7))
+                               "junctions it joins."))
         blocks.append(Table(("mass", "name", "coordinate", "value (kg)"),
                             tuple((_m(L.mass(nm)), quote(nm), _m(self.cx(m.coordinates[i])), _numcell(v))
                                   for i, (nm, v) in enumerate(m.masses)), "lllr"))
@@ -414,7 +406,7 @@ class _Builder:
             blocks.append(Para("Force form: $M\\ddot{x} + B\\dot{x} + Cx = b_0\\dot{x}_0 + c_0 x_0 + F$."))
             keys = ("M", "B", "C", "b0", "c0")
         if d is not None and len(m.dofs) <= MATRIX_BUDGET:
-            mats: list[tuple[str, list[str]]] = []
+            mats: list[tuple[list[str], float | None]] = []
             missing = []
             for k in keys:
                 M = d.network.base_inertance if k == "m0" else getattr(d.network, k)
@@ -423,7 +415,7 @@ class _Builder:
                 if tex is None:
                     missing.append(k)
                 else:
-                    mats.append((name, tex))
+                    mats.append(tex)
             if mats:
                 blocks.append(Display(tuple(_pack(mats))))
             if missing:
@@ -469,7 +461,7 @@ class _Builder:
                 if v is None or (v == 0 and n > 2):
                     cells += ("", "", "")
                 else:
-                    cells += (_m(f"{p}_{{{_key_ij(ij, n)}}}"), _inline_ratio(L, v),
+                    cells += (_m(f"{p}_{{{_key_sub(ij)}}}"), _inline_ratio(L, v),
                               _numcell(num.coefficients[p + ij], 7))
             if any(cells):
                 rows.append(cells)
@@ -697,11 +689,8 @@ class _Builder:
                 if terms and terms[0].startswith("+ "):
                     terms[0] = terms[0][2:]
                 rows += break_sum(rf"{self.cx(c)}(t)", terms or ["0"])
-            nt = self.refs(self.count(f"time_v{vi}"))
-            nf = f"Figure {self.figures + self.count(f'time_v{vi}') + 1}"
-            if self.count(f"phase_v{vi}") > 1:
-                nf = (f"Figures {self.figures + self.count(f'time_v{vi}') + 1}-"
-                      f"{self.figures + self.count(f'time_v{vi}') + self.count(f'phase_v{vi}')}")
+            n_time = self.count(f"time_v{vi}")
+            nt, nf = self.refs(n_time), self.refs(self.count(f"phase_v{vi}"), skip=n_time)
             ref = "; the paper's (8), (10)" if not self.network else ""
             blocks.append(Para(f"Steady state (particular solution{ref}), in metres; {nt} shows the motion from "
                                f"the variant's initial state, {nf} its phase trajectories:"))
@@ -722,12 +711,7 @@ class _Builder:
     def response_section(self) -> Section:
         a = self.a
         na, nph = self.count("afc"), self.count("phase_response")
-        fa = self.refs(na)
-        self.figures += na
-        fp = self.refs(nph)
-        self.figures += nph
-        ft = self.refs(1)
-        self.figures -= na + nph
+        fa, fp, ft = self.refs(na), self.refs(nph, skip=na), self.refs(skip=na + nph)
         blocks: list[Any] = [Para(f"Receptances of every coordinate to a unit force on each mass and to a unit base "
                                   f"acceleration ({fa}), their phases ({fp}) and the transmissibility ({ft}); the "
                                   "peaks and notches are the interior extrema of each curve.")]
@@ -810,7 +794,7 @@ class _Builder:
             ("ratio $b / 2\\sqrt{cm}$", ratio, ""),
             ("criterion (11) $b > 2\\sqrt{cm}$", "holds" if r.holds else "fails" if r.bound is not None else
              "undefined ($c \\le 0$)", "")), "lrl"))
-        blocks.append(Para(f"{self.ref()} shows $c$, $b$ and the loss angle over frequency, {self.ref(2)} the two "
+        blocks.append(Para(f"{self.refs()} shows $c$, $b$ and the loss angle over frequency, {self.refs(skip=1)} the two "
                            "sides of criterion (11)."))
         blocks.append(self.fig("reduction", "The single-mass reduction over frequency: reduced stiffness $c(\\omega)$, "
                                "damping $b(\\omega)$ and loss angle."))
@@ -836,7 +820,7 @@ class _Builder:
             text += (f"; the loss angle is largest, {_m(deg)}, at "
                      f"{_m(num_tex(sc.loss_peak[0], 4))} Hz")
         text += (f". $|K^*|$ is {_m(num_tex(sc.modulus[0], 4))} N/m at the low end and "
-                 f"{_m(num_tex(sc.modulus[-1], 4))} N/m at the high end ({self.ref()}).")
+                 f"{_m(num_tex(sc.modulus[-1], 4))} N/m at the high end ({self.refs()}).")
         if sc.loss_peak and sc.loss_peak[1] > 90:
             text += (" A loss angle above $90^{\\circ}$ means $\\mathrm{Re}\\, K^* < 0$: there the path is "
                      "mass-controlled (inertia outweighs stiffness).")
@@ -854,7 +838,7 @@ class _Builder:
                                f"$|K^*|$ agrees {agree}. With the base moving it does not: the motion transmissibility "
                                f"$|X/X_0|$ at ${out}$ differs by up to {_m(num_tex(100 * float(rel[i]), 3))} % (at "
                                f"{_m(num_tex(float(c.f_hz[i]), 3))} Hz: {_m(num_tex(float(c.t_network[i]), 4))} against "
-                               f"{_m(num_tex(float(c.t_mass_only[i]), 4))}; {self.ref()})."))
+                               f"{_m(num_tex(float(c.t_mass_only[i]), 4))}; {self.refs()})."))
             blocks.append(self.fig("schemes", "The network against the paper's mass-only scheme: dynamic stiffness "
                                    "(equal) and motion transmissibility (different)."))
         return Section("Dynamic stiffness at the impedance output", tuple(blocks))
@@ -877,10 +861,10 @@ class _Builder:
                                   "The lines are the verdicts' boundaries from their closed forms (that "
                                   f"of (11) is $b(\\omega) = 2\\sqrt{{c(\\omega)\\,m}}$); `{quote(sec['command'])}` writes every "
                                   "design (Parquet), the sensitivities and a report of its own"
-                                  + (f" ({self.ref()})." if sec["map"] is not None else "."))]
+                                  + (f" ({self.refs()})." if sec["map"] is not None else "."))]
         if sec["map"] is not None:
             blocks.append(self.fig("sweep_map", "Design map of the file's [sweep]: stable, margin $W > 3$ and "
-                                   "criterion (11) regions, with the boundaries from their closed forms.", 0.8))
+                                   "criterion (11) regions, with the boundaries from their closed forms."))
         return Section("Design map (the file's [sweep])", tuple(blocks))
 
     # ------------------------------------------------------------------ 11. errata
@@ -954,12 +938,13 @@ class _Builder:
 
 
 def _ij(i: int, j: int, n: int) -> str:
-    """The subscript of a coefficient b_ij: ``12``, or ``10,11`` from ten masses on (b_1011 would be ambiguous)."""
-    return f"{i},{j}" if n >= 10 else f"{i}{j}"
+    """The subscript of a coefficient b_ij, from its key (:func:`coefficient_key`): ``12``, or ``10,11`` from
+    ten masses on (b_1011 would be ambiguous)."""
+    return _key_sub(coefficient_key("", i, j, n))
 
 
-def _key_ij(ij: str, n: int) -> str:
-    """The subscript of a coefficient key's digits (``12`` of ``b12``; ``1_10`` of ``b1_10`` is ``1,10``)."""
+def _key_sub(ij: str) -> str:
+    """The subscript of a coefficient key without its letter: ``12`` of ``b12``, ``1,10`` of ``b1_10``."""
     return ij.replace("_", ",")
 
 
