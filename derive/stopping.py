@@ -15,7 +15,7 @@ import os
 import signal
 import threading
 
-__all__ = ["ask_to_stop", "note_stop", "stop_asked", "checkpoint", "deferred"]
+__all__ = ["ask_to_stop", "note_stop", "stop_asked", "checkpoint", "deferred", "children_ignore_stops"]
 
 _STOPPED_BY: int | None = None  # the signal that asked this process to stop, once one has
 _STOPS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -89,3 +89,24 @@ def deferred():
                 handler(s, None)
             elif handler == signal.SIG_DFL:
                 os.kill(os.getpid(), s)
+
+
+@contextlib.contextmanager
+def children_ignore_stops():
+    """Processes started in the block ignore Ctrl-C and SIGHUP, which a terminal sends to the whole process
+    group: this process stops them itself (a dask cluster's workers each printed a traceback). Only an ignored
+    disposition survives exec, so the block runs with both ignored here too: one arriving meanwhile is lost
+    (SIGTERM still stops at once; a second Ctrl-C stops after the block)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGHUP)}
+    for s, handler in before.items():
+        if handler is not None:
+            signal.signal(s, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        for s, handler in before.items():
+            if handler is not None:
+                signal.signal(s, handler)

@@ -18,7 +18,8 @@ from ..core.formatting import latex_name, tex_escape
 from ..core.model import Model
 from ..errors import OutputError, writing
 from ..guard import check_sweep_folder
-from ..sweep.report import region_data, sensitivities, study_data, tolerance_data, varied_names
+from ..sweep.report import (metric_sensitivities, region_data, sensitivities, study_data, tolerance_data,
+                            varied_names)
 from ..sweep.spec import SweepSpec
 from .painter import Painter
 from .figures import units
@@ -41,6 +42,16 @@ def figure_slug(name: str, index: int) -> str:
 def _texname(name: str) -> str:
     t = latex_name(name)
     return f"${t}$" if t else tex_escape(name)
+
+
+def _sensitivities(model: Model, spec: SweepSpec, names: list[str], best: dict | None) -> list[dict]:
+    """The closed forms' sensitivities, and a goal's metric's (numerically) when it is not among them."""
+    if not names:
+        return []
+    rows = sensitivities(model, names)
+    if best is not None and best["goal"].metric not in {r["metric"] for r in rows}:
+        rows.append(metric_sensitivities(model, spec, best["goal"].metric, names))
+    return rows
 
 
 def figure_twins(model: Model, spec: SweepSpec, dig: dict) -> dict[str, object]:
@@ -68,13 +79,14 @@ def sweep_context(model: Model, spec: SweepSpec, dig: dict, result, twins: dict[
         "axes": [{"name": a.name, "tex": _texname(a.name), "lo": a.lo, "hi": a.hi, "n": a.n,
                   "scale": "log" if a.log else "linear"} for a in spec.axes],
         "tolerances": [{"name": t.name, "tex": _texname(t.name), "pct": t.pct, "dist": t.dist}
-                       for t in spec.tolerances],
-        "summary": dig["summary"], "sens": sensitivities(model, names) if names else [], "sens_names": names,
+                       for t in spec.tolerances], "redrawn": dig.get("redrawn", 0),
+        "summary": dig["summary"], "sens": _sensitivities(model, spec, names, best), "sens_names": names,
         "sens_tex": [_texname(n) for n in names],
         "best": None if best is None else {
             "metric": best["goal"].metric, "sense": best["goal"].sense, "names": best["names"],
             "names_tex": [_texname(n) for n in best["names"]],
-            "constraints": best["goal"].text, "top": best["top"], "refined": best["refined"], "file": best["file"]},
+            "constraints": best["goal"].text, "top": best["top"], "refined": best["refined"], "file": best["file"],
+            "on_bounds": [{**b, "tex": _texname(b["name"])} for b in best.get("on_bounds", ())]},
         "curves": [{"label": c.label, "key": c.key} for c in (rm.curves if rm is not None else ())],
     }
     for fmt, suffix in (("md", "svg"), ("tex", "pdf")):

@@ -9,6 +9,7 @@ random designs with ``derive.analyze`` and raises on any disagreement.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -87,6 +88,21 @@ class Compiled:
             a = self._delta(args, size)
             return all_roots(a, size >= LOOPS_FROM)
 
+    def _exact_stable(self, params: dict[str, np.ndarray], stable: np.ndarray, unsure: np.ndarray
+                      ) -> tuple[np.ndarray, dict[int, float]]:
+        """``stable`` with the designs ``unsure`` decided by ``derive.analyze`` (exact arithmetic): a Hurwitz
+        minor that is exactly 0 (hydromount with k_1 = b_f = 0: an undamped fluid mode) rounds to either sign.
+        Also the designs among them with a root exactly on the imaginary axis in the band, and its frequency."""
+        stable = stable.copy()
+        poles = {}
+        for k in np.nonzero(unsure)[0]:
+            spc = analyze(with_values(self.model, _design(params, k), source="sweep")).spectrum
+            stable[k] = spc.stable
+            w = undamped_in_band(spc, self.omega)
+            if w is not None:
+                poles[int(k)] = w
+        return stable, poles
+
     def _evaluate(self, params: dict[str, np.ndarray], *, roots: bool, amplitudes: bool, loops: bool
                   ) -> dict[str, np.ndarray]:
         size = len(next(iter(params.values()))) if params else 1
@@ -94,6 +110,10 @@ class Compiled:
         with np.errstate(all="ignore"):
             a = self._delta(args, size)
             out = _coefficient_tests(a)
+            unsure = out.pop("unsure")
+            poles: dict[int, float] = {}
+            if np.any(unsure):
+                out["stable"], poles = self._exact_stable(params, out["stable"], unsure)
             c = np.broadcast_to(np.asarray(self.red_c(*args), dtype=float), (size,))
             b = np.broadcast_to(np.asarray(self.red_b(*args), dtype=float), (size,))
             m = args[self.names.index(self.mass_out)]
@@ -104,8 +124,18 @@ class Compiled:
                 lam = all_roots(a, loops)
                 out.update(_root_metrics(lam, out["stable"]))
                 num = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.tr_num])
-                out["peak_transmissibility"], out["peak_omega"] = _peak(_abs2(num), _abs2(a), self.omega, lam,
-                                                                        loops)
+                out["peak_transmissibility"], out["peak_omega"] = _peak(num, a, self.omega, lam, loops)
+                # a computed root on the imaginary axis in the band: is it exactly there (an undamped mode)?
+                rel = np.abs(lam.real) <= UNSURE * np.abs(lam)
+                near = np.any(rel & (np.abs(lam.imag) >= self.omega[0]) & (np.abs(lam.imag) <= self.omega[-1]), axis=1)
+                for k in np.nonzero(near & ~unsure)[0]:
+                    poles.update(self._exact_stable(params, out["stable"], np.arange(size) == k)[1])
+                parts = (*_even_odd(num), *_even_odd(a))
+                for k, w in poles.items():  # an undamped mode in the band that the output sees: unbounded
+                    near, nearer = (_ratio_numpy([c[:, k] for c in parts], np.array([w * w * (1 + d)]))[0]
+                                    for d in (2e-6, 2e-9))
+                    if not nearer < 100.0 * near:  # |H| ~ 1/distance at a pole; flat where it cancels
+                        out["peak_transmissibility"][k], out["peak_omega"][k] = np.inf, w
             if amplitudes:
                 qabs: dict[float, np.ndarray] = {}  # 1/|Q(i w)|
                 for col, w, parts_re, parts_im in self.amplitudes:
@@ -116,6 +146,16 @@ class Compiled:
                     xr = sum(np.asarray(f(*args), dtype=float) for f in parts_re)
                     xi = sum(np.asarray(f(*args), dtype=float) for f in parts_im)
                     out[col] = np.broadcast_to(np.sqrt(xr * xr + xi * xi) * qabs[w], (size,))
+        # a design whose Q loses its top power (an inerter or a mass's share 0) or has a non-finite coefficient
+        # is another polynomial: its metrics are derive.analyze's, exactly
+        odd = (a[-1] == 0) | ~np.all(np.isfinite(a), axis=0)
+        for k in np.nonzero(odd)[0]:
+            exact = exact_metrics(self.model, _design(params, k), self.omega)
+            for key in out:
+                if key in exact:
+                    if not out[key].flags.writeable:
+                        out[key] = out[key].copy()
+                    out[key][k] = exact[key]
         return out
 
 
@@ -139,17 +179,37 @@ def _abs2(c: np.ndarray) -> np.ndarray:
 LOOPS_FROM = 200_000
 
 
-def _peak(P: np.ndarray, R: np.ndarray, omega: np.ndarray, lam: np.ndarray, loops: bool
+def _even_odd(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of E and O in u = w^2 with p(i w) = E(u) + i w O(u), for polynomials in lambda with rows c[k]."""
+    sign = np.array([1.0, -1.0])
+    ev, od = c[0::2], c[1::2]
+    E = ev * np.resize(sign, ev.shape[0])[:, None]
+    O = od * np.resize(sign, od.shape[0])[:, None] if od.shape[0] else np.zeros((1, c.shape[1]))
+    return E, O
+
+
+def _ratio_numpy(parts, x: np.ndarray) -> np.ndarray:
+    """|p(i w)|^2 / |q(i w)|^2 at u = x from the even and odd parts (:func:`.kernels._ratio`)."""
+    EP, OP, ER, OR = parts
+    e, o, f, g = (_poly_rows(c, x) for c in (EP, OP, ER, OR))
+    return (e * e + x * o * o) / (f * f + x * g * g)
+
+
+def _peak(num: np.ndarray, a: np.ndarray, omega: np.ndarray, lam: np.ndarray, loops: bool
           ) -> tuple[np.ndarray, np.ndarray]:
-    """The largest sqrt(P(u)/R(u)), u = w^2, on [omega[0], omega[-1]] per design, and its w (see
-    :func:`.kernels.peak`: the grid for the broad maxima, the roots ``lam`` for the sharp ones)."""
+    """The largest |num(i w) / a(i w)| on [omega[0], omega[-1]] per design, and its w (see
+    :func:`.kernels.peak`: the grid for the broad maxima, the roots ``lam`` for the sharp ones; the expanded
+    |.|^2 locate the maximum, the even and odd parts give every value)."""
+    P, R = _abs2(num), _abs2(a)
+    parts = (*_even_odd(num), *_even_odd(a))
     if not loops:
-        value, where = _peak_numpy(P, R, omega**2, lam)
+        value, where = _peak_numpy(P, R, omega**2, lam, parts)
         return np.sqrt(value), np.sqrt(where)
     from . import kernels
 
     value, where = np.empty(P.shape[1]), np.empty(P.shape[1])
-    kernels.peak(np.ascontiguousarray(P.T), np.ascontiguousarray(R.T), omega**2, lam, value, where)
+    kernels.peak(np.ascontiguousarray(P.T), np.ascontiguousarray(R.T),
+                 *(np.ascontiguousarray(c.T) for c in parts), omega**2, lam, value, where)
     return np.sqrt(value), np.sqrt(where)
 
 
@@ -164,8 +224,9 @@ def _deriv_rows(c: np.ndarray) -> np.ndarray:
     return c[1:] * np.arange(1, c.shape[0])[:, None] if c.shape[0] > 1 else np.zeros_like(c)
 
 
-def _refine_numpy(P, R, x, lo, hi):
-    """:func:`.kernels._refine` for every design at once (a design stops where the loop would break)."""
+def _refine_numpy(P, R, x, lo, hi, parts):
+    """:func:`.kernels._refine` for every design at once (a design stops where the loop would break), and the
+    value there (:func:`_ratio_numpy`)."""
     d1P, d1R = _deriv_rows(P), _deriv_rows(R)
     d2P, d2R = _deriv_rows(d1P), _deriv_rows(d1R)
     x = x.copy()
@@ -182,19 +243,20 @@ def _refine_numpy(P, R, x, lo, hi):
         live = move & ~settled
         if not np.any(live):
             break
-    return x, _poly_rows(P, x) / _poly_rows(R, x)
+    return x, _ratio_numpy(parts, x)
 
 
-def _peak_numpy(P: np.ndarray, R: np.ndarray, u: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _peak_numpy(P: np.ndarray, R: np.ndarray, u: np.ndarray, lam: np.ndarray, parts
+                ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`.kernels.peak` in numpy (designs in columns of P and R)."""
     F = u.size
-    T = _poly_rows(P[:, :, None], u[None, :]) / _poly_rows(R[:, :, None], u[None, :])  # (designs, F)
+    T = _ratio_numpy([c[:, :, None] for c in parts], u[None, :])  # (designs, F)
     T = np.where(np.isfinite(T) & (T > -1.0), T, -1.0)
     k = np.argmax(T, axis=1)
     best = T[np.arange(T.shape[0]), k]
     none = best <= -1.0
     top, at = best.copy(), u[k]
-    x, t = _refine_numpy(P, R, u[k], u[np.maximum(k - 1, 0)], u[np.minimum(k + 1, F - 1)])
+    x, t = _refine_numpy(P, R, u[k], u[np.maximum(k - 1, 0)], u[np.minimum(k + 1, F - 1)], parts)
     up = np.isfinite(t) & (t > top)
     top, at = np.where(up, t, top), np.where(up, x, at)
     for j in range(lam.shape[1]):
@@ -206,7 +268,8 @@ def _peak_numpy(P: np.ndarray, R: np.ndarray, u: np.ndarray, lam: np.ndarray) ->
             continue
         half = np.maximum(np.abs(z.real), 1e-9 * wd)
         lo, hi = np.maximum(wd - 2.0 * half, 0.5 * wd), wd + 2.0 * half
-        x, t = _refine_numpy(P, R, np.where(seed, us, u[0]), np.maximum(lo * lo, u[0]), np.minimum(hi * hi, u[-1]))
+        x, t = _refine_numpy(P, R, np.where(seed, us, u[0]), np.maximum(lo * lo, u[0]), np.minimum(hi * hi, u[-1]),
+                             parts)
         up = seed & np.isfinite(t) & (t > top)
         top, at = np.where(up, t, top), np.where(up, x, at)
     return np.where(none, np.nan, top), np.where(none, np.nan, at)
@@ -226,7 +289,8 @@ def all_roots(a: np.ndarray, loops: bool = False) -> np.ndarray:
 
         kernels.roots(np.ascontiguousarray(a.T), lam, ok)
     finite = np.all(np.isfinite(a), axis=0) & (a[n] != 0)
-    redo = ~ok & finite
+    # a zero constant term (no spring to the base): the iteration leaves a tiny complex root for the exact zero
+    redo = (~ok | (a[0] == 0)) & finite
     if np.any(redo):
         sub = a[:, redo]
         comp = np.zeros((sub.shape[1], n, n))
@@ -243,8 +307,14 @@ def _at_i_omega(coeffs: np.ndarray, w: float) -> tuple[np.ndarray, np.ndarray]:
     return parts_at_i_omega(coeffs, float(w), np.zeros(coeffs.shape[1]), 1.0)
 
 
+#: a Routh entry below this share of the terms it is the difference of is zero to rounding (the closed forms'
+#: own rounding and n eliminations stay far below it)
+UNSURE = 1e-9
+
+
 def _coefficient_tests(a: np.ndarray) -> dict[str, np.ndarray]:
-    """The tests on the coefficients alone (no roots): Routh-Hurwitz, the paper's indices and verdicts."""
+    """The tests on the coefficients alone (no roots): Routh-Hurwitz, the paper's indices and verdicts;
+    ``unsure``: designs whose Routh-Hurwitz sign rounding cannot decide."""
     n = a.shape[0] - 1
     positive = np.all(a > 0, axis=0)
     # Routh array, first column: a_n, H_1, H_2/H_1, ...: all > 0 iff Hurwitz (with a_n > 0)
@@ -254,24 +324,34 @@ def _coefficient_tests(a: np.ndarray) -> dict[str, np.ndarray]:
     zero = np.zeros_like(a[0])
     rows = [top + [zero] * (width - len(top)), bot + [zero] * (width - len(bot))]
     ok = positive.copy()
+    # a first-column entry that cancels to rounding (a Hurwitz minor exactly 0, roots on the imaginary axis:
+    # an undamped subsystem) has no float sign: such designs are decided exactly by the caller
+    unsure = np.zeros_like(positive)
     for _ in range(n):
         t, c = rows
         ok &= c[0] > 0
         safe = np.where(c[0] != 0, c[0], 1.0)
         nxt = [(c[0] * t[j + 1] - t[0] * c[j + 1]) / safe for j in range(width - 1)] + [zero]
+        scale = (np.abs(c[0] * t[1]) + np.abs(t[0] * c[1])) / np.abs(safe) if width > 1 else zero
+        unsure |= positive & (nxt[0] != 0) & (np.abs(nxt[0]) <= UNSURE * scale)
         rows = [c, nxt]
-    s = [a[i - 1] / a[i + 1] for i in range(1, n)]
-    W = [s[i] / s[i - 1] for i in range(1, len(s))]
-    Om = [a[i] ** 2 / (a[i - 1] * a[i + 1]) for i in range(1, n)]
+    # undefined (NaN) where a denominator is zero, and then left out, as derive.core.stability.indices does
+    s = [np.where(a[i + 1] != 0, a[i - 1] / np.where(a[i + 1] != 0, a[i + 1], 1.0), np.nan) for i in range(1, n)]
+    W = [np.where(s[i - 1] != 0, s[i] / np.where(s[i - 1] != 0, s[i - 1], 1.0), np.nan) for i in range(1, len(s))]
+    Om = [np.where(a[i - 1] * a[i + 1] != 0, a[i] ** 2 / np.where(a[i - 1] * a[i + 1] != 0, a[i - 1] * a[i + 1], 1.0),
+                   np.nan) for i in range(1, n)]
     nan = np.full_like(a[0], np.nan)
 
     def low(xs):
-        return np.min(np.stack(xs), axis=0) if xs else nan
+        if not xs:
+            return nan
+        x = np.stack(xs)
+        return np.where(np.all(np.isnan(x), axis=0), np.nan, np.min(np.where(np.isnan(x), np.inf, x), axis=0))
 
-    def every(xs, bound):
+    def every(xs, bound):  # an undefined index fails the test (as a None in the exact one)
         return np.all(np.stack(xs) > bound, axis=0) if xs else np.ones_like(positive)
 
-    return {"stable": ok, "W_min": low(W), "Omega_min": low(Om),
+    return {"stable": ok, "unsure": unsure, "W_min": low(W), "Omega_min": low(Om),
             "paper_W_necessary": positive & every(W, 1.0), "paper_W_margin": positive & every(W, 3.0),
             "hutchinson_kurtz": positive & every(Om, 4.0)}
 
@@ -328,6 +408,7 @@ def _compile(model: Model, omega: np.ndarray) -> Compiled:
     poly = sp.Poly(sp.expand(num), LAMBDA)
     tr_num = [fn(c) for c in reversed(poly.all_coeffs())]
     amplitudes = []
+    columns = amplitude_columns(model)
     for v in model.variants:
         groups: dict = {}
         for ld in v.loads:
@@ -345,9 +426,87 @@ def _compile(model: Model, omega: np.ndarray) -> Compiled:
                     xr.append(fn(re))
                     xi.append(fn(im))
                 if xr:
-                    amplitudes.append((f"amp_{v.name}_{coord}_{lds[0].symbol}", float(w), xr, xi))
+                    amplitudes.append((columns[(v.name, coord, lds[0].symbol)], float(w), xr, xi))
     return Compiled(model, names, delta, red_c, red_b, model.impedance.output, tr_num, np.asarray(omega, float),
                     float(w0), amplitudes)
+
+
+def _design(params: dict[str, np.ndarray], k: int) -> dict[str, float]:
+    """The varied values of design ``k``."""
+    return {name: float(np.asarray(v, dtype=float).reshape(-1)[k if np.size(v) > 1 else 0])
+            for name, v in params.items()}
+
+
+def exact_metrics(model: Model, vals: dict[str, float], omega: np.ndarray) -> dict[str, float]:
+    """Every metric of one design by ``derive.analyze`` (exact arithmetic; the peak by brute force)."""
+    try:
+        a = analyze(with_values(model, vals, source="sweep"))
+    except DeriveError:  # cannot be analysed (a rigid-body mode): no verdict holds, no number exists
+        return {k: (False if k in _VERDICTS else np.nan) for k in METRICS}
+    st, spc = a.stability, a.spectrum
+    W = [float(x) for x in st.W if x is not None]
+    Om = [float(x) for x in st.Omega if x is not None]
+    osc = [m.damping_ratio for m in spc.modes if m.kind in ("complex", "imaginary") and m.damping_ratio is not None]
+    out = {"stable": spc.stable, "aperiodic": spc.stable and spc.all_real, "W_min": min(W) if W else np.nan,
+           "Omega_min": min(Om) if Om else np.nan,
+           "criterion_ratio": np.nan if a.reduction.damping_ratio is None else a.reduction.damping_ratio,
+           "criterion_11": a.reduction.holds, "decay_rate": -max(complex(r).real for r in spc.roots),
+           "damping_ratio_min": min(osc) if osc else np.nan, "peak_transmissibility": analysis_peak(a, omega)}
+    for c in st.criteria:
+        if c.key in ("paper_W_necessary", "paper_W_margin", "hutchinson_kurtz"):
+            out[c.key] = c.holds
+    columns = amplitude_columns(model)
+    for v in model.variants:
+        for t in a.steady[v.name].terms:
+            out[columns[(v.name, t.coordinate, t.symbol)]] = math.hypot(float(t.sin), float(t.cos))
+    return out
+
+
+def _slug(text: str) -> str:
+    """A name part of a column: letters, digits (any script) and ``_`` kept, anything else written ``-``."""
+    return "".join(c if c.isalnum() or c == "_" else "-" for c in text) or "-"
+
+
+def amplitude_columns(model: Model) -> dict[tuple[str, str, str], str]:
+    """(variant, coordinate, symbol of the load frequency) -> the amplitude's column,
+    ``amp_<variant>_<coordinate>_<symbol>`` (characters other than letters, digits and ``_`` written ``-``);
+    a name that two series would share (the variant ``I_x1`` with the symbol ``eta`` and the variant ``I``
+    with ``x1_eta``: one series was lost) is numbered ``_2``, ``_3``, ... in the model's order, past every
+    name already taken.
+
+    >>> import derive
+    >>> list(amplitude_columns(derive.preset()).values())[:3]
+    ['amp_I_x1_eta', 'amp_I_x2_eta', 'amp_I_x1_mu']
+    """
+    keys = [(v.name, coord, sym) for v in model.variants for sym in dict.fromkeys(ld.symbol for ld in v.loads)
+            for coord in model.coordinates]
+    natural = [f"amp_{_slug(v)}_{_slug(c)}_{_slug(sym)}" for v, c, sym in keys]
+    taken = set(natural)
+    out: dict[tuple[str, str, str], str] = {}
+    used: set[str] = set()
+    for key, name in zip(keys, natural):
+        if name in used:
+            n = 2
+            while f"{name}_{n}" in taken:
+                n += 1
+            name = f"{name}_{n}"
+            taken.add(name)
+        used.add(name)
+        out[key] = name
+    return out
+
+
+_VERDICTS = ("stable", "aperiodic", "paper_W_margin", "hutchinson_kurtz", "paper_W_necessary", "criterion_11")
+
+
+def undamped_in_band(spectrum, omega: np.ndarray) -> float | None:
+    """The frequency of a root exactly on the imaginary axis inside [omega[0], omega[-1]] (decided exactly by
+    the spectrum), or None: there the motion transmissibility has a pole."""
+    for r in spectrum.roots:
+        w = abs(complex(r).imag)
+        if complex(r).real == 0 and omega[0] <= w <= omega[-1]:
+            return w
+    return None
 
 
 def analysis_peak(a, omega: np.ndarray) -> float:
@@ -355,6 +514,11 @@ def analysis_peak(a, omega: np.ndarray) -> float:
     the analysis's own frequency response (independent of the sweep's root-guided search): 20001 log points,
     then twice 2001 between the best point's neighbours (a peak of damping ratio 1e-5 to 1e-9 relative)."""
     o = a.model.dofs.index(a.model.impedance.output)
+    w = undamped_in_band(a.spectrum, omega)
+    if w is not None:  # a pole that the output sees (|H| ~ 1/distance), not one its numerator cancels
+        near, nearer = np.abs(a.frequency_response(np.array([w * (1 + 1e-6), w * (1 + 1e-9)])).base_motion[o])
+        if not nearer < 100.0 * near:
+            return float("inf")
     grid = np.geomspace(omega[0], omega[-1], 20001)
     best = 0.0
     for _ in range(3):
@@ -385,7 +549,7 @@ def check(cp: Compiled, params: dict[str, np.ndarray], metrics: dict[str, np.nda
                 continue
             got = metrics[key][k]
             same = (bool(got) == bool(ref)) if isinstance(ref, bool) else (
-                (np.isnan(got) and np.isnan(ref)) or abs(got - ref) <= 1e-6 * max(1.0, abs(ref)))
+                (np.isnan(got) and np.isnan(ref)) or got == ref or abs(got - ref) <= 1e-6 * max(1.0, abs(ref)))
             if not same:
                 raise SweepMismatch(f"sweep: design {vals} disagrees with its single-design analysis on {key}: "
                                     f"{got!r} against {ref!r} (a bug: please report it)")

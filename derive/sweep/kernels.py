@@ -2,7 +2,8 @@
 
 These are the two metrics numpy cannot batch well: LAPACK's eigenvalues of a companion matrix cost about
 1.6 us per small matrix (mostly its own set-up), and the peak search runs over a frequency grid per design.
-Here each design is one pass of plain floating-point arithmetic over its own coefficients. The functions are
+Here each design is one pass of plain floating-point arithmetic over its own coefficients (IEEE semantics:
+a division by zero is inf or NaN, as in numpy, never an exception). The functions are
 generic in the degree and compiled once per machine (numba's cache beside this file, or NUMBA_CACHE_DIR).
 
 * :func:`roots` -- every root of every design's polynomial by the Aberth-Ehrlich iteration started on the
@@ -24,7 +25,25 @@ __all__ = ["roots", "peak"]
 _EPS = 2.220446049250313e-16
 
 
-@njit(cache=True, nogil=True)
+def _probe():  # pragma: no cover - only decorated, never run
+    return 0
+
+
+def _can_cache() -> bool:
+    """Whether numba has a cache location for this file (beside it, NUMBA_CACHE_DIR or the user's cache
+    folder): a read-only install with an unusable HOME has none, and ``cache=True`` then raises on import
+    (every sweep from 200,000 designs exited 70). Without one the loops are compiled each run (about 1 s)."""
+    try:
+        njit(cache=True)(_probe)
+        return True
+    except RuntimeError:
+        return False
+
+
+CACHE = _can_cache()
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy")
 def _starts(c, z, logs, hull):
     """Aberth's starting points for the polynomial with coefficients c (lowest power first, c[n] != 0):
     on the upper convex hull of (k, log|c_k|), an edge from i to j gives j - i points of modulus
@@ -76,7 +95,7 @@ def _starts(c, z, logs, hull):
             m += 1
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
 def _inv(z):
     # 1/z without the overflow guards of complex division: |z| stays far inside the range here
     x, y = z.real, z.imag
@@ -84,7 +103,7 @@ def _inv(z):
     return complex(x * r, -y * r)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=CACHE, nogil=True, error_model="numpy")
 def _aberth(c, z, live, iterations):
     """Refine the roots z of c in place; True when every correction fell below a few ulps of its root."""
     n = c.size - 1
@@ -128,7 +147,7 @@ def _aberth(c, z, live, iterations):
     return False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=CACHE, nogil=True, error_model="numpy")
 def roots(a, out, ok):
     """The roots of each design's polynomial: ``a`` has one row per design, coefficients lowest power first;
     ``out[d]`` receives design d's roots, ``ok[d]`` whether the iteration converged (rows with a
@@ -154,7 +173,7 @@ def roots(a, out, ok):
             out[d, k] = z[k]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=CACHE, nogil=True, error_model="numpy")
 def _horner(c, u):
     acc = 0.0
     for k in range(c.size - 1, -1, -1):
@@ -162,7 +181,7 @@ def _horner(c, u):
     return acc
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=CACHE, nogil=True, error_model="numpy")
 def _derivative(c, out):
     for k in range(1, c.size):
         out[k - 1] = k * c[k]
@@ -170,9 +189,19 @@ def _derivative(c, out):
         out[0] = 0.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
+def _ratio(EP, OP, ER, OR, u):
+    """|p(i w)|^2 / |q(i w)|^2 at u = w^2 from the even and odd parts (p(i w) = E(u) + i w O(u)): the expanded
+    |q|^2 cancels to its damping's share near a sharp resonance and lost 0.14 % of an undamped peak there."""
+    e, o = _horner(EP, u), _horner(OP, u)
+    f, g = _horner(ER, u), _horner(OR, u)
+    return (e * e + u * o * o) / (f * f + u * g * g)
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy")
 def _refine(Pd, Rd, d1P, d2P, d1R, d2R, x, lo, hi):
-    """Newton's method on h = P'R - PR' (h' = P''R - PR'') from x, kept in [lo, hi]; returns (x, P(x)/R(x))."""
+    """Newton's method on h = P'R - PR' (h' = P''R - PR'') from x, kept in [lo, hi]; returns x (its value is
+    :func:`_ratio`'s: the expanded P and R only locate the maximum)."""
     for _ in range(12):
         pv, rv = _horner(Pd, x), _horner(Rd, x)
         h = _horner(d1P, x) * rv - pv * _horner(d1R, x)
@@ -187,36 +216,49 @@ def _refine(Pd, Rd, d1P, d2P, d1R, d2R, x, lo, hi):
             x = nx
             break
         x = nx
-    return x, _horner(Pd, x) / _horner(Rd, x)
+    return x
 
 
-@njit(cache=True, nogil=True)
-def peak(P, R, u, lam, value, where):
+@njit(cache=CACHE, nogil=True, error_model="numpy")
+def _parts_on_grid(E, O, u, out, accE, accO):
+    """out[f] = E(u_f)^2 + u_f O(u_f)^2 on the whole grid (coefficients outside, frequencies inside)."""
+    F = u.size
+    accE[:] = E[E.size - 1]
+    for k in range(E.size - 2, -1, -1):
+        ck = E[k]
+        for f in range(F):
+            accE[f] = accE[f] * u[f] + ck
+    accO[:] = O[O.size - 1]
+    for k in range(O.size - 2, -1, -1):
+        ck = O[k]
+        for f in range(F):
+            accO[f] = accO[f] * u[f] + ck
+    for f in range(F):
+        out[f] = accE[f] * accE[f] + u[f] * accO[f] * accO[f]
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy")
+def peak(P, R, EP, OP, ER, OR, u, lam, value, where):
     """For each design the largest P(u)/R(u), u = w^2, on [u[0], u[-1]] (rows of P and R: coefficients in u,
-    lowest first; ``u`` ascending): the grid's best point refined by Newton's method on the stationarity
-    condition between its neighbours, and, for every root of Q with a frequency in the band (row of ``lam``),
+    lowest first; ``u`` ascending; EP, OP, ER, OR the even and odd parts of the polynomials in lambda whose
+    |.|^2 they are, in which every value is evaluated): the grid's best point refined by Newton's method on the
+    stationarity condition between its neighbours, and, for every root of Q with a frequency in the band (row of ``lam``),
     the same from that frequency within its half-power width: a peak narrower than the grid's spacing is a
     lightly damped root's, so the grid finds the broad maxima and the roots the sharp ones.
     ``value[d]`` = the largest value found, ``where[d]`` = its u."""
     size = P.shape[0]
     F = u.size
     p, r = P.shape[1], R.shape[1]
-    accP, accR = np.empty(F), np.empty(F)
+    accP, accR, accE, accO = np.empty(F), np.empty(F), np.empty(F), np.empty(F)
     d1P, d2P = np.zeros(max(p - 1, 1)), np.zeros(max(p - 2, 1))
     d1R, d2R = np.zeros(max(r - 1, 1)), np.zeros(max(r - 2, 1))
     for d in range(size):
         Pd, Rd = P[d], R[d]
-        # the grid: coefficients outside, frequencies inside (a loop the compiler vectorises)
-        accP[:] = Pd[p - 1]
-        for k in range(p - 2, -1, -1):
-            ck = Pd[k]
-            for f in range(F):
-                accP[f] = accP[f] * u[f] + ck
-        accR[:] = Rd[r - 1]
-        for k in range(r - 2, -1, -1):
-            ck = Rd[k]
-            for f in range(F):
-                accR[f] = accR[f] * u[f] + ck
+        # the grid: coefficients outside, frequencies inside (loops the compiler vectorises); the values from
+        # the even and odd parts, |E|^2 + u |O|^2 (see _ratio)
+        EPd, OPd, ERd, ORd = EP[d], OP[d], ER[d], OR[d]
+        _parts_on_grid(EPd, OPd, u, accP, accE, accO)
+        _parts_on_grid(ERd, ORd, u, accR, accE, accO)
         best, kbest = -1.0, -1
         for f in range(F):
             t = accP[f] / accR[f]
@@ -231,7 +273,8 @@ def peak(P, R, u, lam, value, where):
         _derivative(Rd, d1R)
         _derivative(d1R, d2R)
         top, at = best, u[kbest]
-        x, t = _refine(Pd, Rd, d1P, d2P, d1R, d2R, u[kbest], u[max(kbest - 1, 0)], u[min(kbest + 1, F - 1)])
+        x = _refine(Pd, Rd, d1P, d2P, d1R, d2R, u[kbest], u[max(kbest - 1, 0)], u[min(kbest + 1, F - 1)])
+        t = _ratio(EPd, OPd, ERd, ORd, x)
         if math.isfinite(t) and t > top:
             top, at = t, x
         for k in range(lam.shape[1]):
@@ -244,7 +287,8 @@ def peak(P, R, u, lam, value, where):
                 continue
             half = max(abs(z.real), 1e-9 * wd)  # the resonance's half-power half-width (rad/s)
             lo, hi = max(wd - 2.0 * half, 0.5 * wd), wd + 2.0 * half
-            x, t = _refine(Pd, Rd, d1P, d2P, d1R, d2R, us, max(lo * lo, u[0]), min(hi * hi, u[-1]))
+            x = _refine(Pd, Rd, d1P, d2P, d1R, d2R, us, max(lo * lo, u[0]), min(hi * hi, u[-1]))
+            t = _ratio(EPd, OPd, ERd, ORd, x)
             if math.isfinite(t) and t > top:
                 top, at = t, x
         value[d], where[d] = top, at

@@ -18,7 +18,7 @@ from .report import digest
 from .run import RunResult, grid_omega, run
 from .spec import SweepSpec
 
-__all__ = ["Outcome", "sweep", "best_design", "BEST_FILE"]
+__all__ = ["Outcome", "sweep", "best_design", "on_bounds", "BEST_FILE"]
 
 BEST_FILE = "best.toml"
 
@@ -63,4 +63,17 @@ def best_design(model: Model, spec: SweepSpec, goal: Goal, top: list, out: Path)
     with writing(out, "the best design"):
         (out / BEST_FILE).write_text(f"# derive sweep: the best design, {goal.sense}imize {goal.metric} subject to "
                                      f"{goal.text}\n" + text, encoding="utf-8")
-    return {"goal": goal, "top": top, "refined": refined, "names": names, "file": BEST_FILE}
+    return {"goal": goal, "top": top, "refined": refined, "names": names, "file": BEST_FILE,
+            "on_bounds": on_bounds(spec, vals)}
+
+
+def on_bounds(spec: SweepSpec, vals: dict[str, float], rel: float = 1e-6) -> list[dict]:
+    """The range bounds a design sits on (within ``rel`` of the range): there the optimum may lie outside the
+    ranges, and widening them may find a better design."""
+    out = []
+    for a in spec.axes:
+        x, span = vals[a.name], a.hi - a.lo
+        for end, bound in (("lower", a.lo), ("upper", a.hi)):
+            if abs(x - bound) <= rel * max(span, abs(bound)):
+                out.append({"name": a.name, "end": end, "bound": bound})
+    return out

@@ -22,10 +22,10 @@ from ..core.stability import indices
 from .boundary import boundaries
 from .compiled import analysis_peak, compile_model
 from .optimize import best_designs
-from .run import designs, grid_omega
+from .run import check_rules, designs, grid_omega, part_binding
 from .spec import SweepSpec, spec_from
 
-__all__ = ["digest", "summary", "sensitivities", "region_data", "study_data", "tolerance_data", "report_section",
+__all__ = ["digest", "summary", "sensitivities", "metric_sensitivities", "region_data", "study_data", "tolerance_data", "report_section",
            "bounded", "VERDICTS", "varied_names"]
 
 VERDICTS = (("stable", "stable"), ("paper_W_margin", "margin W > 3"), ("aperiodic", "aperiodic"),
@@ -80,8 +80,10 @@ def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
         top = top[:10]
     shares = [{"key": k, "label": lbl, "count": counts[k], "share": counts[k] / total if total else 0.0}
               for k, lbl in VERDICTS]
+    # tolerance draws outside the parameter rules, drawn again (the truncation), as each part recorded them
+    again = sum((part_binding(Path(f)) or {}).get("redrawn", 0) for f in data.files) if spec.tolerances else 0
     return {"total": total, "summary": shares, "cols": picked, "top": top, "stride": (s1, s2),
-            "sampled": None if step == 1 or plane or study else int(picked["design"].size)}
+            "sampled": None if step == 1 or plane or study else int(picked["design"].size), "redrawn": again}
 
 
 def varied_names(spec: SweepSpec) -> list[str]:
@@ -114,14 +116,46 @@ def sensitivities(model: Model, names: list[str]) -> list[dict]:
     metrics += [(f"Omega_{i + 1}", rf"\Omega_{{{i + 1}}}", o) for i, o in enumerate(Om) if o is not None]
     rows = []
     for key, tex, expr in metrics:
-        value = float(expr.xreplace(at))
-        row = {"metric": key, "tex": tex, "value": value, "s": {}}
+        value = _real(expr.xreplace(at))
+        # no value (the reduced stiffness c <= 0 at [impedance] omega, normal above a mount's resonance: the
+        # ratio's sqrt is imaginary; or an index's denominator 0): NaN, never a crash
+        note = None if math.isfinite(value) else (
+            "the reduced stiffness c is not positive at [impedance] omega: no criterion ratio"
+            if key == "criterion_ratio" else "undefined at the design point")
+        row = {"metric": key, "tex": tex, "value": value, "s": {}, "note": note}
         for nm in names:
             p = d.symbols[nm]
-            der = sp.diff(expr, p).xreplace(at)
-            row["s"][nm] = float(der * at[p] / value) if value != 0 else float("nan")
+            der = _real(sp.diff(expr, p).xreplace(at)) if math.isfinite(value) else math.nan
+            row["s"][nm] = der * float(at[p]) / value if math.isfinite(value) and value != 0 else math.nan
         rows.append(row)
     return rows
+
+
+def metric_sensitivities(model: Model, spec: SweepSpec, metric: str, names: list[str], h: float = 1e-4) -> dict:
+    """d ln(metric) / d ln(parameter) at the design point for a sweep metric without a closed form (a goal's,
+    e.g. the peak transmissibility): central differences of the compiled metric, a step of ``h`` in ln(p)."""
+    cp = compile_model(model, grid_omega(model, spec.n_omega))
+    vals = {n: float(v) for n, v in model.values().items() if n in names}
+
+    def at(scale: dict[str, float]) -> float:
+        return float(cp.evaluate({n: np.array([vals[n] * scale.get(n, 1.0)]) for n in names})[metric][0])
+
+    value = at({})
+    row = {"metric": metric, "tex": r"\text{" + metric.replace("_", r"\_") + "}", "value": value, "s": {},
+           "note": None}
+    for n in names:
+        up, down = at({n: math.exp(h)}), at({n: math.exp(-h)})
+        ok = value > 0 and up > 0 and down > 0 and vals[n] > 0
+        row["s"][n] = (math.log(up) - math.log(down)) / (2 * h) if ok else math.nan
+    if not math.isfinite(value):
+        row["note"] = "undefined at the design point"
+    return row
+
+
+def _real(x) -> float:
+    """A closed form's value at a design as a float; NaN when it is not a finite real number."""
+    z = complex(sp.N(x)) if x.is_number else complex("nan")
+    return z.real if z.imag == 0 and math.isfinite(z.real) else math.nan
 
 
 def region_data(cols: dict[str, np.ndarray], spec: SweepSpec, model: Model, stride: tuple[int, int] = (1, 1)):
@@ -214,6 +248,7 @@ def report_section(model: Model) -> dict | None:
     if hit is not None:
         return hit
     full = spec_from(json.loads(model.sweep), set(model.values()), source=model.source, has_scheduler=True)
+    check_rules(full, model, f"{model.source}: sweep.vary")
     spec = bounded(full)
     cp = compile_model(model, grid_omega(model, spec.n_omega))
     params = designs(spec, model, 0, spec.size)

@@ -7,8 +7,14 @@ and the same command resumes after them (the run's description is kept beside th
 """
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import itertools
 import json
+import logging
 import os
+import re
+import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass
@@ -18,9 +24,11 @@ from typing import Callable
 import numpy as np
 
 from ..core.analysis import analyze, frequency_grid
-from ..core.model import Model
+from ..core.model import MAX_MAGNITUDE, MIN_MAGNITUDE, Model
+from ..core.model import UNITS as ELEMENT_UNITS
 from ..errors import OutputError, ParameterError, writing
 from ..guard import FIGURE_SUFFIXES, FIGURES, SWEEP_FILES, SWEEP_MARKER, SWEEP_PARTS, check_sweep_folder
+from ..stopping import checkpoint, children_ignore_stops, deferred
 from .compiled import LOOPS_FROM, Compiled, check, compile_model
 from .spec import SweepSpec
 
@@ -37,6 +45,11 @@ def grid_omega(model: Model, n: int) -> np.ndarray:
 
 def designs(spec: SweepSpec, model: Model, lo: int, hi: int) -> dict[str, np.ndarray]:
     """The varied parameters of designs ``lo`` .. ``hi - 1``."""
+    return _designs(spec, model, lo, hi)[0]
+
+
+def _designs(spec: SweepSpec, model: Model, lo: int, hi: int) -> tuple[dict[str, np.ndarray], int]:
+    """:func:`designs`, and how many tolerance draws were redrawn (:func:`_scatter`)."""
     idx = np.arange(lo, hi, dtype=np.int64)
     out: dict[str, np.ndarray] = {}
     if spec.axes and spec.method == "grid":
@@ -50,32 +63,152 @@ def designs(spec: SweepSpec, model: Model, lo: int, hi: int) -> dict[str, np.nda
         if spec.method == "lhs":  # one stratum per design and axis, strata shuffled by a seeded permutation
             total = spec.size
             for k in range(len(spec.axes)):
-                perm = np.random.default_rng([spec.seed, 10_000 + k]).permutation(total)[lo:hi]
-                u[:, k] = (perm + u[:, k]) / total
+                u[:, k] = (permuted(idx, total, (spec.seed, k)) + u[:, k]) / total
         for k, a in enumerate(spec.axes):
             out[a.name] = a.from_unit(u[:, k])
-    if spec.tolerances:
-        base = model.values()
-        rng = np.random.default_rng([spec.seed, 7, lo])
-        for t in spec.tolerances:
-            x0 = out.get(t.name, np.full(hi - lo, float(base[t.name])))
-            z = rng.standard_normal(hi - lo) if t.dist == "normal" else rng.uniform(-1.0, 1.0, hi - lo)
-            out[t.name] = np.maximum(x0 * (1.0 + t.pct / 100.0 * z), 0.0)
-    return out
+    if not spec.tolerances:
+        return out, 0
+    scattered, again = _scatter(spec, model, lo, hi, out)
+    out.update(scattered)
+    return out, again
 
 
-def _chunk(cp: Compiled, spec: SweepSpec, lo: int, hi: int) -> dict[str, np.ndarray]:
-    params = designs(spec, cp.model, lo, hi)
+
+def _mix(x: np.ndarray) -> np.ndarray:
+    """splitmix64's finaliser: a bijective scramble of 64-bit words (wrapping arithmetic)."""
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
+
+
+def permuted(idx: np.ndarray, n: int, key: tuple[int, int]) -> np.ndarray:
+    """A seeded permutation of 0 .. n-1 evaluated at ``idx`` alone: a 4-round Feistel network on the smallest
+    even power of two >= n, walked along its cycle until the value falls below n. O(1) per index, so a chunk
+    costs its own size (a whole permutation per chunk made LHS quadratic: 1e7 designs took 99 s).
+
+    >>> sorted(permuted(np.arange(10), 10, (0, 0))) == list(range(10))
+    True
+    """
+    half = max(1, (int(n - 1).bit_length() + 1) // 2)
+    mask = np.uint64((1 << half) - 1)
+    keys = [_mix(np.array([(key[0] * 1_000_003 + key[1]) * 4 + r + 1], dtype=np.uint64))[0] for r in range(4)]
+    with np.errstate(over="ignore"):
+        def once(x: np.ndarray) -> np.ndarray:
+            left, right = x >> np.uint64(half), x & mask
+            for kr in keys:
+                left, right = right, left ^ (_mix(right ^ kr) & mask)
+            return (left << np.uint64(half)) | right
+
+        x = once(np.asarray(idx, dtype=np.uint64))
+        out = x >= np.uint64(n)
+        while np.any(out):  # cycle-walking: the domain is < 4 n, so a few rounds on average
+            x[out] = once(x[out])
+            out = x >= np.uint64(n)
+    return x.astype(np.int64)
+
+
+def _scatter(spec: SweepSpec, model: Model, lo: int, hi: int, at: dict[str, np.ndarray]
+             ) -> tuple[dict[str, np.ndarray], int]:
+    """The toleranced values of designs ``lo`` .. ``hi - 1`` around ``at`` (or the file's values), and how
+    many draws were redrawn: the distribution is truncated to the parameter rules (a value in [1e-15, 1e15]),
+    each draw outside them drawn again (``--tolerance m1=99`` clamped 16 % of the masses to exactly 0)."""
+    base = model.values()
+    rng = np.random.default_rng([spec.seed, 7, lo])
+    out, redrawn = {}, 0
+    for t in spec.tolerances:
+        x0 = at.get(t.name, np.full(hi - lo, float(base[t.name])))
+
+        def draw(k: int) -> np.ndarray:
+            return rng.standard_normal(k) if t.dist == "normal" else rng.uniform(-1.0, 1.0, k)
+
+        x = x0 * (1.0 + t.pct / 100.0 * draw(hi - lo))
+        for _ in range(200):  # P(outside) < 0.17 per round for PCT < 100: 200 rounds leave none
+            bad = np.nonzero(~((x >= MIN_MAGNITUDE) & (x <= MAX_MAGNITUDE)))[0]
+            if not bad.size:
+                break
+            redrawn += int(bad.size)
+            x[bad] = x0[bad] * (1.0 + t.pct / 100.0 * draw(bad.size))
+        out[t.name] = x
+    return out, redrawn
+
+
+def check_rules(spec: SweepSpec, model: Model, source: str = "--vary") -> None:
+    """Every value a sweep samples obeys the parameter rules (a mass > 0, an element >= 0, a magnitude 0 or in
+    [1e-15, 1e15]): the axes' ranges are checked here (tolerances are truncated to them when drawn)."""
+    masses = {n for n, _ in model.masses}
+    for a in spec.axes:
+        what = "a mass" if a.name in masses else "an element's value"
+        if a.name in masses and not a.lo > 0:
+            raise ParameterError(source, a.name, f"{what} must be > 0 (the parameter rules), the range starts at "
+                                                   f"{a.lo:g}")
+        if a.hi > MAX_MAGNITUDE:
+            raise ParameterError(source, a.name, f"{what} must be at most 1e15 in magnitude (the parameter rules), "
+                                                   f"the range ends at {a.hi:g}")
+        if 0 < a.lo < MIN_MAGNITUDE:
+            raise ParameterError(source, a.name, f"{what} must be 0 or at least 1e-15 in magnitude (the parameter "
+                                                   f"rules), the range starts at {a.lo:g}")
+
+
+def _chunk(cp: Compiled, spec: SweepSpec, lo: int, hi: int) -> tuple[dict[str, np.ndarray], int]:
+    """The columns of designs ``lo`` .. ``hi - 1``, and how many tolerance draws were redrawn."""
+    params, again = _designs(spec, cp.model, lo, hi)
     metrics = cp.evaluate(params, loops=spec.size >= LOOPS_FROM,  # one way for every chunk of a run
                           amplitudes=spec.columns is None or "amplitudes" in spec.columns)
     metrics = {k: v for k, v in metrics.items() if spec.keeps(k)}
-    return {"design": np.arange(lo, hi, dtype=np.int64), **params, **metrics}
+    return {"design": np.arange(lo, hi, dtype=np.int64), **params, **metrics}, again
 
 
-def _table(cols: dict[str, np.ndarray]):
+#: the key of a part's schema metadata that binds it to its run: {"run": fingerprint, "lo": .., "hi": ..}
+PART_KEY = b"derive.sweep"
+
+
+#: the unit of every metric column (Parquet field metadata ``unit``; ``1``: a number or a verdict)
+METRIC_UNITS = {"decay_rate": "1/s", "peak_omega": "rad/s"}
+
+
+def column_units(model: Model) -> dict[str, str]:
+    """The unit of the columns a sweep of ``model`` may write, other than the metrics' (:data:`METRIC_UNITS`,
+    else ``1``) and the amplitudes' (``m``): the design index ``1``, a mass ``kg``, an element by its kind."""
+    return {"design": "1", **{n: "kg" for n, _ in model.masses},
+            **{e.name: ELEMENT_UNITS[e.kind].replace(" ", "*") for e in model.elements}}
+
+
+def _unit(name: str, units: dict[str, str]) -> str:
+    return units.get(name) or ("m" if name.startswith("amp_") else METRIC_UNITS.get(name, "1"))
+
+
+def _table(chunk: tuple[dict[str, np.ndarray], int], run: str, lo: int, hi: int, units: dict[str, str]):
+    """A chunk's columns as a table bound to its run and designs (and its count of redrawn values), each
+    field with its ``unit``."""
     import pyarrow as pa
 
-    return pa.table({k: pa.array(v) for k, v in cols.items()})
+    cols, again = chunk
+    arrays = [pa.array(v) for v in cols.values()]
+    fields = [pa.field(k, a.type, metadata={"unit": _unit(k, units)}) for k, a in zip(cols, arrays)]
+    table = pa.Table.from_arrays(arrays, schema=pa.schema(fields))
+    bound = {"run": run, "lo": lo, "hi": hi, "redrawn": again}
+    return table.replace_schema_metadata({PART_KEY: json.dumps(bound).encode()})
+
+
+def fingerprint(desc: dict) -> str:
+    """The run a description (``sweep.json``'s content) stands for: a hash of its canonical JSON (the model's
+    values, topology and loads, and the spec). Every part carries it."""
+    return hashlib.sha256(json.dumps(desc, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def part_binding(path: Path) -> dict | None:
+    """A part's binding (its run, first and last design + 1, rows), or None when the file is no whole part of
+    any run (truncated, garbage, written before parts were bound)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        meta = pq.read_metadata(path)
+        bound = json.loads((meta.schema.to_arrow_schema().metadata or {})[PART_KEY])
+        return {"run": str(bound["run"]), "lo": int(bound["lo"]), "hi": int(bound["hi"]), "rows": meta.num_rows,
+                "redrawn": int(bound.get("redrawn", 0))}
+    except (OSError, KeyError, TypeError, ValueError, pa.ArrowException):
+        return None
 
 
 @dataclass(frozen=True)
@@ -86,19 +219,23 @@ class RunResult:
     resumed: int
     seconds: float
     checked: int
+    recomputed: int = 0  # parts found damaged or of another run, and made again
 
 
 def _describe(spec: SweepSpec, model: Model) -> dict:
     d = asdict(spec)
     d["model"] = model.as_dict()
+    if spec.method == "lhs":  # the strata's permutation (a run of the quadratic one is another run)
+        d["permutation"] = "feistel-4/splitmix64"
     return json.loads(json.dumps(d, default=str))
 
 
-def prepare(model: Model, spec: SweepSpec, out: Path, *, force: bool = False) -> None:
+def prepare(model: Model, spec: SweepSpec, out: Path, *, force: bool = False) -> str:
     """Make ``out`` the folder of this sweep, by :func:`derive.guard.check_sweep_folder`'s rules: a new or empty
     folder gets the run's description (``sweep.json``, the marker) before anything else; a marked one must
     describe this very run (then it resumes); with ``force``, a folder of derive sweep's files that lost its
-    marker has them removed first (parts of an unknown run are never resumed)."""
+    marker has them removed first (parts of an unknown run are never resumed). Returns the run's
+    :func:`fingerprint`."""
     out = Path(out)
     params = model.source if Path(model.source).is_file() else None
     marked = check_sweep_folder(out, force=force, params=params)
@@ -109,12 +246,13 @@ def prepare(model: Model, spec: SweepSpec, out: Path, *, force: bool = False) ->
             if json.loads(manifest.read_text(encoding="utf-8")) != desc:
                 raise OutputError(f"{out}: holds another sweep (its sweep.json differs): give another --out, or "
                                   "remove it to start again")
-            return
+            return fingerprint(desc)
         out.mkdir(parents=True, exist_ok=True)
         _clear(out)  # empty, or (force) derive sweep's own files only: checked above
         tmp = out / f".{SWEEP_MARKER}.tmp"
         tmp.write_text(json.dumps(desc, indent=2) + "\n", encoding="utf-8")
         os.replace(tmp, manifest)
+    return fingerprint(desc)
 
 
 def _clear(out: Path) -> None:
@@ -132,55 +270,101 @@ def _clear(out: Path) -> None:
                     f.unlink()
 
 
+class Chunks:
+    """The chunks of a run, never listed: chunk ``k`` is designs ``k * size`` .. and its part's file name
+    follows from ``k`` (a run of 1e12 designs has 1e7 chunks: their list took 8 GB before connecting)."""
+
+    def __init__(self, total: int, size: int, folder: Path):
+        self.total, self.size, self.folder = total, size, folder
+        self.count = -(-total // size)
+
+    def bounds(self, k: int) -> tuple[int, int]:
+        return k * self.size, min((k + 1) * self.size, self.total)
+
+    def path(self, k: int) -> Path:
+        return self.folder / f"part-{k:06d}.parquet"
+
+
 def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None, scheduler: str | None = None,
         progress: Callable[[int, int, float], None] | None = None, checks: int = 3,
         threads: int | None = None, force: bool = False) -> RunResult:
     """Evaluate every design of ``spec`` into ``out/designs.parquet`` (a folder of part files): on a dask
     cluster with ``workers`` or ``scheduler``, else in this process by ``threads`` threads (default: one per
     core, at most 4; the compiled loops and numpy release the interpreter lock). ``out`` is checked and
-    marked by :func:`prepare` (``force`` as there)."""
+    marked by :func:`prepare` (``force`` as there). A scheduler is connected to first, within a deadline. A
+    stop (Ctrl-C, SIGTERM: :func:`derive.stopping.checkpoint`) starts no other chunk; the parts written stay."""
     import pyarrow.parquet as pq
 
     t0 = time.perf_counter()
-    prepare(model, spec, out, force=force)
-    omega = grid_omega(model, spec.n_omega)
-    cp = compile_model(model, omega)
-    total = spec.size
-    chunk = min(spec.chunk, max(1000, total))
-    bounds = [(lo, min(lo + chunk, total)) for lo in range(0, total, chunk)]
-    folder = Path(out) / PARTS
-    with writing(out, "the sweep"):
-        folder.mkdir(exist_ok=True)
-    for stale in folder.glob("part-*.parquet.tmp"):  # a part being written when a run was stopped
-        stale.unlink()
-    names = [folder / f"part-{k:06d}.parquet" for k in range(len(bounds))]
-    todo = [k for k, p in enumerate(names) if not p.exists()]
-    resumed = len(bounds) - len(todo)
-    done = total - sum(bounds[k][1] - bounds[k][0] for k in todo)
+    check_rules(spec, model)
+    client = connect(scheduler) if scheduler is not None else None  # before any work, with a deadline
+    try:
+        run_id = prepare(model, spec, out, force=force)
+        omega = grid_omega(model, spec.n_omega)
+        cp = compile_model(model, omega)
+        total = spec.size
+        folder = Path(out) / PARTS
+        chunks = Chunks(total, min(spec.chunk, max(1000, total)), folder)
+        with writing(out, "the sweep"):
+            folder.mkdir(exist_ok=True)
+            for stale in folder.glob("part-*.parquet.tmp"):  # a part being written when a run was stopped
+                stale.unlink()
+            kept, recomputed = _kept(chunks, run_id)
+        todo = (k for k in range(chunks.count) if k not in kept)
+        units = column_units(model)
+        done = sum(chunks.bounds(k)[1] - chunks.bounds(k)[0] for k in kept)
 
-    def finished(k: int, cols: dict | None) -> None:
-        nonlocal done
-        if cols is not None:  # None: a local worker wrote the part itself
-            _write(pq, _table(cols), names[k])
-        done += bounds[k][1] - bounds[k][0]
-        if progress:
-            progress(done, total, time.perf_counter() - t0)
+        def finished(k: int, chunk_: tuple | None) -> None:
+            nonlocal done
+            if chunk_ is not None:  # None: a local worker wrote the part itself
+                _write(pq, _table(chunk_, run_id, *chunks.bounds(k), units), chunks.path(k), out)
+            lo, hi = chunks.bounds(k)
+            done += hi - lo
+            if progress:
+                progress(done, total, time.perf_counter() - t0)
+            checkpoint()  # a stop recorded meanwhile (e.g. inside a finaliser): no further chunk
 
-    # the exact check: a few random designs of the first chunk to do, against derive.analyze (loudly)
-    checked = 0
-    if todo and checks:
-        k = todo.pop(0)
-        lo, hi = bounds[k]
-        cols = _chunk(cp, spec, lo, hi)
-        varied = designs(spec, model, lo, lo + 1)
-        picks = np.random.default_rng([spec.seed, 99]).choice(hi - lo, size=min(checks, hi - lo), replace=False)
-        checked = check(cp, {a: cols[a] for a in varied}, cols, picks)
-        finished(k, cols)
-    if scheduler or workers:
-        _on_dask(cp, spec, bounds, todo, finished, workers=workers, scheduler=scheduler, names=names)
-    else:
-        _in_threads(cp, spec, bounds, todo, finished, names, threads or _cores())
-    return RunResult(Path(out), total, len(bounds), resumed, time.perf_counter() - t0, checked)
+        # the exact check: a few random designs of the first chunk to do, against derive.analyze (loudly)
+        checked = 0
+        first = next(todo, None) if checks else None
+        if first is not None:
+            lo, hi = chunks.bounds(first)
+            chunk_ = _chunk(cp, spec, lo, hi)
+            cols = chunk_[0]
+            varied = designs(spec, model, lo, lo + 1)
+            picks = np.random.default_rng([spec.seed, 99]).choice(hi - lo, size=min(checks, hi - lo), replace=False)
+            checked = check(cp, {a: cols[a] for a in varied}, cols, picks)
+            finished(first, chunk_)
+        if client is not None or workers:
+            _on_dask(cp, spec, chunks, todo, finished, workers=workers, client=client, run_id=run_id, out=out)
+        else:
+            _in_threads(cp, spec, chunks, todo, finished, threads or _cores(), run_id, out)
+    finally:
+        if client is not None:
+            _quietly(client.close)
+    return RunResult(Path(out), total, chunks.count, len(kept), time.perf_counter() - t0, checked, recomputed)
+
+
+def _kept(chunks: Chunks, run_id: str) -> tuple[set[int], int]:
+    """The chunks whose parts are kept, and how many parts were damaged or of another run (removed: made
+    again). A part is kept only when its binding names this run and its own designs, with every row: a part
+    of another model, swapped with another part, truncated or garbage can never enter the dataset. Reads the
+    folder once (the parts there, never the chunks' list)."""
+    kept, bad = set(), 0
+    for e in os.scandir(chunks.folder):
+        name = e.name
+        if not (name.startswith("part-") and name.endswith(".parquet")):
+            continue
+        digits = name[5:-8]
+        k = int(digits) if digits.isdigit() else -1
+        b = part_binding(Path(e.path)) if 0 <= k < chunks.count and chunks.path(k).name == name else None
+        lo, hi = chunks.bounds(k)
+        if b is None or b["run"] != run_id or (b["lo"], b["hi"]) != (lo, hi) or b["rows"] != hi - lo:
+            os.unlink(e.path)
+            bad += 1
+        else:
+            kept.add(k)
+    return kept, bad
 
 
 def _cores() -> int:
@@ -190,25 +374,34 @@ def _cores() -> int:
         return max(1, min(4, os.cpu_count() or 1))
 
 
-def _in_threads(cp: Compiled, spec: SweepSpec, bounds, todo, finished, names, threads: int) -> None:
-    """The chunks ``todo`` in this process; with several threads each writes its own part. A stop (Ctrl-C,
-    SIGTERM) lets the running chunks finish their parts and starts no other."""
-    if threads <= 1 or len(todo) <= 1:
+def _in_threads(cp: Compiled, spec: SweepSpec, chunks: Chunks, todo, finished, threads: int, run_id: str,
+                out: Path) -> None:
+    """The chunks ``todo`` (an iterator) in this process; with several threads each writes its own part. A
+    stop (Ctrl-C, SIGTERM) lets the running chunks finish their parts and starts no other."""
+    if threads <= 1:
         for k in todo:
-            finished(k, _chunk(cp, spec, *bounds[k]))
+            finished(k, _chunk(cp, spec, *chunks.bounds(k)))
         return
     import pyarrow.parquet as pq
 
     def job(k: int) -> int:
-        _write(pq, _table(_chunk(cp, spec, *bounds[k])), names[k])
+        _write(pq, _table(_chunk(cp, spec, *chunks.bounds(k)), run_id, *chunks.bounds(k), column_units(cp.model)),
+               chunks.path(k), out)
         return k
 
     ex = ThreadPoolExecutor(threads, thread_name_prefix="derive-sweep")
     try:
-        queue, running = list(reversed(todo)), set()
-        while queue or running:
-            while queue and len(running) < threads:  # no more chunks in memory than threads
-                running.add(ex.submit(job, queue.pop()))
+        running: set = set()
+        more = True
+        while more or running:
+            while more and len(running) < threads:  # no more chunks in memory than threads
+                k = next(todo, None)
+                if k is None:
+                    more = False
+                else:
+                    running.add(ex.submit(job, k))
+            if not running:
+                break
             done, running = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:
                 finished(fut.result(), None)
@@ -216,51 +409,139 @@ def _in_threads(cp: Compiled, spec: SweepSpec, bounds, todo, finished, names, th
         ex.shutdown(wait=True, cancel_futures=True)
 
 
-def _write(pq, table, path: Path) -> None:
+def _write(pq, table, path: Path, out: Path | None = None) -> None:
+    """A part, whole or absent: written under a temporary name, then renamed. A full or read-only disk is the
+    one-line OutputError (exit 5), the temporary file removed."""
     tmp = path.with_name(path.name + ".tmp")
-    # no dictionary pages: nearly every value of a metric is distinct, and trying costs 3x the write time
-    pq.write_table(table, tmp, use_dictionary=False)
-    os.replace(tmp, path)  # a part is whole or absent
+    with writing(out if out is not None else path.parent.parent, "the sweep"):
+        try:
+            # no dictionary pages: nearly every value of a metric is distinct, and trying costs 3x the write time
+            pq.write_table(table, tmp, use_dictionary=False)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise
+        with deferred():  # never cut in two by a stop
+            os.replace(tmp, path)
 
 
-def _on_dask(cp: Compiled, spec: SweepSpec, bounds, todo, finished, *, workers, scheduler, names) -> None:
+#: seconds a scheduler has to answer the connection (an address that accepts and stays silent hung for ever)
+CONNECT_SECONDS = 15.0
+_ADDRESS = re.compile(r"^(?:(tcp|tls)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]*[A-Za-z0-9])?):(\d{1,5})$")
+
+
+def scheduler_address(text: str) -> str:
+    """``text`` as a dask scheduler address (``tcp://HOST:PORT``, ``tls://HOST:PORT`` or ``HOST:PORT``), or a
+    one-line ParameterError naming the rule.
+
+    >>> scheduler_address("10.0.0.5:8786"), scheduler_address("tls://[::1]:8786")
+    ('tcp://10.0.0.5:8786', 'tls://[::1]:8786')
+    """
+    m = _ADDRESS.match(text) if isinstance(text, str) else None
+    if m is None or not 1 <= int(m.group(3)) <= 65535:
+        raise ParameterError("--scheduler", "", f"{text!r} is not a scheduler address: write tcp://HOST:PORT (a host "
+                                                "name or address, a port 1-65535), e.g. tcp://10.0.0.5:8786")
+    return f"{m.group(1) or 'tcp'}://{m.group(2)}:{m.group(3)}"
+
+
+def connect(scheduler: str, seconds: float = CONNECT_SECONDS):
+    """A dask client of the scheduler at ``scheduler`` (checked by :func:`scheduler_address`), or a one-line
+    ParameterError: nothing answers, or it accepts and gives no answer within ``seconds`` (the client is made
+    in a thread with that deadline: dask's own timeout bounds the TCP connection, not the handshake)."""
+    address = scheduler_address(scheduler)
+    from dask.distributed import Client
+
+    box: dict = {}
+
+    def attempt() -> None:
+        try:
+            box["client"] = Client(address, timeout=f"{max(1.0, seconds / 3):.0f}s")
+        except BaseException as exc:  # handed to the caller
+            box["error"] = exc
+
+    t = threading.Thread(target=attempt, name="derive-connect", daemon=True)
+    t.start()
+    t.join(seconds)
+    if t.is_alive():
+        raise ParameterError("--scheduler", "", f"{scheduler}: accepted the connection but gave no dask answer "
+                                                f"within {seconds:.0f} s (not a dask scheduler?)")
+    exc = box.get("error")
+    if exc is not None:
+        if isinstance(exc, (OSError, TimeoutError, ValueError, TypeError)):
+            raise ParameterError("--scheduler", "", f"{scheduler}: no dask scheduler answers there "
+                                                    f"({_one_line(exc)})") from None
+        raise exc
+    return box["client"]
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())[:200] or type(exc).__name__
+
+
+def _quietly(close) -> None:
+    """Close a dask client or cluster, its own logging of the teardown silenced (a stop would print pages)."""
+    quiet = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+    levels = [lg.level for lg in quiet]
+    for lg in quiet:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        with contextlib.suppress(Exception):
+            close()
+    finally:
+        for lg, level in zip(quiet, levels):
+            lg.setLevel(level)
+
+
+def _on_dask(cp: Compiled, spec: SweepSpec, chunks: Chunks, todo, finished, *, workers, client, run_id,
+             out: Path) -> None:
+    """The chunks ``todo`` on ``client``'s cluster, or on a local one of ``workers`` processes; at most a few
+    chunks per worker in flight (submitted as others finish: the chunks are never listed)."""
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
+    own = client is None
     try:
-        if scheduler:
-            try:
-                client = Client(scheduler, timeout="5s")
-            except (OSError, TimeoutError) as exc:
-                raise ParameterError("--scheduler", "", f"{scheduler}: no dask scheduler answers there ({exc})") from None
-        else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        if own:
+            with children_ignore_stops():  # the terminal's Ctrl-C reaches them too: this process stops them
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=logging.ERROR)
             client = Client(cluster)
-        try:
-            model, omega = cp.model, cp.omega
-            # a local cluster shares this file system: its workers write their parts themselves (the client
-            # converting every table would be a third process on two cores); a remote one sends them back
-            local = cluster is not None
-            futures = {client.submit(_remote_chunk, model, spec, omega, *bounds[k],
-                                     str(names[k]) if local else None, pure=False): k for k in todo}
-            for fut in as_completed(futures):
-                finished(futures[fut], fut.result())
-        finally:
-            client.close()
+        model, omega = cp.model, cp.omega
+        # a local cluster shares this file system: its workers write their parts themselves (the client
+        # converting every table would be a third process on two cores); a remote one sends them back
+        local = cluster is not None
+        window = 2 * max(1, workers or len(client.scheduler_info().get("workers", {})) or 4)
+
+        def submit(k: int):
+            fut = client.submit(_remote_chunk, model, spec, omega, *chunks.bounds(k),
+                                str(chunks.path(k)) if local else None, run_id, pure=False)
+            which[fut] = k
+            return fut
+
+        which: dict = {}
+        pending = as_completed([submit(k) for k in itertools.islice(todo, window)])
+        for fut in pending:
+            k = which.pop(fut)
+            finished(k, fut.result())
+            nxt = next(todo, None)
+            if nxt is not None:
+                pending.add(submit(nxt))
     finally:
+        if own and client is not None:
+            _quietly(client.close)
         if cluster is not None:
-            cluster.close()
+            _quietly(cluster.close)
 
 
-def _remote_chunk(model: Model, spec: SweepSpec, omega: np.ndarray, lo: int, hi: int, path: str | None = None
-                  ) -> dict | None:
+def _remote_chunk(model: Model, spec: SweepSpec, omega: np.ndarray, lo: int, hi: int, path: str | None = None,
+                  run_id: str | None = None) -> tuple | None:
     """A chunk on a dask worker: the topology is compiled once per worker process (compile_model keeps the
     last one); with ``path`` the worker writes the part (whole, then renamed) and returns None."""
     cp = compile_model(model, omega)
-    cols = _chunk(cp, spec, lo, hi)
+    chunk_ = _chunk(cp, spec, lo, hi)
     if path is None:
-        return cols
+        return chunk_
     import pyarrow.parquet as pq
 
-    _write(pq, _table(cols), Path(path))
+    _write(pq, _table(chunk_, run_id, lo, hi, column_units(model)), Path(path))
     return None
