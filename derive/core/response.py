@@ -11,14 +11,25 @@ Two routes, chosen by size, the same results:
   output does not see is not in that output's denominator, so it costs no accuracy, and an output that truly
   goes to infinity is ``inf``, never ``nan``. Per block of frequencies one real matrix product gives the real
   and imaginary parts of every numerator and distinct denominator; the block is small enough that BLAS runs
-  it on one thread (two threads collapse when the other core is busy).
-* **solves** (larger N): one batched complex LU solve ``K(i w) X = F`` per frequency (numpy), no setup
-  beyond the float matrices. A frequency where K(i w) is singular in doubles falls back to the exact
-  polynomials for that frequency.
+  it on one thread (two threads collapse when the other core is busy). Where a denominator's value is small
+  against the sum of its terms' moduli (near a lightly damped resonance, where the float sums cancel) the
+  responses at that frequency are evaluated in double-double arithmetic from double-double coefficients,
+  and nearer still exactly at the given float frequency (FLINT rationals, rounded once): finite there,
+  ``inf`` only at an exact pole.
+* **solves** (larger N): one batched complex LU solve ``K(i w) X = F`` per frequency (numpy), backward
+  stable (relative error about u kappa(K)). Where K(i w) is singular in doubles or kappa_1 > 1e8 the
+  frequency is solved exactly over QQ(i) at that float frequency; only at an exact pole do the exact
+  polynomials decide which outputs are infinite.
+
+The transmitted force of the base channel is never the difference z0 . X - z00 of near-equal terms: the
+base motion is split into an exact trial motion ``v`` (the motion of the network as a lever system that
+moves with the base without deforming any element, when there is one) and the relative motion ``U``
+solved for directly, so that it is accurate from 1e-6 to 1e6 rad/s (see :func:`_relative`).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 from functools import lru_cache
 
 import flint
@@ -27,11 +38,20 @@ import sympy as sp
 
 from .curves import Channel, FrequencyResponse
 from .derivation import Characteristic, Network
+from .exact import fmpq
 
 __all__ = ["Channel", "FrequencyResponse", "frequency_response", "polynomial_table", "POLY_MAX_N"]
 
 POLY_MAX_N = 4
 _GEMM_SINGLE_THREAD = 262144  # OpenBLAS runs a GEMM with m n k at most this on the calling thread
+# A denominator evaluated in floats loses about deg * u * (sum |c_k| w^k) / |p(i w)|: beyond this ratio
+# (2e-13 relative at degree 8) the frequency is evaluated in double-double arithmetic (coefficients too),
+# beyond _COND_DD even so (within ~1e-15 of an undamped pole) exactly.
+_COND_DD = 256.0
+_COND_EXACT = 1e15
+# Where kappa_1(K(i w)) exceeds this (within about 1e-8 of an undamped resonance) the LU solution, good to
+# u kappa, is replaced by the exact one at that float frequency.
+_KAPPA_EXACT = 1e8
 
 
 @dataclass(frozen=True)
@@ -42,6 +62,10 @@ class _Table:
     num: np.ndarray  # (rows, deg): rows are channel-major, N coordinates then the base force
     den: np.ndarray  # (distinct denominators, deg)
     den_of: np.ndarray  # (rows,) index into den
+    num_lo: np.ndarray  # the rounding errors of ``num``: num + num_lo is the exact coefficient to u^2
+    den_lo: np.ndarray
+    num_parts: tuple  # per row: the exact (E, O) with p(i w) = E(-w^2) + i w O(-w^2)
+    den_parts: tuple  # the same per distinct denominator
 
 
 def _fq(x) -> "object":
@@ -93,14 +117,92 @@ def polynomial_table(char: Characteristic, net: Network, names: tuple[str, ...])
     for _, d in rows:
         den_of.append(dens.setdefault(tuple(d.coeffs()), len(dens)))
     deg = max(max(len(r.coeffs()) for r, _ in rows), max(len(d) for d in dens))
-    num = np.zeros((len(rows), deg))
+    num, num_lo = np.zeros((len(rows), deg)), np.zeros((len(rows), deg))
     for a, (r, _) in enumerate(rows):
         cs = r.coeffs()
-        num[a, : len(cs)] = [float(c) for c in cs]
-    den = np.zeros((len(dens), deg))
+        num[a, : len(cs)], num_lo[a, : len(cs)] = zip(*map(_hi_lo, cs)) if cs else ((), ())
+    den, den_lo = np.zeros((len(dens), deg)), np.zeros((len(dens), deg))
+    den_parts = [None] * len(dens)
     for d, k in dens.items():
-        den[k, : len(d)] = [float(c) for c in d]
-    return _Table(chans, num, den, np.array(den_of))
+        den[k, : len(d)], den_lo[k, : len(d)] = zip(*map(_hi_lo, d))
+        den_parts[k] = _split(list(d))
+    return _Table(chans, num, den, np.array(den_of), num_lo, den_lo, tuple(_split(r.coeffs()) for r, _ in rows),
+                  tuple(den_parts))
+
+
+def _hi_lo(c: flint.fmpq) -> tuple[float, float]:
+    """c = hi + lo to about u^2 relative (hi the rounded value)."""
+    hi = _float(c)
+    if not np.isfinite(hi):
+        return hi, 0.0
+    return hi, _float(c - flint.fmpq(*hi.as_integer_ratio()))
+
+
+def _two_sum(a, b):
+    s = a + b
+    bb = s - a
+    return s, (a - (s - bb)) + (b - bb)
+
+
+def _two_prod(a, b):
+    """a b = p + e exactly (Dekker's splitting: numpy has no fused multiply-add)."""
+    p = a * b
+    ca, cb = 134217729.0 * a, 134217729.0 * b
+    ah, bh = ca - (ca - a), cb - (cb - b)
+    al, bl = a - ah, b - bh
+    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+def _dd_values(hi: np.ndarray, lo: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """p(i w) for every row of coefficients hi + lo (lowest first), in double-double arithmetic, rounded once
+    per part: Horner in t = -w^2 on the even and the odd coefficients, p(i w) = E(t) + i w O(t)."""
+    th, tl = _two_prod(w, w)
+    th, tl = -th, -tl
+    parts = []
+    for k0 in (0, 1):
+        ch, cl = hi[:, k0::2], lo[:, k0::2]
+        ah = np.repeat(ch[:, -1:], w.size, axis=1) if ch.shape[1] else np.zeros((hi.shape[0], w.size))
+        al = np.repeat(cl[:, -1:], w.size, axis=1) if ch.shape[1] else np.zeros_like(ah)
+        for j in range(ch.shape[1] - 2, -1, -1):
+            p, e = _two_prod(ah, th)  # (ah + al)(th + tl) + c_j
+            e = e + (ah * tl + al * th)
+            s, f = _two_sum(p, ch[:, j: j + 1])
+            f = f + e + cl[:, j: j + 1]
+            ah, al = _two_sum(s, f)
+        parts.append((ah, al))
+    (eh, el), (oh, ol) = parts
+    p, e = _two_prod(oh, w[None, :])
+    return (eh + el) + 1j * (p + (e + ol * w[None, :]))
+
+
+def _split(cs: list) -> tuple:
+    """(E, O), exact, with p(l) = E(l^2) + l O(l^2): then p(i w) = E(-w^2) + i w O(-w^2)."""
+    return flint.fmpq_poly(cs[0::2]), flint.fmpq_poly(cs[1::2])
+
+
+def _float(x: flint.fmpq) -> float:
+    """A rational rounded once (Python's int division rounds correctly); beyond the double range, +-inf."""
+    try:
+        return int(x.p) / int(x.q)
+    except OverflowError:
+        return float("inf") if x > 0 else float("-inf")
+
+
+def _exact_values(num_parts, den_parts, den_of, w: float) -> np.ndarray:
+    """Every response num/den at i w exactly (w the given float, a rational), rounded once; inf at a pole."""
+    W = flint.fmpq(*Fraction(w).as_integer_ratio())
+    t = -W * W
+    dens = [(E(t), W * O(t)) for E, O in den_parts]
+    out = np.empty(len(num_parts), dtype=complex)
+    for r, (E, O) in enumerate(num_parts):
+        a, b = E(t), W * O(t)
+        c, d = dens[den_of[r]]
+        q = c * c + d * d
+        if q == 0:  # an exact pole (the reduced numerator is not zero there)
+            out[r] = np.inf
+        else:
+            out[r] = complex(_float((a * c + b * d) / q), _float((b * c - a * d) / q))
+    return out
 
 
 def _parts_matrix(coeffs: np.ndarray) -> np.ndarray:
@@ -135,8 +237,11 @@ def _by_polynomials(tab: _Table, w_all: np.ndarray, n: int) -> tuple[np.ndarray,
     uniq, den_of = tab.num[first], tab.den_of[first]
     nu, nd = uniq.shape[0], tab.den.shape[0]
     R = _parts_matrix(np.vstack([uniq, tab.den]))
+    Rabs = np.abs(tab.den)  # sum |c_k| w^k: the scale of each denominator's terms
+    uniq_parts = [tab.num_parts[k] for k in first]
+    uniq_lo = tab.num_lo[first]
     tot = nu + nd
-    chunk = max(1 << 12, min(1 << 13, _GEMM_SINGLE_THREAD // (R.shape[0] * deg)))
+    chunk = max(1 << 8, min(1 << 13, _GEMM_SINGLE_THREAD // (R.shape[0] * deg)))
     out = np.empty((rows, w_all.size), dtype=complex)
     motion = np.empty((n, w_all.size), dtype=complex)
     V = np.empty((deg, min(chunk, w_all.size)))
@@ -158,9 +263,14 @@ def _by_polynomials(tab: _Table, w_all: np.ndarray, n: int) -> tuple[np.ndarray,
                 u *= 1.0 / d[0]
             else:
                 u *= (1.0 / d)[den_of]
-            zero = d == 0
-            if zero.any():  # a true pole on the grid: infinite where the numerator is not zero, never nan
-                u[zero[den_of]] = np.inf
+            scale = Rabs @ Vb
+            ill = np.flatnonzero(np.any(scale > _COND_DD * np.abs(d), axis=0))
+            if ill.size:  # near a pole the float sums cancel: double-double, and exact nearer still
+                wi = w[ill]
+                dd = _dd_values(tab.den, tab.den_lo, wi)
+                u[:, ill] = _dd_values(uniq, uniq_lo, wi) / dd[den_of]
+                for k in ill[np.any(scale[:, ill] > _COND_EXACT * np.abs(dd), axis=0)]:
+                    u[:, k] = _exact_values(uniq_parts, tab.den_parts, den_of, float(w[k]))
             blk = out[:, lo: lo + m]
             for r, k in enumerate(where):  # row by row: a gather into a strided block is slow
                 blk[r] = u[k]
@@ -168,35 +278,125 @@ def _by_polynomials(tab: _Table, w_all: np.ndarray, n: int) -> tuple[np.ndarray,
     return out, motion
 
 
+@dataclass(frozen=True)
+class _Relative:
+    """The base channel's split X = v + U (see :func:`_relative`): float coefficients of the exact parts."""
+
+    v: tuple  # the exact trial motion (fmpq per coordinate)
+    r: np.ndarray  # (3, n): K(l) v - z0(l) = r[0] + l r[1] + l^2 r[2]
+    r0: np.ndarray  # (3,): z00(l) - z0(l) . v
+
+
+def _qmat(m) -> flint.fmpq_mat:
+    return flint.fmpq_mat([[fmpq(m[i, j]) for j in range(m.shape[1])] for i in range(m.shape[0])])
+
+
+@lru_cache(maxsize=16)
+def _relative(net: Network) -> _Relative:
+    """An exact trial motion v of the coordinates for a unit base displacement, and the residuals it leaves.
+
+    With y = [1, X] and K_aug y = [S, 0] (S the base's dynamic stiffness, the transmitted force is -S), any
+    v gives X = v + U with K U = -(K v - z0) and S = (z00 - z0 . v) - z0 . U, both residuals exact polynomials.
+    v is the network moving with the base as a rigid lever system (no element deformed: C v = c0, B v = b0
+    and the inerters' M v = m0, from (C + B + M_inerters) v = c0 + b0 + m0 over QQ), when there is one: then
+    z00 - z0 . v = 0, K v - z0 = l^2 (masses) v, U is O(w^2) and the force per unit base acceleration has no
+    1/w^2 cancellation. Otherwise (levers that do not agree) v is the motion at the real l = eps = 2^-64,
+    K(eps) v = z0(eps): the static motion within eps, also where C alone is singular (a mass on dampers only).
+    """
+    n = net.n
+    M, B, C = (_qmat(x) for x in (net.M, net.B, net.C))
+    col = lambda xs: flint.fmpq_mat([[fmpq(x)] for x in xs])  # noqa: E731
+    c0, b0, m0 = col(net.c0), col(net.b0), col(net.base_inertance)
+    Mi = M - flint.fmpq_mat([[fmpq(net.mass(i)) if i == j else 0 for j in range(n)] for i in range(n)])
+    v = None
+    try:
+        v = (C + B + Mi).solve(c0 + b0 + m0)
+        if not (C * v == c0 and B * v == b0 and Mi * v == m0):
+            v = None
+    except ZeroDivisionError:
+        pass
+    if v is None:  # the static motion, the limit of X at w -> 0, within eps (exact, K(eps) is positive definite)
+        eps = flint.fmpq(1, 2**64)
+        try:
+            v = (C + B * eps + M * (eps * eps)).solve(c0 + b0 * eps + m0 * (eps * eps))
+        except ZeroDivisionError:
+            v = flint.fmpq_mat(n, 1)
+    c00, b00, m00 = (fmpq(x) for x in net.base_stiffness)
+    dot = lambda a: sum((a[i, 0] * v[i, 0] for i in range(n)), flint.fmpq(0))  # noqa: E731
+    r = [C * v - c0, B * v - b0, M * v - m0]
+    r0 = [c00 - dot(c0), b00 - dot(b0), m00 - dot(m0)]
+    return _Relative(tuple(v[i, 0] for i in range(n)), np.array([[_float(x[i, 0]) for i in range(n)] for x in r]),
+                     np.array([_float(x) for x in r0]))
+
+
+def _exact_solve(net: Network, w: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """Every response at one frequency exactly over QQ(i) (w the given float), rounded once: the (n + 1, n + 1)
+    block of :func:`_by_solves` and the motion; None where K(i w) is exactly singular (a pole)."""
+    n = net.n
+    W = flint.fmpq(*Fraction(w).as_integer_ratio())
+    A = flint.fmpq_mat(2 * n, 2 * n)
+    for i in range(n):
+        for j in range(n):
+            re = fmpq(net.C[i, j]) - W * W * fmpq(net.M[i, j])
+            im = W * fmpq(net.B[i, j])
+            A[i, j] = A[n + i, n + j] = re
+            A[i, n + j], A[n + i, j] = -im, im
+    z0 = [(fmpq(net.c0[i]) - W * W * fmpq(net.base_inertance[i]), W * fmpq(net.b0[i])) for i in range(n)]
+    rhs = flint.fmpq_mat(2 * n, n + 1)
+    for i in range(n):
+        rhs[i, i] = 1
+        rhs[i, n], rhs[n + i, n] = z0[i]
+    try:
+        X = A.solve(rhs)
+    except ZeroDivisionError:
+        return None
+    c00, b00, m00 = (fmpq(x) for x in net.base_stiffness)
+    s = -1 / (W * W)  # per unit base acceleration
+    out = np.empty((n + 1, n + 1), dtype=complex)
+    cx = lambda a, b: complex(_float(a), _float(b))  # noqa: E731
+    for j in range(n + 1):
+        fr = sum((z0[i][0] * X[i, j] - z0[i][1] * X[n + i, j] for i in range(n)), flint.fmpq(0))
+        fi = sum((z0[i][0] * X[n + i, j] + z0[i][1] * X[i, j] for i in range(n)), flint.fmpq(0))
+        k = s if j == n else flint.fmpq(1)
+        if j == n:
+            fr, fi = fr - (c00 - W * W * m00), fi - W * b00
+        out[j, :n] = [cx(k * X[i, j], k * X[n + i, j]) for i in range(n)]
+        out[j, n] = cx(k * fr, k * fi)
+    return out, np.array([cx(X[i, n], X[n + i, n]) for i in range(n)])
+
+
 def _by_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.ndarray]:
     """(rows, frequencies) complex responses by batched LU solves, and the motion transmissibility.
 
     The base channel is solved twice with one factorisation: for the absolute motion, K X = z0 (accurate where
-    the masses stand still, X -> 0), and for the motion relative to the base, K U = w^2 M 1 (the rows of C and
-    B sum to c0 and b0), whose transmitted force z0 . U is no difference of near-equal terms at low frequency.
+    the masses stand still, X -> 0), and for the motion U relative to the trial motion of :func:`_relative`,
+    whose transmitted force (z0 . U - the exact residual) is no difference of near-equal terms at low frequency.
+    ``exact(w)`` gives the responses at exact poles (the reduced polynomials decide which outputs are infinite).
     """
     n = net.n
     M, B, C = (np.array(x.tolist(), dtype=float) for x in (net.M, net.B, net.C))
     c0 = np.array([float(x) for x in net.c0])
     b0 = np.array([float(x) for x in net.b0])
     m0 = np.array([float(x) for x in net.base_inertance])
-    c00, b00, m00 = (float(x) for x in net.base_stiffness)
-    m_diag = np.diag(M)
+    rel = _relative(net)
+    rc, rb, rm = rel.r
+    nC, nM, nB = (np.abs(x).sum(axis=0).max() for x in (C, M, B))
     out = np.empty((n + 1, n + 1, w_all.size), dtype=complex)
     motion = np.empty((n, w_all.size), dtype=complex)
     step = 4096
     eye = np.eye(n)
+    redo = []  # frequencies singular or nearly so in doubles
     for lo in range(0, w_all.size, step):
         w = w_all[lo: lo + step]
-        K = C[None] - (w**2)[:, None, None] * M[None] + 1j * w[:, None, None] * B[None]
+        K = np.empty((w.size, n, n), dtype=complex)  # real and imaginary parts in place: no complex temporaries
+        np.subtract(C[None], (w**2)[:, None, None] * M[None], out=K.real)
+        np.multiply(w[:, None, None], B[None], out=K.imag)
         z0 = c0[None] + 1j * w[:, None] * b0[None] - (w**2)[:, None] * m0[None]  # (m, n)
         F = np.empty((w.size, n, n + 2), dtype=complex)
         F[:, :, :n] = eye
         F[:, :, n] = z0
-        if net.plain:  # K 1 = z0: the motion relative to the base U = X - 1 solves K U = w^2 M 1
-            F[:, :, n + 1] = (w**2)[:, None] * m_diag[None]
-        else:  # no such identity with ratios or inerters to the base: U from X
-            F[:, :, n + 1] = z0
+        # K U = z0 - K v: for a plain network (v = 1) this is w^2 M 1
+        F[:, :, n + 1] = -(rc[None] + 1j * w[:, None] * rb[None] - (w**2)[:, None] * rm[None])
         try:
             X = np.linalg.solve(K, F)
         except np.linalg.LinAlgError:
@@ -204,24 +404,32 @@ def _by_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.n
             for k in range(w.size):
                 try:
                     X[k] = np.linalg.solve(K[k], F[k])
-                except np.linalg.LinAlgError:  # singular in doubles: the exact polynomials at this frequency
-                    X[k] = np.nan
+                except np.linalg.LinAlgError:  # singular in doubles: marked, solved exactly below
+                    X[k] = np.inf
+        # kappa_1 = |K|_1 |K^-1|_1 (the inverse: the unit-force columns; inf where singular), bounded above by
+        # |C|_1 + w^2 |M|_1 + w |B|_1 and, within a factor 2, by |Re| + |Im| (no square roots)
+        kappa = (nC + w * w * nM + w * nB) * np.abs(X[:, :, :n].view(float)).sum(axis=1).max(axis=1)
+        redo.extend(lo + np.flatnonzero(~(kappa <= _KAPPA_EXACT)))
         ft = np.einsum("mi,mij->mj", z0, X[:, :, : n + 1])
-        if net.plain:
-            ft[:, n] = np.einsum("mi,mi->m", z0, X[:, :, n + 1])
-        else:
-            ft[:, n] = ft[:, n] - (c00 + 1j * w * b00 - w**2 * m00)
+        c, b, m = rel.r0
+        ft[:, n] = np.einsum("mi,mi->m", z0, X[:, :, n + 1]) - (c + 1j * w * b - w**2 * m)
         motion[:, lo: lo + w.size] = X[:, :, n].T
         scale = (-1.0 / (w * w))[:, None]  # per unit base acceleration
         out[:, :n, lo: lo + w.size] = np.transpose(X[:, :, : n + 1], (2, 1, 0))
         out[n, :n, lo: lo + w.size] *= scale.T
         out[:, n, lo: lo + w.size] = ft.T
         out[n, n, lo: lo + w.size] *= scale[:, 0]
-    bad = np.isnan(out).any(axis=(0, 1))
-    if bad.any():
-        o, mo = exact(w_all[bad])
-        out[:, :, bad] = o.reshape(n + 1, n + 1, -1)
-        motion[:, bad] = mo
+    poles = []
+    for k in redo:  # the exact solution at this float frequency
+        got = _exact_solve(net, float(w_all[k]))
+        if got is None:
+            poles.append(k)
+        else:
+            out[:, :, k], motion[:, k] = got
+    if poles:
+        o, mo = exact(w_all[poles])
+        out[:, :, poles] = o.reshape(n + 1, n + 1, -1)
+        motion[:, poles] = mo
     return out.reshape((n + 1) * (n + 1), w_all.size), motion
 
 
