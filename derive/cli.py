@@ -3,17 +3,19 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from pathlib import Path
 
 from .errors import DeriveError, ParameterError
+from .stopping import stop_asked
 
 __all__ = ["main"]
 
 EXIT_CODES = """exit codes:
   0  success
   1  other derive error
-  2  bad parameter file (the message names the file, the key and the rule)
+  2  bad input: a parameter file or an option (the message names the file or option, the key, the rule)
   3  the model cannot be analysed as asked (rigid-body mode, resonance)
   4  rendering failed (template, figure, TeX, notebook)
   5  the output location cannot be written
@@ -56,12 +58,12 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _report_with(args: argparse.Namespace, painter, t0: float) -> int:
-    import shutil
     import time
 
     from .core.analysis import analyze
     from .guard import check_report_folder
     from .progress import Progress
+    from .outputs.render import parse_formats
     from .outputs.report import write_report
 
     model = _model(args.params)
@@ -70,13 +72,10 @@ def _report_with(args: argparse.Namespace, painter, t0: float) -> int:
 
         check_title(args.title)
 
-    if args.format is None:  # the default: the PDF too when TeX is there (asked explicitly, a missing TeX is an error)
-        formats = ("md", "tex", "pdf") if shutil.which("latexmk") else ("md", "tex")
-        if "pdf" not in formats:
-            print("derive: latexmk not found: writing Markdown and LaTeX only (install TeX Live for the PDF)",
-                  file=sys.stderr)
-    else:
-        formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    formats = parse_formats(args.format)  # the default: the PDF too when TeX is there (asked, a missing TeX is an error)
+    if args.format is None and "pdf" not in formats:
+        print("derive: latexmk not found: writing Markdown and LaTeX only (install TeX Live for the PDF)",
+              file=sys.stderr)
     out = Path(args.out) if args.out else Path("reports") / model.name
     check_report_folder(out, force=args.force, params=model.source)  # before any work; again when publishing
     # stages are shown with -v, and on a terminal so that a long run shows progress
@@ -87,7 +86,14 @@ def _report_with(args: argparse.Namespace, painter, t0: float) -> int:
     if log:
         log(f"SymPy loaded, model read and analysed: {time.perf_counter() - t0:.2f} s")
     files = write_report(a, out, formats, title=args.title, force=args.force, log=log, painter=painter)
-    print(f"derive: wrote {len(files)} files to {out}/ ({', '.join(p.name for p in files if p.parent == out)})")
+    print(f"derive: wrote {len(files) - len(files.kept)} files to {out}/ "
+          f"({', '.join(p.name for p in files if p.parent == out and p.name not in files.kept)})")
+    if files.kept:  # what --format left of the previous report (it describes that report's run)
+        names = [k for k in files.kept if "/" not in k]
+        figs = len(files.kept) - len(names)
+        shown = ", ".join(names) + (" and " if names and figs else "") + (f"{figs} figure files" if figs else "")
+        print(f"derive: kept {shown} of the previous report in {out}/ (not rewritten with --format "
+              f"{args.format}: they describe that run)", file=sys.stderr)
     if args.verbose:
         print(f"  total: {time.perf_counter() - t0:.2f} s", file=sys.stderr)
     return 0
@@ -95,6 +101,7 @@ def _report_with(args: argparse.Namespace, painter, t0: float) -> int:
 
 def _check_paper(args: argparse.Namespace) -> int:
     import json
+    import shutil
 
     from .audit.paper import report_data, table
 
@@ -102,7 +109,8 @@ def _check_paper(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(json.dumps(data, indent=2, allow_nan=False) + "\n")
     else:
-        sys.stdout.write(table(data, "md" if args.markdown else "text"))
+        # wrapped to the terminal (or $COLUMNS; 100 columns when piped)
+        sys.stdout.write(table(data, "md" if args.markdown else "text", width=shutil.get_terminal_size((100, 24)).columns))
     return 0
 
 
@@ -113,6 +121,31 @@ def _notebook(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("reports") / model.name / f"{model.name}.ipynb"
     write_notebook(model, out, run=args.execute)
     print(f"derive: wrote {out}{' (executed)' if args.execute else ''}")
+    return 0
+
+
+def _fit(args: argparse.Namespace) -> int:
+    import shlex
+
+    from .fit import fit, read_csv
+    from .outputs.fit_report import check_fit_folder, write_fit
+    from .outputs.render import parse_formats
+
+    model = _model(args.params)
+    data = read_csv(args.data)
+    formats = parse_formats(args.format)
+    out = Path(args.out) if args.out else Path("fits") / model.name
+    check_fit_folder(out, force=args.force, params=model.source)  # before any work; again when publishing
+    r = fit(model, data, args.free)
+    command = " ".join(["derive fit", *map(shlex.quote, [args.params, args.data, "--free", args.free])])
+    files = write_fit(r, out, formats, params=args.params, data=args.data, command=command, force=args.force)
+    for p in r.parameters:
+        lo, hi = (f"{x:.4g}" if x is not None else "?" for x in p.ci95)
+        print(f"{p.name} = {p.value:.6g} {p.unit} +- {p.stderr:.3g} (95 %: {lo} to {hi})")
+    print(f"relative residual {100 * r.rms_residual:.3g} % rms over {r.data.n_points} points ({r.seconds:.2f} s)")
+    for w in r.warnings:
+        print(f"derive: warning: {w}", file=sys.stderr)
+    print(f"derive: wrote {len(files)} files to {out}/ ({', '.join(p.name for p in files if p.parent == out)})")
     return 0
 
 
@@ -136,10 +169,10 @@ def _sweep(args: argparse.Namespace) -> int:
 
 def _sweep_with(args: argparse.Namespace, painter) -> int:
     import json
-    import shutil
     from dataclasses import replace
 
     from .guard import check_sweep_folder
+    from .outputs.render import parse_formats
     from .outputs.sweep_report import write_sweep_report
     from .progress import rate_printer
     from .sweep.optimize import Goal
@@ -158,13 +191,7 @@ def _sweep_with(args: argparse.Namespace, painter) -> int:
     if args.workers is not None and not 1 <= args.workers <= cores:
         raise ParameterError("--workers", "", f"must be between 1 and {cores} (the cores of this machine; for more, "
                                               f"a cluster of your own: --scheduler ADDRESS), got {args.workers}")
-    if args.format is None:
-        formats = ("md", "tex", "pdf") if shutil.which("latexmk") else ("md", "tex")
-    else:
-        formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
-        bad = [f for f in formats if f not in ("md", "tex", "pdf")]
-        if bad:
-            raise ParameterError("--format", "", f"unknown format {bad[0]!r} (allowed: md, tex, pdf)")
+    formats = parse_formats(args.format)
     goal = Goal.parse(args.minimize, args.maximize, args.subject_to)
     if goal is not None and spec.columns is not None:  # the ranking reads its metric and constraints
         spec = replace(spec, columns=tuple(dict.fromkeys([*spec.columns, goal.metric,
@@ -182,6 +209,7 @@ def _sweep_with(args: argparse.Namespace, painter) -> int:
         return 130 if isinstance(exc, KeyboardInterrupt) else int(exc.code or 1)
     res, best = done.result, done.best
     more = f", {res.resumed} of {res.chunks} chunks kept from before" if res.resumed else ""
+    more += f", {res.recomputed} damaged or foreign parts recomputed" if res.recomputed else ""
     print(f"derive: {res.designs} designs in {res.seconds:.1f} s ({res.designs / max(res.seconds, 1e-9):.3g}/s"
           f"{more}; {res.checked} checked against derive.analyze) -> {out}/", file=sys.stderr)
     if best is not None:
@@ -192,8 +220,16 @@ def _sweep_with(args: argparse.Namespace, painter) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """A command line derive cannot read is bad input: one line and exit 2, like every other refusal (argparse
+    prints its whole usage first); the subcommands' parsers are of this class too."""
+
+    def error(self, message: str):
+        self.exit(2, f"derive: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="derive", description="From the parameters of a vibration isolator to a checked engineering analysis.",
         epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
@@ -202,8 +238,11 @@ def build_parser() -> argparse.ArgumentParser:
     params_help = "TOML parameter file, or a preset's name: paper, hydromount (default: paper)"
 
     def command(name: str, text: str) -> argparse.ArgumentParser:
-        return sub.add_parser(name, help=text, description=text, epilog=EXIT_CODES,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+        c = sub.add_parser(name, help=text, description=text, epilog=EXIT_CODES,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        # --debug before or after the command (not given here: the one before it stands)
+        c.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show a traceback on errors")
+        return c
 
     a = command("analyze", "derive everything and print a summary or JSON")
     a.add_argument("params", nargs="?", help=params_help)
@@ -223,8 +262,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=_report)
 
     c = command("check-paper", "reproduce every number the paper prints, or find its error")
-    c.add_argument("--json", action="store_true", help="print the findings as JSON (schema derive.check-paper/1)")
-    c.add_argument("--markdown", action="store_true", help="print the table as Markdown")
+    shown = c.add_mutually_exclusive_group()  # one or the other: --json --markdown is refused
+    shown.add_argument("--json", action="store_true", help="print the findings as JSON (schema derive.check-paper/1)")
+    shown.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     c.set_defaults(func=_check_paper)
 
     sw = command("sweep", "evaluate many designs: verdict maps, margins, sensitivities (Parquet + report)")
@@ -258,7 +298,31 @@ def build_parser() -> argparse.ArgumentParser:
     nb.add_argument("--out", help="notebook file (default: reports/<name>/<name>.ipynb)")
     nb.add_argument("--execute", action="store_true", help="run it (nbclient, ipykernel) and save the outputs")
     nb.set_defaults(func=_notebook)
+
+    ft = command("fit", "fit free values of a network to a measured dynamic stiffness K*(omega)")
+    ft.add_argument("params", help=params_help.replace(" (default: paper)", "") + "; the values are the start")
+    ft.add_argument("data", help="CSV: hz or omega; stiffness and loss_angle_deg, or real and imag; optional weight, "
+                                 "amplitude")
+    ft.add_argument("--free", required=True, metavar="NAME[,NAME...]", help="the values to fit (elements, masses)")
+    ft.add_argument("--out", help="output folder (default: fits/<name>)")
+    ft.add_argument("--format", default=None, help="report formats: md, tex, pdf (default: md,tex and pdf with TeX)")
+    ft.add_argument("--force", action="store_true",
+                    help="also replace a folder of derive fit's outputs that lost its .derive-fit marker")
+    ft.set_defaults(func=_fit)
     return p
+
+
+def _unrepeated(message: str) -> str:
+    """``message`` without a repeated leading prefix: a rule that names its option again below an error that
+    names it already (``--vary: --vary: ...``) is said once.
+
+    >>> _unrepeated("--vary: --vary: 'b=1': write NAME=LO:HI")
+    "--vary: 'b=1': write NAME=LO:HI"
+    """
+    parts = message.split(": ")
+    while len(parts) > 2 and parts[0] == parts[1]:
+        del parts[0]
+    return ": ".join(parts)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -272,12 +336,17 @@ def main(argv: list[str] | None = None) -> int:
     except DeriveError as exc:
         if args.debug:
             raise
-        print(f"derive: error: {exc}", file=sys.stderr)
+        print(f"derive: error: {_unrepeated(str(exc))}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("derive: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug in derive: say so in one line, the traceback with --debug
+        signum = stop_asked()
+        if signum is not None:  # our stop, turned into another error on the way (numpy wraps it in ImportError)
+            if signum == signal.SIGINT:
+                print("derive: interrupted", file=sys.stderr)
+            return 128 + signum
         if args.debug:
             raise
         print(f"derive: internal error: {type(exc).__name__}: {exc} (rerun with --debug for a traceback)",

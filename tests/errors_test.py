@@ -285,3 +285,23 @@ def test_nothing_is_published_once_a_stop_was_asked(paper_analysis, tmp_path, mo
     with pytest.raises(exc):
         notebook.write_notebook(paper_analysis.model, tmp_path / "n.ipynb")
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("sig,code,word", [("SIGTERM", 143, ""), ("SIGINT", 130, "interrupted")])
+def test_a_stop_that_another_library_turned_into_an_error_is_still_a_stop(monkeypatch, capsys, sig, code, word):
+    """A SIGTERM landing inside ``import numpy`` comes back as numpy's ImportError ("PyCapsule_Import could not
+    import module datetime"): it was reported as an internal error, exit 70, in a CI run under load."""
+    import signal
+
+    import derive.cli as cli
+    import derive.stopping as stopping
+
+    def analyze(_args):
+        stopping.note_stop(getattr(signal, sig))
+        raise ImportError("PyCapsule_Import could not import module \"datetime\"")
+
+    monkeypatch.setattr(cli, "_analyze", analyze)
+    monkeypatch.setattr(stopping, "_STOPPED_BY", None)
+    assert cli.main(["analyze"]) == code
+    err = capsys.readouterr().err
+    assert "internal error" not in err and word in err

@@ -305,7 +305,7 @@ def test_general_solution_with_inerters_agrees_with_an_ode_solver():
 
 
 def test_the_hydromount_preset_reproduces_the_closed_form_dynamic_stiffness():
-    """K*(s) = k_r + b_r s + A_p^2 (I C2 s^2 + R C2 s + 1)/(I C1 C2 s^2 + R C1 C2 s + C1 + C2) (HYDROMOUNT.md),
+    """K*(s) = k_r + b_r s + A_p^2 (I C2 s^2 + R C2 s + 1)/(I C1 C2 s^2 + R C1 C2 s + C1 + C2) (docs/hydromount.md),
     from the reduction of the preset (entered with a lever of ratio A_p/A_i), symbolically and in numbers."""
     from derive.core.derivation import OMEGA
     from derive.core.impedance import reduction_symbolic
@@ -336,7 +336,7 @@ def test_the_hydromount_preset_reproduces_the_closed_form_dynamic_stiffness():
 
 
 def test_the_hydromount_base_motion_differs_from_the_paper_style_mass_only_scheme():
-    """HYDROMOUNT.md: the fluid's inertia as a mass (the paper's scheme) gives the same K* with the base
+    """docs/hydromount.md: the fluid's inertia as a mass (the paper's scheme) gives the same K* with the base
     fixed, but a different base-excited motion; derive's inerter agrees with the oracle."""
     model = derive.preset("hydromount")
     a = derive.analyze(model)

@@ -103,3 +103,69 @@ def test_executed_notebooks_are_the_same_bytes_whatever_the_environment(tmp_path
     nb = nbformat.reads(made[0].decode(), as_version=4)
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
     assert any(o.get("output_type") == "display_data" for o in outputs)  # figures are part of what is compared
+
+
+@pytest.mark.slow
+def test_the_notebook_names_its_parameter_file_relative_to_itself(tmp_path, monkeypatch):
+    """Before: the notebook held the absolute path of the parameter file (a path of the author's machine, broken
+    once the folder is moved or shared)."""
+    import shutil
+    import subprocess
+    import sys
+
+    from derive.outputs.notebook import load_params
+
+    (tmp_path / "models").mkdir()
+    shutil.copy(ROOT / "derive" / "presets" / "hydromount.toml", tmp_path / "models" / "mount.toml")
+    out = tmp_path / "nb" / "mount.ipynb"
+    res = subprocess.run([sys.executable, "-m", "derive.cli", "notebook", "models/mount.toml", "--out", "nb/mount.ipynb"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    text = out.read_text(encoding="utf-8")
+    assert str(tmp_path) not in text
+    nb = nbformat.read(str(out), as_version=4)
+    assert nb.metadata["derive"]["params"] == "../models/mount.toml"
+    assert "params = '../models/mount.toml'" in nb.cells[1].source
+    moved = tmp_path / "moved"
+    shutil.copytree(tmp_path, moved, ignore=shutil.ignore_patterns("moved"))
+    monkeypatch.chdir(moved / "nb")  # Jupyter starts the kernel in the notebook's folder
+    assert load_params("../models/mount.toml").source == str(Path("../models/mount.toml").absolute())
+    assert load_params("../models/mount.toml", here=moved / "nb").title.startswith("Hydraulic engine mount")
+
+
+def test_a_preset_by_name_and_overrides_as_text(tmp_path, monkeypatch):
+    """Before: papermill's `-p params hydromount` failed with "file not found" (the name was read as a path)."""
+    from derive.outputs.notebook import build, load_params
+
+    monkeypatch.chdir(tmp_path)
+    m = load_params("hydromount", '{"k_r": 2.5e5}')
+    assert m.name == "hydromount" and dict(m.values())["k_r"] == 250000
+    assert build(derive.preset("hydromount"), tmp_path).cells[1].source.startswith("params = 'hydromount'")
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "p.toml").write_text(PAPER_TOML)
+    assert build(derive.load(tmp_path / "a" / "p.toml"), tmp_path / "b").metadata["derive"]["params"] == "../a/p.toml"
+    (tmp_path / "hydromount").write_text(PAPER_TOML)  # a file of that name in the notebook's folder wins
+    assert load_params("hydromount").title == derive.preset("paper").title
+    with pytest.raises(derive.ParameterError, match=r"^params: 'nothing\.toml' is neither a file in .* nor a preset"):
+        load_params("nothing.toml")
+    with pytest.raises(derive.ParameterError, match=r"^overrides: not JSON"):
+        load_params("paper", "{c0: 1}")
+
+
+PAPER_TOML = (ROOT / "derive" / "presets" / "paper.toml").read_text(encoding="utf-8")
+
+
+@pytest.mark.slow
+def test_papermill_takes_a_preset_name(tmp_path):
+    import subprocess
+    import sys
+
+    pytest.importorskip("papermill")
+    src, out = tmp_path / "in.ipynb", tmp_path / "out.ipynb"
+    nbformat.write(build(derive.preset("paper"), tmp_path), str(src))
+    res = subprocess.run([sys.executable, "-m", "papermill", str(src), str(out), "-p", "params", "hydromount",
+                          "-k", "python3", "--no-progress-bar"], cwd=tmp_path, capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    got = _results(nbformat.read(str(out), as_version=4))
+    assert got == json.loads(derive.to_json(derive.analyze(derive.preset("hydromount"))))

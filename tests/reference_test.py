@@ -1,4 +1,5 @@
-"""Reference values: the paper's printed numbers (to their printed digits) and MODEL.md's independent ones."""
+"""Reference values: the paper's printed numbers (to their printed digits) and those of an independent hand
+derivation of the model."""
 from __future__ import annotations
 
 import json
@@ -47,10 +48,10 @@ def test_model_md_values(paper_analysis):
     assert_allclose([float(x) for x in a.numeric.char.delta[:4]], MODEL_MD["Delta"], rtol=1e-15)
     for key in ("s", "W", "Omega"):
         assert_allclose([float(x) for x in getattr(a.stability, key)], MODEL_MD[key], rtol=1e-9)
-    # MODEL.md prints 10 significant digits for most roots: agree to them
+    # the hand derivation prints 10 significant digits for most roots: agree to them
     assert_allclose([r.real for r in a.spectrum.roots], MODEL_MD_ROOTS, rtol=1e-9)
     assert all(r.imag == 0 for r in a.spectrum.roots)
-    # MODEL.md's -312514.2082983 is off in its last digits: Vieta (sum of roots = -Delta_3) settles it
+    # the hand derivation's -312514.2082983 is off in its last digits: Vieta (sum of roots = -Delta_3) settles it
     assert sum(r.real for r in a.spectrum.roots) == pytest.approx(-float(a.numeric.char.delta[3]), rel=1e-15)
     assert a.spectrum.roots[0].real == pytest.approx(-312514.20829756, rel=1e-13)
 

@@ -240,3 +240,37 @@ def test_default_format_without_tex_writes_md_and_tex(tmp_path, monkeypatch, cap
     assert (tmp_path / "r" / "report.md").exists() and not (tmp_path / "r" / "report.pdf").exists()
     with pytest.raises(derive.RenderError, match="latexmk is not installed"):
         write_report(derive.analyze(derive.load(DATA / "three_mass.toml")), tmp_path / "p", ("pdf",))
+
+
+@pytest.mark.slow
+def test_a_report_in_fewer_formats_keeps_what_it_does_not_rewrite(three_analysis, tmp_path):
+    """Before: `derive report --format md` into a report folder silently deleted its report.tex and report.pdf
+    (and the PDF figures they use). Now they are kept, and write_report says which."""
+    out = tmp_path / "r"
+    write_report(three_analysis, out, ("md", "tex"))
+    tex = (out / "report.tex").read_bytes()
+    pdf_figures = sorted(p.name for p in (out / "figures").glob("*.pdf"))
+    assert pdf_figures
+    (out / "report.md").write_text("old")
+    files = write_report(three_analysis, out, ("md",))
+    assert (out / "report.tex").read_bytes() == tex and (out / "report.md").read_text() != "old"
+    assert sorted(p.name for p in (out / "figures").glob("*.pdf")) == pdf_figures
+    assert files.kept == ("report.tex", *(f"figures/{n}" for n in pdf_figures))
+    assert files.kept == write_report(three_analysis, out, ("md",)).kept  # kept again, not lost on the next run
+    assert write_report(three_analysis, out, ("md", "tex")).kept == ()  # everything rewritten: nothing kept
+    (out / "notes.txt").write_text("mine")  # the replace rules stand: a foreign file is never replaced
+    with pytest.raises(derive.OutputError, match="notes.txt"):
+        write_report(three_analysis, out, ("md",))
+
+
+@pytest.mark.slow
+def test_the_command_says_in_one_line_what_it_kept(tmp_path):
+    out = tmp_path / "r"
+    cmd = [sys.executable, "-m", "derive.cli", "report", "--out", str(out), "--format"]
+    first = subprocess.run(cmd + ["md,tex"], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    res = subprocess.run(cmd + ["md"], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    said = [ln for ln in res.stderr.splitlines() if "kept" in ln]
+    assert len(said) == 1 and said[0].startswith("derive: kept report.tex and ") and "--format md" in said[0], res.stderr
+    assert "(report.md, results.json)" in res.stdout and (out / "report.tex").is_file()

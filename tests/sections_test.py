@@ -17,7 +17,7 @@ import derive
 from derive.core.formatting import Latexer
 from derive.core.names import coordinate_sub, mass_tex, tex_name
 from derive.outputs import sections
-from derive.outputs.mathbreak import LINE, break_sum, width
+from derive.outputs.mathbreak import break_sum, width
 from derive.outputs.report import render
 
 CORPUS = Path(__file__).parent / "data" / "corpus"

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
+import textwrap
 import tomllib
 from fractions import Fraction
 from dataclasses import dataclass, replace
@@ -809,25 +811,50 @@ def report_data(analysis=None, notation: bool = False) -> dict[str, Any]:
 
 
 
-def table(data: dict[str, Any], fmt: str = "text") -> str:
-    """The check-paper findings as a terminal table (``text``) or Markdown (``md``)."""
-    rows = [(c["where"], c["quantity"], c["printed"], f"{c['derived']:.10g}", f"{c['digits']:.1f}",
-             c["verdict"], c["explanation"] or "") for c in data["items"]]
-    head = ("where", "quantity", "printed", "derived", "digits", "verdict", "explanation")
+_INLINE_ARRAY = re.compile(r"^(\w+ = \[) (\{[^{}]*\}(?:, \{[^{}]*\})*) \]$")
+
+
+def _toml_lines(line: str, width: int) -> list[str]:
+    """A TOML line longer than ``width`` that is an array of inline tables, as one table a line (the same TOML).
+
+    >>> _toml_lines('loads = [ { a = 1 }, { b = "x" } ]', 20)
+    ['loads = [', '  { a = 1 },', '  { b = "x" },', ']']
+    """
+    m = _INLINE_ARRAY.match(line)
+    if len(line) <= width or m is None:
+        return [line]
+    return [m.group(1), *(f"  {t}," for t in re.findall(r"\{[^{}]*\}", m.group(2))), "]"]
+
+
+def table(data: dict[str, Any], fmt: str = "text", width: int = 100) -> str:
+    """The check-paper findings for a reader: a terminal listing wrapped to ``width`` columns (``text``), or a
+    Markdown table (``md``). Each number is named in words (``label``; the machine key ``quantity`` is in the JSON)."""
     out = []
+    fill = (lambda text, indent="": textwrap.fill(text, width=max(width, 40), initial_indent=indent,
+                                                  subsequent_indent=indent or "    ", break_on_hyphens=False,
+                                                  break_long_words=True))
     if fmt == "md":
+        head = ("where", "what", "printed", "derived", "digits", "verdict", "explanation")
+        rows = [(c["where"], c["label"], c["printed"], f"{c['derived']:.10g}", f"{c['digits']:.1f}", c["verdict"],
+                 c["explanation"] or "") for c in data["items"]]
         out.append("| " + " | ".join(head) + " |")
         out.append("|" + " --- |" * len(head))
         out += ["| " + " | ".join(md_escape(x) for x in r) + " |" for r in rows]
     else:
-        w = [max(len(h), *(len(r[k]) for r in rows)) for k, h in enumerate(head[:-1])]
-        out.append("  ".join(h.ljust(w[k]) for k, h in enumerate(head[:-1])) + "  explanation")
-        out += ["  ".join(x.ljust(w[k]) for k, x in enumerate(r[:-1])) + "  " + r[-1] for r in rows]
+        pad = " " * 10
+        for c in data["items"]:
+            verdict = c["verdict"] if c["verdict"] != "mismatch" else "MISMATCH"
+            out.append(textwrap.fill(f"{c['where']}: {c['label']}: printed {c['printed']}, derived "
+                                     f"{c['derived']:.10g} ({c['digits']:.1f} digits agree)",
+                                     width=max(width, 40), initial_indent=f"{verdict:<10}", subsequent_indent=pad,
+                                     break_on_hyphens=False))
+            if c["explanation"]:
+                out.append(fill(c["explanation"], pad))
     sm = data["summary"]
     out += ["", f"{sm['match']} match, {sm['rounding']} agree to fewer digits than printed, {sm['mismatch']} mismatch.",
             ""]
     cf = data["closed_form"]
-    out.append("Closed forms for c and b under (11): "
+    closed = ("Closed forms for c and b under (11): "
                + ("identical to the condensation" if cf["same_c"] and cf["same_b"] else
                   "they differ from the exact condensation" + (
                       f"; reproduced by {cf['arrangement']}" if cf["arrangement"] else
@@ -837,13 +864,14 @@ def table(data: dict[str, Any], fmt: str = "text") -> str:
                       "(unexplained)"))
                + f". At omega = 62.8: printed c = {cf['printed']['c']:.6g}, b = {cf['printed']['b']:.4g}; "
                f"derived c = {cf['derived']['c']:.6g}, b = {cf['derived']['b']:.6g}.")
+    out.append(closed if fmt == "md" else fill(closed))
     if cf.get("node_arrangement") and fmt != "md":
         out += ["", "That arrangement as a parameter file (save it and run 'derive report FILE'):", "",
-                cf["node_arrangement"]["toml"].rstrip()]
+                *(x for ln in cf["node_arrangement"]["toml"].rstrip().splitlines() for x in _toml_lines(ln, width))]
     elif cf.get("node_arrangement"):
         out += ["", "```toml", cf["node_arrangement"]["toml"].rstrip(), "```"]
     out.append("")
     for cl in data["claims"]:
         line = f"[{'true' if cl['holds'] else 'FALSE'}] {cl['where']}: \"{cl['claim']}\": {cl['verdict']}"
-        out.append(("- " + md_escape(line)) if fmt == "md" else line)
+        out.append(("- " + md_escape(line)) if fmt == "md" else fill(line))
     return "\n".join(out) + "\n"

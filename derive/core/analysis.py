@@ -22,12 +22,12 @@ from . import response as rsp
 from . import solution as sol
 from ..errors import ResonanceError
 from .formatting import json_number
-from .model import Model
+from .model import BASE_KINDS, Load, Model
 from ..progress import NO_PROGRESS, Progress
 from .spectrum import Spectrum, spectrum
 from .stability import Stability, assess
 
-__all__ = ["Analysis", "analyze", "SCHEMA", "to_json", "frequency_grid"]
+__all__ = ["Analysis", "analyze", "SCHEMA", "to_json", "frequency_grid", "Harmonic", "harmonics", "base_amplitude"]
 
 SCHEMA = "derive.results/1"
 
@@ -114,6 +114,73 @@ def frequency_grid(a: Analysis) -> np.ndarray:
     return np.logspace(math.log10(lo), math.log10(hi), st.n_omega)
 
 
+@dataclass(frozen=True)
+class Harmonic:
+    """One frequency of a variant's steady state in engineering form, every motion ``Re(X e^{i omega t})``.
+
+    ``x`` holds the complex amplitude of each coordinate (m), ``x0`` the base's (m; 0 without base motion),
+    ``force`` the force the network puts on the base (N); ``base_only`` says that only base motion acts at
+    this frequency, so that ``|x_i / x0|`` is the motion transmissibility.
+    """
+
+    omega: float
+    symbol: str
+    x: tuple[complex, ...]
+    x0: complex
+    force: complex
+    base_only: bool
+
+    def transmissibility(self, i: int) -> float | None:
+        """|X_i / X0| under base motion alone, else None."""
+        return abs(self.x[i]) / abs(self.x0) if self.base_only else None
+
+
+def base_amplitude(ld: Load) -> complex:
+    """The complex base displacement X0 (m) of one base load, ``x0 = Re(X0 e^{i omega t})``; 0 for a force."""
+    return complex(sp.N(_base_amplitude(ld), 17))
+
+
+def _base_amplitude(ld: Load) -> sp.Expr:
+    """:func:`base_amplitude`, exact."""
+    if ld.kind not in BASE_KINDS:
+        return sp.S.Zero
+    g = ld.amplitude * (sp.cos(ld.phase) + sp.I * sp.sin(ld.phase))
+    g = g if ld.shape == "cos" else -sp.I * g  # sin(u) = Re(-i e^{iu})
+    # x0 is the load itself, or its zero-mean integral once or twice
+    return {"base_displacement": g, "base_velocity": g / (sp.I * ld.omega),
+            "base_acceleration": -g / ld.omega**2}[ld.kind]
+
+
+def harmonics(a: Analysis, variant: str) -> list[Harmonic]:
+    """The steady state of ``variant`` per load frequency: amplitudes, base motion and transmitted force.
+
+    The force on the base is ``z0 . X - z00 X0`` with ``z0_j = c0_j + i w b0_j - w^2 m0_j`` (see
+    :class:`derive.core.derivation.Network`); an empty list when the variant has no steady state.
+    """
+    ss = a.steady.get(variant)
+    if ss is None:
+        return []
+    m, net = a.model, a.numeric.network
+    v = next(v for v in m.variants if v.name == variant)
+    c00, b00, m00 = net.base_stiffness
+    m0 = net.base_inertance
+    out = []
+    for w in dict.fromkeys(t.omega for t in ss.terms):
+        lds = [ld for ld in v.loads if ld.omega == w]
+        x0 = sum((_base_amplitude(ld) for ld in lds), sp.S.Zero)
+        terms = {t.coordinate: t for t in ss.terms if t.omega == w}
+        x = [terms[c].cos - sp.I * terms[c].sin for c in m.coordinates]
+        # exact, then rounded once: at low frequency z0 . X and z00 X0 are nearly equal (the force tends to 0
+        # like w^2 while each tends to a constant), so in floats their difference keeps only a few digits
+        z0 = [net.c0[j] + sp.I * w * net.b0[j] - w**2 * m0[j] for j in range(net.n)]
+        force = sum((z * xj for z, xj in zip(z0, x)), sp.S.Zero) - (c00 + sp.I * w * b00 - w**2 * m00) * x0
+        base_only = all(ld.kind in BASE_KINDS for ld in lds) and x0 != 0
+        out.append(Harmonic(float(w), terms[m.coordinates[0]].symbol,
+                            tuple(complex(sp.N(xj, 17)) for xj in x), complex(sp.N(x0, 17)),
+                            complex(sp.N(force, 17)), base_only))
+    return out
+
+
 def _f(x: sp.Expr) -> float | str:
     return json_number(x)
 
@@ -128,7 +195,19 @@ def _document(a: Analysis) -> dict[str, Any]:
         if ss is None:
             variants[v.name] = {"terms": None, "rhs": None, "error": a.resonance[v.name]}
         else:
-            variants[v.name] = {"terms": [t.as_dict() for t in ss.terms], "rhs": [t.as_dict() for t in ss.rhs]}
+            terms = [t.as_dict() for t in ss.terms]
+            forces = []
+            for h in harmonics(a, v.name):
+                for i, c in enumerate(m.coordinates):
+                    if h.base_only:  # |X/X0| where base motion alone acts at this frequency
+                        tr = h.transmissibility(i)
+                        entry = next(d for d in terms if d["coordinate"] == c and d["omega"] == h.omega)
+                        entry["transmissibility"] = tr
+                        entry["transmissibility_db"] = 20 * math.log10(tr) if tr > 0 else None
+                forces.append({"omega": h.omega, "hz": h.omega / (2 * math.pi), "symbol": h.symbol,
+                               "amplitude": abs(h.force),
+                               "phase_deg": math.degrees(math.atan2(h.force.real, -h.force.imag))})
+            variants[v.name] = {"terms": terms, "rhs": [t.as_dict() for t in ss.rhs], "transmitted_force": forces}
     return {
         "schema": SCHEMA,
         "model": m.as_dict(),

@@ -22,6 +22,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
+import re
 import tomllib
 import unicodedata
 from dataclasses import dataclass, field
@@ -53,6 +54,8 @@ __all__ = [
 ]
 
 MAX_FILE_BYTES = 1_000_000
+#: a number written as text (papermill's YAML gives 1.5e4 as a string): a plain decimal, nothing else
+_DECIMAL = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
 #: The numeric stages are exact and take seconds at this size (benchmarks/bench_scale.py).
 MAX_MASSES = 40
 #: The report's element table must fit TeX's dimensions (2000 elements: "Dimension too large"); 500 compile.
@@ -70,7 +73,11 @@ COVERED = ((0x20, 0x7E), (0xA0, 0x24F), (0x370, 0x3FF), (0x400, 0x4FF), (0x2010,
 ELEMENT_KINDS = ("spring", "damper", "inerter")
 #: what each kind's value is in, and which matrix it enters (K(lambda) = lambda^2 M + lambda B + C)
 UNITS = {"spring": "N/m", "damper": "N s/m", "inerter": "kg"}
-LOAD_KINDS = ("force", "specific_force", "base_acceleration")
+LOAD_KINDS = ("force", "specific_force", "base_acceleration", "base_displacement", "base_velocity")
+#: the loads that move the base, and the unit of each one's amplitude
+BASE_KINDS = {"base_acceleration": "m/s^2", "base_displacement": "m", "base_velocity": "m/s"}
+FREQUENCY_UNITS = ("rad/s", "Hz")
+AMPLITUDE_SCALES = ("linear", "dB")
 SHAPES = ("sin", "cos")
 PRESETS = ("paper", "hydromount")
 
@@ -78,9 +85,12 @@ _TOP_KEYS = ("title", "masses", "nodes", "elements", "variants", "impedance", "a
 _ELEMENT_KEYS = ("name", "kind", "between", "value", "ratio")
 _ELEMENT_REQUIRED = ("name", "kind", "between", "value")
 _VARIANT_KEYS = ("name", "loads", "initial")
-_LOAD_KEYS = ("kind", "on", "amplitude", "omega", "shape", "phase", "symbol")
-_IMPEDANCE_KEYS = ("output", "omega")
-_ANALYSIS_KEYS = ("t_end", "samples", "omega_min", "omega_max", "n_omega")
+_LOAD_KEYS = ("kind", "on", "amplitude", "omega", "hz", "shape", "phase", "phase_deg", "symbol")
+_IMPEDANCE_KEYS = ("output", "omega", "hz")
+_ANALYSIS_KEYS = ("t_end", "samples", "omega_min", "omega_max", "hz_min", "hz_max", "n_omega", "frequency_unit",
+                  "amplitude_scale")
+#: the top-level keys that are not tables: TOML puts one written after a table header inside that table
+_TOP_VALUES = ("title", "nodes")
 
 
 @dataclass(frozen=True)
@@ -101,13 +111,28 @@ class Element:
     ratio: sp.Rational = sp.S.One
 
 
+def hz_to_omega(hz: sp.Rational) -> sp.Rational:
+    """``2 pi hz`` as the rational of its nearest double (written as the shortest decimal that round-trips).
+
+    The exact stages (FLINT over the rationals) need a rational frequency and ``2 pi hz`` is not one: the
+    analysis is exact for this omega, within 1.2e-16 relative of ``2 pi hz``.
+
+    >>> hz_to_omega(sp.Integer(20))
+    3141592653589793/25000000000000
+    """
+    return sp.Rational(repr(float(2 * sp.pi * hz)))
+
+
 @dataclass(frozen=True)
 class Load:
     """One harmonic load ``amplitude * shape(omega t + phase)``.
 
-    ``kind`` is ``force`` (N on mass ``on``), ``specific_force`` (N/kg, the paper's f_i = F_i/m_i)
-    or ``base_acceleration`` (x0'' in m/s^2; x0' and x0 follow by integration with zero mean).
-    ``symbol`` names the frequency in symbolic output (the paper's eta, mu, omega).
+    ``kind`` is ``force`` (N on mass ``on``), ``specific_force`` (N/kg, the paper's f_i = F_i/m_i),
+    ``base_acceleration`` (x0'' in m/s^2; x0' and x0 follow by integration with zero mean),
+    ``base_displacement`` (x0 in m) or ``base_velocity`` (x0' in m/s).
+    ``symbol`` names the frequency in symbolic output (the paper's eta, mu, omega). ``hz`` and ``phase_deg``
+    are the frequency and the phase as the file gave them, when it gave them so (``omega`` is then
+    :func:`hz_to_omega` of ``hz``; ``phase`` is ``pi phase_deg / 180`` exactly).
     """
 
     kind: str
@@ -115,15 +140,21 @@ class Load:
     amplitude: sp.Rational
     omega: sp.Rational
     shape: str
-    phase: sp.Rational
+    phase: sp.Expr
     symbol: str
+    hz: sp.Rational | None = None
+    phase_deg: sp.Rational | None = None
 
     def describe(self) -> str:
         """Human-readable one-liner, e.g. ``specific force on m1: 10 sin(15.7 t)``."""
-        what = {"force": "force", "specific_force": "specific force", "base_acceleration": "base acceleration"}
         where = f" on {self.on}" if self.on else ""
         ph = f" + {float(self.phase):g}" if self.phase else ""
-        return f"{what[self.kind]}{where}: {float(self.amplitude):g} {self.shape}({float(self.omega):g} t{ph})"
+        if self.phase_deg is not None:
+            ph = f" + {float(self.phase_deg):g} deg" if self.phase_deg else ""
+        unit = {"base_displacement": " m", "base_velocity": " m/s"}.get(self.kind, "")
+        hz = f", {float(self.hz):g} Hz" if self.hz is not None else ""
+        return (f"{self.kind.replace('_', ' ')}{where}: {float(self.amplitude):g}{unit} "
+                f"{self.shape}({float(self.omega):g} t{ph}){hz}")
 
 
 @dataclass(frozen=True)
@@ -138,21 +169,30 @@ class Variant:
 
 @dataclass(frozen=True)
 class Impedance:
-    """Single-mass reduction onto mass ``output``, evaluated at ``omega`` (rad/s)."""
+    """Single-mass reduction onto mass ``output``, evaluated at ``omega`` (rad/s; ``hz`` when given so)."""
 
     output: str
     omega: sp.Rational
+    hz: sp.Rational | None = None
 
 
 @dataclass(frozen=True)
 class Settings:
-    """Grids for the time and frequency plots; ``None`` means chosen from the roots."""
+    """Grids for the time and frequency plots; ``None`` means chosen from the roots.
+
+    ``frequency_unit`` is the unit of every frequency axis and table of the report (``"rad/s"`` or ``"Hz"``);
+    ``amplitude_scale`` draws the amplitude-frequency characteristics ``"linear"`` (log axes) or in ``"dB"``.
+    """
 
     t_end: sp.Rational | None = None
     samples: int = 2001
     omega_min: sp.Rational | None = None
     omega_max: sp.Rational | None = None
     n_omega: int = 801
+    frequency_unit: str = "rad/s"
+    amplitude_scale: str = "linear"
+    hz_min: sp.Rational | None = None  # as the file gave them (then omega_min = hz_to_omega(hz_min))
+    hz_max: sp.Rational | None = None
 
 
 @dataclass(frozen=True)
@@ -221,7 +261,9 @@ class Model:
                     "name": v.name,
                     "loads": [
                         {"kind": ld.kind, "on": ld.on, "amplitude": float(ld.amplitude),
-                         "omega": float(ld.omega), "shape": ld.shape, "phase": float(ld.phase),
+                         "omega": float(ld.omega), **({"hz": float(ld.hz)} if ld.hz is not None else {}),
+                         "shape": ld.shape, "phase": float(ld.phase),
+                         **({"phase_deg": float(ld.phase_deg)} if ld.phase_deg is not None else {}),
                          "symbol": ld.symbol}
                         for ld in v.loads
                     ],
@@ -229,7 +271,8 @@ class Model:
                 }
                 for v in self.variants
             ],
-            "impedance": {"output": self.impedance.output, "omega": float(self.impedance.omega)},
+            "impedance": {"output": self.impedance.output, "omega": float(self.impedance.omega),
+                          **({"hz": float(self.impedance.hz)} if self.impedance.hz is not None else {})},
         }
 
 
@@ -249,8 +292,10 @@ def with_values(model: Model, overrides: dict[str, Any], *, source: str = "overr
             near = difflib.get_close_matches(str(k), list(known), n=1)
             hint = f" (did you mean '{near[0]}'?)" if near else f" (known: {', '.join(known)})"
             r.fail(str(k), f"unknown parameter{hint}")
-    masses = tuple((n, r.number(overrides[n], n, rule="positive") if n in overrides else v) for n, v in model.masses)
-    elements = tuple(Element(e.name, e.kind, e.nodes, r.number(overrides[e.name], e.name, rule="nonnegative"),
+    masses = tuple((n, r.number(overrides[n], n, rule="positive", text_ok=True) if n in overrides else v)
+                   for n, v in model.masses)
+    elements = tuple(Element(e.name, e.kind, e.nodes, r.number(overrides[e.name], e.name, rule="nonnegative",
+                                                               text_ok=True),
                              e.ratio) if e.name in overrides else e for e in model.elements)
     return Model(model.title, model.name, model.source, masses, elements, model.variants, model.impedance,
                  model.settings, model.nodes, model.sweep)
@@ -293,15 +338,22 @@ def dumps(model: Model) -> str:
         if "ratio" in e:
             lines.append(f"ratio = {_toml_value(e['ratio'])}")
     for v in d["variants"]:
+        # a load given in hz / phase_deg is written back so (omega and phase follow from them)
         loads = ", ".join("{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in ld.items() if x is not None
-                                           and not (k == "phase" and x == 0)) + " }" for ld in v["loads"])
+                                           and not (k == "phase" and (x == 0 or "phase_deg" in ld))
+                                           and not (k == "omega" and "hz" in ld)) + " }" for ld in v["loads"])
         lines += ["[[variants]]", f"name = {_toml_value(v['name'])}", f"loads = [ {loads} ]",
                   "initial = { x = [" + ", ".join(map(_toml_value, v["initial"]["x"])) + "], v = ["
                   + ", ".join(map(_toml_value, v["initial"]["v"])) + "] }"]
-    lines += ["[impedance]", f"output = {_toml_value(d['impedance']['output'])}",
-              f"omega = {_toml_value(d['impedance']['omega'])}"]
+    imp = d["impedance"]
+    lines += ["[impedance]", f"output = {_toml_value(imp['output'])}",
+              f"hz = {_toml_value(imp['hz'])}" if "hz" in imp else f"omega = {_toml_value(imp['omega'])}"]
     st = model.settings
-    an = {k: getattr(st, k) for k in ("t_end", "omega_min", "omega_max") if getattr(st, k) is not None}
+    an = {k: getattr(st, k) for k in ("t_end", "omega_min", "omega_max", "hz_min", "hz_max")
+          if getattr(st, k) is not None and not (k == "omega_min" and st.hz_min is not None)
+          and not (k == "omega_max" and st.hz_max is not None)}
+    if st.frequency_unit != _default_unit(model) or st.amplitude_scale != "linear":
+        an |= {"frequency_unit": st.frequency_unit, "amplitude_scale": st.amplitude_scale}
     if an or st.samples != 2001 or st.n_omega != 801:
         lines.append("[analysis]")
         lines += [f"{k} = {_toml_value(v)}" for k, v in an.items()]
@@ -372,6 +424,7 @@ class _Reader:
 
     def __init__(self, source: str):
         self.source = source
+        self.units: list[bool] = []  # for each frequency the file gives: in Hz (True) or in rad/s
 
     def fail(self, key: str, rule: str) -> None:
         raise ParameterError(self.source, key, rule)
@@ -382,9 +435,21 @@ class _Reader:
             self.fail(where, f"must be a table, not {_kind(table)}")
         for k in table:
             if k not in allowed:
+                self.misplaced(k, where)
                 near = difflib.get_close_matches(k, allowed, n=1)
                 hint = f" (did you mean '{near[0]}'?)" if near else f" (allowed: {', '.join(allowed)})"
                 self.fail(_join(where, k), f"unknown key{hint}")
+
+    def misplaced(self, key: str, where: str) -> None:
+        """A top-level key or an [analysis] key found inside another table: say where it belongs."""
+        table = where.split(".")[0].split("[")[0]
+        header = f"[[{table}]]" if "[" in where else f"[{table}]"
+        if key in _TOP_VALUES and where:
+            self.fail(_join(where, key), f"'{key}' is a top-level key: written after the {header} header, TOML puts "
+                                         "it inside that table; move it to the top of the file, before any [table]")
+        if key in _ANALYSIS_KEYS and table != "analysis":
+            self.fail(_join(where, key), f"'{key}' belongs in the [analysis] table (write it after an [analysis] "
+                                         "header)")
 
     def text(self, value: Any, key: str, *, limit: int = 64) -> str:
         if not isinstance(value, str):
@@ -403,11 +468,17 @@ class _Reader:
                            "which cover Latin, Greek and Cyrillic")
         return value
 
-    def number(self, value: Any, key: str, *, rule: str = "any") -> sp.Rational:
+    def number(self, value: Any, key: str, *, rule: str = "any", text_ok: bool = False) -> sp.Rational:
         if isinstance(value, bool):
             self.fail(key, f"must be a number, not a boolean ({str(value).lower()})")
+        if isinstance(value, str) and text_ok and _DECIMAL.fullmatch(value.strip()):
+            # papermill's YAML reads 1.5e4 as a string: a plain decimal is unambiguous, and exact as written
+            exact = sp.Rational(value.strip())
+            self.number(float(exact), key, rule=rule)
+            return exact
         if isinstance(value, str):
-            self.fail(key, f"must be a number, not a string ({value[:30]!r}); write it without quotes")
+            self.fail(key, f"must be a number, not a string ({value[:30]!r}); write it without quotes"
+                      + (" (or as a decimal such as 1.5e4)" if text_ok else ""))
         if not isinstance(value, (int, float)):
             self.fail(key, f"must be a number, not {_kind(value)}")
         if isinstance(value, float) and not math.isfinite(value):
@@ -485,6 +556,8 @@ class _Reader:
         out = []
         for n, v in table.items():
             key = f"masses.{n}"
+            if not isinstance(v, (int, float)) or isinstance(v, bool):
+                self.misplaced(n, "masses")
             self.text(n, key, limit=40)
             if n in RESERVED:
                 self.fail(key, f"'{n}' is reserved (reserved names: {', '.join(sorted(RESERVED))})")
@@ -583,16 +656,16 @@ class _Reader:
     def load(self, ld: Any, where: str, mass_names: list[str], element_names: set[str],
              symbols: dict[str, sp.Rational], auto: dict[sp.Rational, str], node_names=()) -> Load:
         self.keys(ld, _LOAD_KEYS, where)
-        for k in ("kind", "amplitude", "omega"):
+        for k in ("kind", "amplitude"):
             if k not in ld:
                 self.fail(where, f"missing key '{k}'")
         kind = ld["kind"]
         if kind not in LOAD_KINDS:
             self.fail(f"{where}.kind", f"unknown load kind {kind!r} (allowed: {', '.join(LOAD_KINDS)})")
         on = ld.get("on")
-        if kind == "base_acceleration":
+        if kind in BASE_KINDS:
             if on is not None:
-                self.fail(f"{where}.on", "a base_acceleration acts on the base: leave 'on' out")
+                self.fail(f"{where}.on", f"a {kind} acts on the base: leave 'on' out")
         else:
             if on is None:
                 self.fail(where, f"missing key 'on' (the mass a {kind} acts on)")
@@ -604,11 +677,15 @@ class _Reader:
                 hint = f" (did you mean '{near[0]}'?)" if near else f" (masses: {', '.join(mass_names)})"
                 self.fail(f"{where}.on", f"unknown mass {on!r}{hint}")
         amp = self.number(ld["amplitude"], f"{where}.amplitude")
-        om = self.number(ld["omega"], f"{where}.omega", rule="positive")
+        om, hz = self.frequency(ld, where, "omega", "hz")
         shape = ld.get("shape", "sin")
         if shape not in SHAPES:
             self.fail(f"{where}.shape", f"unknown shape {shape!r} (allowed: sin, cos)")
-        phase = self.number(ld.get("phase", 0.0), f"{where}.phase")
+        if "phase" in ld and "phase_deg" in ld:
+            self.fail(where, "give at most one of 'phase' (rad) or 'phase_deg' (degrees), not both")
+        deg = self.number(ld["phase_deg"], f"{where}.phase_deg") if "phase_deg" in ld else None
+        # degrees stay exact: pi/6 for 30 (its sine and cosine are algebraic numbers)
+        phase = self.number(ld.get("phase", 0.0), f"{where}.phase") if deg is None else sp.pi * deg / 180
         if "symbol" in ld:
             sym = self.text(ld["symbol"], f"{where}.symbol", limit=20)
             if sym in RESERVED - {"omega"} or sym in mass_names or sym in element_names:
@@ -617,7 +694,21 @@ class _Reader:
             sym = auto.setdefault(om, f"omega_{len(auto) + 1}")
         if symbols.setdefault(sym, om) != om:
             self.fail(f"{where}.symbol", f"'{sym}' already names the frequency {float(symbols[sym]):g} rad/s")
-        return Load(kind, on, amp, om, shape, phase, sym)
+        return Load(kind, on, amp, om, shape, phase, sym, hz, deg)
+
+    def frequency(self, tab: dict, where: str, key: str, key_hz: str) -> tuple[sp.Rational, sp.Rational | None]:
+        """(omega, hz as given or None) from exactly one of ``key`` (rad/s) or ``key_hz`` (Hz)."""
+        if (key in tab) == (key_hz in tab):
+            self.fail(where, f"give exactly one of '{key}' (rad/s) or '{key_hz}' (Hz)"
+                             + (", not both" if key in tab else ""))
+        self.units.append(key_hz in tab)
+        if key in tab:
+            return self.number(tab[key], _join(where, key), rule="positive"), None
+        hz = self.number(tab[key_hz], _join(where, key_hz), rule="positive")
+        om = hz_to_omega(hz)
+        if om > MAX_MAGNITUDE:
+            self.fail(_join(where, key_hz), f"2 pi {key_hz} = {float(om):g} rad/s is outside [1e-15, 1e15]")
+        return om, hz
 
     def initial(self, tab: Any, where: str, n: int, p: int = 0) -> tuple[tuple, tuple]:
         """x(0), v(0): one value per mass, then optionally one per massless node (nodes left out start at 0;
@@ -641,26 +732,46 @@ class _Reader:
             near = difflib.get_close_matches(str(out), mass_names, n=1)
             hint = f" (did you mean '{near[0]}'?)" if near else f" (masses: {', '.join(mass_names)})"
             self.fail("impedance.output", f"unknown mass {out!r}{hint}")
-        if "omega" in tab:
-            om = self.number(tab["omega"], "impedance.omega", rule="positive")
-        else:  # the fastest load frequency, else 1 Hz
-            freqs = [ld.omega for v in variants for ld in v.loads]
-            om = max(freqs) if freqs else sp.Rational(6283, 1000)
-        return Impedance(out, om)
+        if "omega" in tab or "hz" in tab:
+            om, hz = self.frequency(tab, "impedance", "omega", "hz")
+        else:  # the fastest load frequency (as it was given), else 1 Hz
+            fastest = max((ld for v in variants for ld in v.loads), key=lambda ld: ld.omega, default=None)
+            om, hz = (fastest.omega, fastest.hz) if fastest else (sp.Rational(6283, 1000), None)
+        return Impedance(out, om, hz)
 
     def settings(self, tab: Any) -> Settings:
         self.keys(tab, _ANALYSIS_KEYS, "analysis")
         kw: dict[str, Any] = {}
-        for k in ("t_end", "omega_min", "omega_max"):
-            if k in tab:
-                kw[k] = self.number(tab[k], f"analysis.{k}", rule="positive")
+        if "t_end" in tab:
+            kw["t_end"] = self.number(tab["t_end"], "analysis.t_end", rule="positive")
+        for end in ("min", "max"):
+            if f"omega_{end}" in tab or f"hz_{end}" in tab:
+                kw[f"omega_{end}"], kw[f"hz_{end}"] = self.frequency(tab, "analysis", f"omega_{end}", f"hz_{end}")
         if "samples" in tab:
             kw["samples"] = self.integer(tab["samples"], "analysis.samples", 11, 200_001)
         if "n_omega" in tab:
             kw["n_omega"] = self.integer(tab["n_omega"], "analysis.n_omega", 11, 200_001)
         if "omega_min" in kw and "omega_max" in kw and kw["omega_min"] >= kw["omega_max"]:
-            self.fail("analysis.omega_max", "must be greater than analysis.omega_min")
+            lo, hi = ("hz_min" if "hz_min" in tab else "omega_min"), ("hz_max" if "hz_max" in tab else "omega_max")
+            self.fail(f"analysis.{hi}", f"must be greater than analysis.{lo}")
+        for k, allowed in (("frequency_unit", FREQUENCY_UNITS), ("amplitude_scale", AMPLITUDE_SCALES)):
+            if k in tab:
+                if tab[k] not in allowed:
+                    self.fail(f"analysis.{k}", f"must be {' or '.join(repr(x) for x in allowed)}, not "
+                                               f"{tab[k]!r}" if isinstance(tab[k], str) else
+                              f"must be {' or '.join(repr(x) for x in allowed)}, not {_kind(tab[k])}")
+                kw[k] = tab[k]
+        if "frequency_unit" not in kw:  # the unit the file writes its frequencies in, when it uses one
+            kw["frequency_unit"] = "Hz" if self.units and all(self.units) else "rad/s"
         return Settings(**kw)
+
+
+def _default_unit(model: Model) -> str:
+    """Hz when every frequency the file gives is in Hz (``hz``, ``hz_min``, ``hz_max``), else rad/s."""
+    st = model.settings
+    given = [ld.hz is not None for v in model.variants for ld in v.loads] + [model.impedance.hz is not None]
+    given += [h is not None for w, h in ((st.omega_min, st.hz_min), (st.omega_max, st.hz_max)) if w is not None]
+    return "Hz" if all(given) else "rad/s"
 
 
 def _join(where: str, key: str) -> str:

@@ -1,7 +1,7 @@
 """What an engine-mount engineer reads off a network: |K*| and the loss angle with the notch and the peak,
 and the same mount entered as the paper's mass-only scheme, to show where that scheme is wrong.
 
-The mass-only scheme (HYDROMOUNT.md) takes the fluid's inertia as a mass on its node. In derive's terms:
+The mass-only scheme (docs/hydromount.md, section 4) takes the fluid's inertia as a mass on its node. In derive's terms:
 every inerter with one end at the base becomes a mass of the same value on its other end. With the base fixed
 that is the same K(lambda) (so the same K*, exactly); with the base moving it is not.
 
@@ -38,11 +38,14 @@ def stiffness_curve(a: Analysis, omega: np.ndarray | None = None) -> StiffnessCu
     cur = a.reduction_curve(w)
     f = w / (2 * np.pi)
     mod, loss = cur.modulus, cur.loss_angle_deg
-    highs, lows = extremum_indices(np.log(mod))
+    with np.errstate(divide="ignore"):
+        lm = np.log(mod)
+    # |K*| = 0 somewhere (an output held by nothing but an inerter of value 0): no notch or peak to locate
+    highs, lows = extremum_indices(lm) if np.all(np.isfinite(lm)) else ((), ())
     li = int(np.argmax(loss))
     peak = (_refine(f, loss, li), float(loss[li])) if 0 < li < f.size - 1 else None
-    return StiffnessCurve(cur.output, f, mod, loss, tuple(_refine(f, np.log(mod), i) for i in lows),
-                          tuple(_refine(f, np.log(mod), i) for i in highs), peak)
+    return StiffnessCurve(cur.output, f, mod, loss, tuple(_refine(f, lm, i) for i in lows),
+                          tuple(_refine(f, lm, i) for i in highs), peak)
 
 
 def has_base_inerters(model: Model) -> bool:

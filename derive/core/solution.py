@@ -23,7 +23,7 @@ from .curves import GeneralSolution
 from .derivation import Characteristic, Network
 from ..errors import ModelError, ResonanceError
 from .exact import complex_solve, frac, poly_eval_i, rational, stiffness_parts
-from .model import Load, Model, Variant
+from .model import BASE_KINDS, Load, Model, Variant
 
 __all__ = [
     "Term",
@@ -49,9 +49,20 @@ class Term:
     sin: sp.Expr
     cos: sp.Expr
 
+    @property
+    def amplitude(self) -> float:
+        """A of ``A sin(omega t + phase)``, the same motion (in the coordinate's unit)."""
+        return math.hypot(float(self.sin), float(self.cos))
+
+    @property
+    def phase_deg(self) -> float:
+        """The phase of ``amplitude * sin(omega t + phase)`` in degrees, in (-180, 180]."""
+        return math.degrees(math.atan2(float(self.cos), float(self.sin)))
+
     def as_dict(self) -> dict:
-        return {"coordinate": self.coordinate, "omega": float(self.omega), "symbol": self.symbol,
-                "sin": float(self.sin), "cos": float(self.cos)}
+        return {"coordinate": self.coordinate, "omega": float(self.omega), "hz": float(self.omega) / (2 * math.pi),
+                "symbol": self.symbol, "sin": float(self.sin), "cos": float(self.cos), "amplitude": self.amplitude,
+                "phase_deg": self.phase_deg}
 
 
 @dataclass(frozen=True)
@@ -87,7 +98,12 @@ def per_mass_amplitudes(model: Model, net: Network, loads: Sequence[Load], w: sp
         c, s = (sp.cos(ld.phase), sp.sin(ld.phase)) if ld.phase else (sp.S.One, sp.S.Zero)
         # A e^{i phase} for cos, -i A e^{i phase} for sin
         ar, ai = (ld.amplitude * c, ld.amplitude * s) if ld.shape == "cos" else (ld.amplitude * s, -ld.amplitude * c)
-        if ld.kind == "base_acceleration":
+        # a base displacement or velocity enters as the base acceleration it is: x0'' = (i w)^2 X0 = i w V0
+        if ld.kind == "base_displacement":
+            ar, ai = -w**2 * ar, -w**2 * ai
+        elif ld.kind == "base_velocity":
+            ar, ai = -w * ai, w * ar
+        if ld.kind in BASE_KINDS:
             # x0 = -A/w^2 e^{iwt}, x0' = -i A/w e^{iwt}
             for j in range(n):
                 s = net.load_scale(j)
@@ -299,6 +315,26 @@ def evaluate_terms(terms: Sequence[Term], names: Sequence[str], t: np.ndarray) -
     return x, v
 
 
+def _balance(A: np.ndarray) -> np.ndarray:
+    """Powers of two D with D^-1 A D balanced (Osborne's iteration, as LAPACK's gebal without permutations)."""
+    d = np.ones(A.shape[0])
+    for _ in range(100):
+        done = True
+        for i in range(A.shape[0]):
+            B = A * d[None, :] / d[:, None]
+            c = np.abs(B[:, i]).sum() - abs(B[i, i])
+            r = np.abs(B[i, :]).sum() - abs(B[i, i])
+            if c == 0 or r == 0:
+                continue
+            f = 2.0 ** round(0.5 * math.log2(r / c))
+            if f != 1.0:
+                d[i] *= f
+                done = False
+        if done:
+            break
+    return d
+
+
 def _expm(A: np.ndarray) -> np.ndarray:
     """Matrix exponential by scaling and squaring of a degree-20 Taylor polynomial (no scipy at run time)."""
     norm = np.linalg.norm(A, 1)
@@ -341,16 +377,20 @@ def general_solution(model: Model, net: Network, steady: SteadyState, variant: V
     lam, V = np.linalg.eig(A)
     modal = None
     d = A.shape[0]
-    if np.linalg.cond(V) < 1e8:
+    # the eigenvectors' conditioning in equilibrated rows: positions and velocities of a stiff mode differ by
+    # its frequency (a ratio of 1e15 gives 1e15 rad/s), a scaling that costs the modal sum nothing
+    if np.linalg.cond(V / np.maximum(np.abs(V).max(axis=1, keepdims=True), np.finfo(float).tiny)) < 1e8:
         c = np.linalg.solve(V, yh0.astype(complex))
         yh = out @ ((V * c) @ np.exp(np.outer(lam, t))).real
         method = "modal"
         W = out[:n] @ V
         modal = tuple((complex(lam[k]), tuple(complex(W[i, k] * c[k]) for i in range(n))) for k in range(d))
     else:
+        D = _balance(A)  # D^-1 A D balanced: squaring a badly scaled exponential overflows
+        Ab, yb = A * D[None, :] / D[:, None], yh0 / D
         ys = np.empty((d, t.size))
         for k, tk in enumerate(t):
-            ys[:, k] = _expm(A * tk) @ yh0
+            ys[:, k] = D * (_expm(Ab * tk) @ yb)
         yh = out @ ys
         method = "expm"
     return GeneralSolution(variant.name, t, xs + yh[:n], vs + yh[n:], xs, vs, method, modal)

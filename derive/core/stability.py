@@ -11,7 +11,7 @@ The paper's indices, generalised to degree n (``a`` lowest power first)::
     s_i = a_{i-1}/a_{i+1}       W_i = s_{i+1}/s_i       Omega_i = a_i^2/(a_{i-1} a_{i+1})
     alpha_i = a_{i-1} a_{i+2}/(a_i a_{i+1}) = 1/W_i
 
->>> st = assess([1, 1, sp.Rational(3, 2), 1, 1])   # the counter-example of MODEL.md
+>>> st = assess([1, 1, sp.Rational(3, 2), 1, 1])   # the counter-example of docs/stability.md
 >>> [float(w) for w in st.W], st.verdict("paper_W_necessary"), st.hurwitz
 ([1.5, 1.5], True, False)
 """

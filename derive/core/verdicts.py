@@ -1,6 +1,8 @@
 """Findings in words, generated from the numbers (never written by hand): peaks, notches, conclusions."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .analysis import Analysis
@@ -93,23 +95,29 @@ def conclusions(a: Analysis) -> list[str]:
                 groups[-1].append(w)
             else:
                 groups.append([w])
+        hz = a.model.settings.frequency_unit == "Hz"  # the report's one unit of frequency
+        k = 1 / (2 * math.pi) if hz else 1.0
+        groups = [[w * k for w in g] for g in groups]
         shown = ", ".join(_num(g[0], 4) if len(g) == 1 else f"{_num(g[0], 3)}-{_num(g[-1], 3)}" for g in groups[:8])
         shown += ", ..." if len(groups) > 8 else ""
         out.append(f"The receptances peak in {len(groups)} frequency band{'' if len(groups) == 1 else 's'} on the "
-                   f"analysed range ({shown} rad/s; per coordinate and load channel in the table of the "
+                   f"analysed range ({shown} {'Hz' if hz else 'rad/s'}; per coordinate and load channel in the table of the "
                    "amplitude-frequency characteristics).")
     r = a.reduction
+    hz = a.model.settings.frequency_unit == "Hz"
+    at = f"{_num(float(r.omega) / (2 * math.pi))} Hz" if hz else f"{_num(r.omega)} rad/s"
     if r.bound is None:
-        out.append(f"At {_num(r.omega)} rad/s the reduced stiffness $c$ is not positive: criterion (11) has no "
+        out.append(f"At {at} the reduced stiffness $c$ is not positive: criterion (11) has no "
                    "meaning there (no single-mass equivalent with a real critical damping).")
     else:
         verb = "holds" if r.holds else "does not hold"
-        out.append(f"Criterion (11) $b > 2\\sqrt{{c m}}$ {verb} at {_num(r.omega)} rad/s: $b =$ {_num(r.b, 5)} N s/m "
+        out.append(f"Criterion (11) $b > 2\\sqrt{{c m}}$ {verb} at {at}: $b =$ {_num(r.b, 5)} N s/m "
                    f"against $2\\sqrt{{c m}} =$ {_num(r.bound, 5)} N s/m (ratio {_num(r.damping_ratio, 3)}); it is "
                    "exact only for a true single-mass system, here $c$ and $b$ depend on frequency.")
         cur = a.reduction_curve()
         frac = float(np.mean(cur.holds))
-        out.append(f"Over {_num(cur.omega[0], 3)} to {_num(cur.omega[-1], 3)} rad/s the criterion holds on "
+        lo, hi = (cur.omega[0], cur.omega[-1]) if not hz else (cur.omega[0] / (2 * math.pi), cur.omega[-1] / (2 * math.pi))
+        out.append(f"Over {_num(lo, 3)} to {_num(hi, 3)} {'Hz' if hz else 'rad/s'} the criterion holds on "
                    f"{100 * frac:.0f}% of the (logarithmic) frequency grid"
                    + (f"; $c \\le 0$ on {100 * float(np.mean(np.asarray(cur.c) <= 0)):.0f}% of it, where it has no "
                       "meaning." if np.any(np.asarray(cur.c) <= 0) else "."))

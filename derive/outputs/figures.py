@@ -38,7 +38,8 @@ def frame(a: Analysis) -> Frame:
     xs, vs = coordinate_labels(m.mass_names, m.nodes)
     return Frame(tuple(m.coordinates), tuple(sorted({float(ld.omega) for v in m.variants for ld in v.loads})),
                  float(a.reduction.omega), m.impedance.output, dofs=tuple(m.dofs), x_labels=xs, v_labels=vs,
-                 dof_labels=tuple(name_label(d) for d in m.dofs), units=units(m))
+                 dof_labels=tuple(name_label(d) for d in m.dofs), units=units(m),
+                 frequency_unit=m.settings.frequency_unit, amplitude_scale=m.settings.amplitude_scale)
 
 
 #: what an element's value is in, by its kind
@@ -89,7 +90,7 @@ def shown_channels(m: Model) -> list[int]:
     nd = len(m.dofs)
     if nd <= MANY:
         return list(range(nd + 1))
-    used = {nd if ld.kind == "base_acceleration" else m.dofs.index(ld.on) for v in m.variants for ld in v.loads}
+    used = {nd if ld.on is None else m.dofs.index(ld.on) for v in m.variants for ld in v.loads}
     return sorted(used | {nd})
 
 

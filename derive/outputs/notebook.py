@@ -6,6 +6,7 @@ The parameters cell is tagged ``parameters`` (papermill-compatible): a cell inje
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 import os
 import signal
@@ -18,13 +19,17 @@ import nbformat
 from nbformat import v4
 
 from .. import __version__
-from ..errors import RenderError, writing
+from ..errors import ParameterError, RenderError, writing
 from ..core.formatting import md_escape
 from ..guard import check_notebook_file, umask
-from ..core.model import Model, preset_path
+from ..core.model import PRESETS, Model, load, preset, preset_path, with_values
 from ..stopping import checkpoint, note_stop, stop_asked
 
-__all__ = ["build", "execute", "write_notebook"]
+__all__ = ["build", "execute", "write_notebook", "load_params", "params_of", "NOTEBOOK_DIR"]
+
+#: the environment variable that tells :func:`load_params` the notebook's folder (set by :func:`execute`, whose
+#: kernel runs elsewhere); without it the kernel's working folder, which Jupyter makes the notebook's
+NOTEBOOK_DIR = "DERIVE_NOTEBOOK_DIR"
 
 
 def _md(text: str):
@@ -57,10 +62,48 @@ _DEC_NETWORK = ("## Decoupled equations\n\nEach coordinate obeys $Q(D)\\,x_i = \
                 "F_j/\\kappa$ with the forces $F_j$ on each coordinate.")
 
 
-def build(model: Model) -> nbformat.NotebookNode:
-    """The notebook for ``model`` (its parameter file is referenced, not copied: change it and re-run)."""
+def params_of(model: Model, where: Path | None = None) -> str:
+    """What a notebook in the folder ``where`` calls ``model``'s parameters: a preset's name, or the parameter
+    file's path relative to ``where`` (absolute without ``where``: the folder is not known)."""
+    src = Path(model.source).resolve()
+    for name in PRESETS:
+        if src == preset_path(name).resolve():
+            return name
+    return str(src) if where is None else os.path.relpath(src, Path(where).resolve())
+
+
+def load_params(params, overrides=None, *, here: str | os.PathLike | None = None) -> Model:
+    """The model of a notebook's ``parameters`` cell (papermill may set both, as text).
+
+    ``params`` is a preset's name (``paper``, ``hydromount``; a file of that name in the notebook's folder wins) or
+    a parameter file, relative to the notebook's folder ``here`` (default: the ``DERIVE_NOTEBOOK_DIR`` environment
+    variable, else the working folder, which Jupyter makes the notebook's); ``overrides`` a dict of masses or
+    element values by name, or its JSON text."""
+    here = Path(here or os.environ.get(NOTEBOOK_DIR) or os.getcwd())
+    name = str(params)
+    path = Path(name).expanduser()
+    path = path if path.is_absolute() else here / path
+    if name in PRESETS and not path.exists():
+        model = preset(name)
+    elif path.exists():
+        model = load(path)
+    else:
+        raise ParameterError("params", "", f"{name!r} is neither a file in {here} nor a preset ({', '.join(PRESETS)}); "
+                                           "a relative path is read from the notebook's folder (papermill started "
+                                           "elsewhere: add --cwd FOLDER_OF_THE_NOTEBOOK)")
+    if isinstance(overrides, str):  # papermill -p passes values as text
+        try:
+            overrides = json.loads(overrides)
+        except ValueError as exc:
+            raise ParameterError("overrides", "", f"not JSON ({exc}): write e.g. '{{\"c0\": 30000}}'") from None
+    return with_values(model, {} if overrides is None else overrides)
+
+
+def build(model: Model, where: Path | None = None) -> nbformat.NotebookNode:
+    """The notebook for ``model`` (its parameter file is referenced, not copied: change it and re-run), to be
+    saved in the folder ``where``: the file is named relative to it (absolute without ``where``)."""
     is_paper = Path(model.source).resolve() == preset_path("paper").resolve()
-    params = "paper" if is_paper else str(Path(model.source).resolve())
+    params = params_of(model, where)
     nb = v4.new_notebook()
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
     nb.metadata["language_info"] = {"name": "python"}
@@ -68,17 +111,14 @@ def build(model: Model) -> nbformat.NotebookNode:
     cells = [
         _md(f"# {md_escape(model.title)}\n\nA live derivation with **derive** {__version__}. Change a parameter in the next cell "
             "(or inject one, papermill-style) and re-run all cells: every result below is recomputed."),
-        _code(f"params = {params!r}  # a parameter file, or \"paper\" for the paper's preset\n"
+        _code(f"params = {params!r}  # a parameter file (relative to this notebook), or a preset: paper, hydromount\n"
               "overrides = {}  # e.g. {\"c0\": 30000.0}: masses or element values by name", tags=["parameters"]),
-        _code("import json\n\nimport matplotlib.pyplot as plt\nimport sympy as sp\n"
+        _code("import matplotlib.pyplot as plt\nimport sympy as sp\n"
               "from IPython.display import Math, display\n\n"
               "import derive\n"
               "from derive.outputs import figures\nfrom derive.core.formatting import Latexer\n"
-              "from derive.core.model import with_values\n\n"
-              "model = derive.preset(\"paper\") if params == \"paper\" else derive.load(params)\n"
-              "if isinstance(overrides, str):  # papermill -p passes values as text\n"
-              "    overrides = json.loads(overrides)\n"
-              "model = with_values(model, overrides)\n"
+              "from derive.outputs.notebook import load_params\n\n"
+              "model = load_params(params, overrides)  # a preset's name, or a file relative to this notebook\n"
               "a = derive.analyze(model)\n"
               "d, num = a.derivation, a.numeric\n"
               "frame = figures.frame(a)  # what the plots label: coordinates, load frequencies, ...\n"
@@ -144,12 +184,13 @@ def build(model: Model) -> nbformat.NotebookNode:
     return nb
 
 
-def execute(nb: nbformat.NotebookNode, timeout: int = 600) -> nbformat.NotebookNode:
+def execute(nb: nbformat.NotebookNode, timeout: int = 600, *, where: Path | None = None) -> nbformat.NotebookNode:
     """Run every cell with nbclient; an error names the cell.
 
     The kernel runs in a new, empty, private folder (removed afterwards): the kernel puts its working folder
     first on ``sys.path`` and matplotlib reads a ``matplotlibrc`` there, so a file planted beside the output
-    (a ``sympy.py``) must not be where it starts. The notebook names its parameter file by absolute path.
+    (a ``sympy.py``) must not be where it starts. A parameter file named relative to the notebook is read from
+    ``where``, the notebook's folder (told to the kernel by ``DERIVE_NOTEBOOK_DIR``; default: the working folder).
     """
     from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError
@@ -160,7 +201,8 @@ def execute(nb: nbformat.NotebookNode, timeout: int = 600) -> nbformat.NotebookN
         policy = asyncio.get_event_loop_policy()
         asyncio.set_event_loop_policy(_StopAwarePolicy())  # the loop nbclient makes (jupyter_core) is ours
         try:
-            _run(client, nb, CellExecutionError)
+            _run(client, nb, CellExecutionError,
+                 env={**os.environ, NOTEBOOK_DIR: str(Path(where or os.getcwd()).resolve())})
         finally:
             asyncio.set_event_loop_policy(policy)
     for k, cell in enumerate(nb.cells):
@@ -217,11 +259,12 @@ class _StopAwarePolicy(asyncio.DefaultEventLoopPolicy):
         return _StopAwareLoop()
 
 
-def _run(client, nb: nbformat.NotebookNode, CellExecutionError) -> None:
+def _run(client, nb: nbformat.NotebookNode, CellExecutionError, env: dict | None = None) -> None:
     quiet = logging.getLogger("traitlets")  # nbclient's and jupyter_client's log: a stop makes it print tracebacks
     level = quiet.level
     try:
-        client.execute(stderr=subprocess.DEVNULL)  # the kernel's own log (TCP warnings, tracebacks of a stop)
+        # the kernel's own log (TCP warnings, tracebacks of a stop) discarded
+        client.execute(stderr=subprocess.DEVNULL, **({"env": env} if env is not None else {}))
     except BaseException as exc:
         # Ctrl-C or SIGTERM reaches us through nbclient's event loop and comes out as whatever it was doing
         # (AssertionError, DeadKernelError, CancelledError): stop as asked. nbclient has shut the kernel down.
@@ -256,9 +299,9 @@ def write_notebook(model: Model, out: Path, *, run: bool = False) -> Path:
     """
     out = Path(out)
     check_notebook_file(out, params=model.source)
-    nb = build(model)
+    nb = build(model, out.parent)
     if run:
-        execute(nb)
+        execute(nb, where=out.parent)
     tmp = None
     with writing(out, "the notebook"):
         try:

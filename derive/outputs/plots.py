@@ -91,6 +91,20 @@ class Frame:
     v_labels: tuple[Label, ...] = ()
     dof_labels: tuple[Label, ...] = ()
     units: tuple[tuple[str, str], ...] = ()  # (parameter name, its unit): masses kg, springs N/m, ...
+    frequency_unit: str = "rad/s"  # of every frequency axis, the same in every figure: "rad/s" or "Hz"
+    amplitude_scale: str = "linear"  # the amplitude-frequency characteristics on log axes, or "dB"
+
+    def fx(self, w):
+        """A frequency in rad/s on the figures' frequency axis (Hz when the report is in Hz)."""
+        return w / (2 * math.pi) if self.frequency_unit == "Hz" else w
+
+    def fh(self, hz):
+        """A frequency in Hz on the figures' frequency axis (rad/s unless the report is in Hz)."""
+        return hz if self.frequency_unit == "Hz" else hz * (2 * math.pi)
+
+    @property
+    def funit(self) -> str:
+        return self.frequency_unit
 
     def __post_init__(self):
         if len(self.x_labels) != len(self.coordinates) or len(self.v_labels) != len(self.coordinates):
@@ -730,12 +744,6 @@ def _hz_to_w(f):
     return f * 2 * math.pi
 
 
-def _hz_axis(ax):
-    sec = ax.secondary_xaxis("top", functions=(_w_to_hz, _hz_to_w))
-    sec.set_xlabel("frequency (Hz)", labelpad=2)
-    _lean(sec)
-
-
 def _null():
     from matplotlib.ticker import NullFormatter
 
@@ -756,10 +764,15 @@ def _lean(ax):
 
 def _marks(ax, f: Frame):
     for w in f.load_omegas:
-        ax.axvline(w, color="0.6", lw=0.6, ls=":")
+        ax.axvline(f.fx(w), color="0.6", lw=0.6, ls=":")
 
 
 OMEGA_AXIS = Label(r"angular frequency $\omega$ (rad/s)", True)
+HZ_AXIS = Label("frequency (Hz)")
+
+
+def _faxis(f: Frame) -> Label:
+    return HZ_AXIS if f.frequency_unit == "Hz" else OMEGA_AXIS
 
 
 def _channel(f: Frame, ch) -> Label:
@@ -785,9 +798,9 @@ def _per_channel(d, f: Frame, plt, values, ylabel, title, label, log_y: bool, he
         ch = fr.channels[c]
         fn = ax.loglog if log_y else ax.semilogx
         for i in range(n):
-            _line(ax, fn, fr.omega, vals[k, i], label=labels[i], **(_style(i) if n > 10 else {}))
+            _line(ax, fn, f.fx(fr.omega), vals[k, i], label=labels[i], **(_style(i) if n > 10 else {}))
         _ylabel(ax, ylabel(ch))
-        _title(ax, title(ch), k == 0)
+        _title(ax, title(ch))
         _lean(ax)
         _marks(ax, f)
         if k == 0:  # the same lines in every panel: one legend (each one costs a layout per format)
@@ -795,9 +808,8 @@ def _per_channel(d, f: Frame, plt, values, ylabel, title, label, log_y: bool, he
                 _legend(ax, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, ncol=ncol)
             else:
                 _top_legend(ax, labels)
-            _hz_axis(ax)
-    _xlabel(axes[-1, 0], OMEGA_AXIS)
-    _fit(fig, right=right, top=0.75 + max(0.0, lh - 0.15))
+    _xlabel(axes[-1, 0], _faxis(f))
+    _fit(fig, right=right, top=0.35 + max(0.0, lh - 0.15))
     return fig
 
 
@@ -805,8 +817,21 @@ def _amplitude_unit(ch) -> Label:
     return Label("amplitude (m/N)") if ch.kind == "force" else Label("amplitude (s$^{2}$)", True)
 
 
+def _db(H: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore"):  # a zero of the response is -inf dB: a gap in the curve
+        return 20 * np.log10(np.abs(H))
+
+
+def _db_unit(ch) -> Label:
+    return Label("amplitude (dB re 1 m/N)") if ch.kind == "force" else Label("amplitude (dB re 1 s$^{2}$)", True)
+
+
 def plot_afc(fr, f: Frame, plt):
-    """Amplitudes |X_i| per unit load: one panel per load channel (a :class:`Part`'s channels)."""
+    """Amplitudes |X_i| per unit load: one panel per load channel (a :class:`Part`'s channels); in dB
+    (20 log10 of the amplitude in its unit) when ``f.amplitude_scale`` says so."""
+    if f.amplitude_scale == "dB":
+        return _per_channel(fr, f, plt, _db, _db_unit, lambda ch: _cat("response to a ", _channel(f, ch)),
+                            lambda lab: _wrap(lab, ("|", "|"), ("|", "|")), False, 2.2)
     return _per_channel(fr, f, plt, np.abs, _amplitude_unit, lambda ch: _cat("response to a ", _channel(f, ch)),
                         lambda lab: _wrap(lab, ("|", "|"), ("|", "|")), True, 2.2)
 
@@ -835,24 +860,23 @@ def plot_transmissibility(fr: FrequencyResponse, f: Frame, plt):
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6 + 2 * (panel - 1.9)), sharex=True)
     tr = np.abs(fr.transmitted[forces])
     for j, k in enumerate(forces):
-        _line(ax1, ax1.loglog, fr.omega, tr[j], label=top[j], **(_style(j) if len(forces) > 10 else {}))
+        _line(ax1, ax1.loglog, f.fx(fr.omega), tr[j], label=top[j], **(_style(j) if len(forces) > 10 else {}))
     ax1.axhline(1.0, color="0.3", lw=0.8, ls="--")
     _ylabel(ax1, Label(r"$|F_{\mathrm{T}} / F|$", True))  # transmitted over applied force
-    _title(ax1, "force transmissibility to the base", True)
+    _title(ax1, "force transmissibility to the base")
     side = {"loc": "upper left", "bbox_to_anchor": (1.02, 1.0), "borderaxespad": 0.0, "ncol": ncol}
     _legend(ax1, **(side | {"title": "unit force on", "title_fontsize": 8}))
-    _hz_axis(ax1)
     for i in range(n):
-        _line(ax2, ax2.loglog, fr.omega, np.abs(fr.base_motion[i]), label=bottom[i], **(_style(i) if n > 10 else {}))
+        _line(ax2, ax2.loglog, f.fx(fr.omega), np.abs(fr.base_motion[i]), label=bottom[i], **(_style(i) if n > 10 else {}))
     ax2.axhline(1.0, color="0.3", lw=0.8, ls="--")
     _ylabel(ax2, "motion transmissibility")
     _title(ax2, "response to base motion")
-    _xlabel(ax2, OMEGA_AXIS)
+    _xlabel(ax2, _faxis(f))
     _legend(ax2, **side)
     for ax in (ax1, ax2):
         _marks(ax, f)
         _lean(ax)
-    _fit(fig, right=right)
+    _fit(fig, right=right, top=0.35)
     return fig
 
 
@@ -861,22 +885,21 @@ def plot_reduction(cur: ReductionCurve, f: Frame, plt):
               Label(r"$b(\omega)$ (N s/m)", True), Label(r"reduction frequency $\omega_{0}$", True)]
     lh = _top_height(labels)
     fig, axes = plt.subplots(3, 1, figsize=(6.2, 6.0 + lh), sharex=True)
-    w0 = f.reduction_omega
-    handles = [*_line(axes[0], axes[0].loglog, cur.omega, np.abs(cur.c), label=labels[0]),
-               *_line(axes[0], axes[0].loglog, cur.omega, cur.modulus, label=labels[1])]
-    _title(axes[0], _cat("single-mass equivalent on ", f.junction(f.output)), True)
-    _hz_axis(axes[0])
+    w0, x = f.fx(f.reduction_omega), f.fx(cur.omega)
+    handles = [*_line(axes[0], axes[0].loglog, x, np.abs(cur.c), label=labels[0]),
+               *_line(axes[0], axes[0].loglog, x, cur.modulus, label=labels[1])]
+    _title(axes[0], _cat("single-mass equivalent on ", f.junction(f.output)))
     damped = bool(np.any(np.abs(cur.b) > 0))  # an undamped network has b = 0: no log axis for it
-    handles += _line(axes[1], axes[1].loglog if damped else axes[1].semilogx, cur.omega, np.abs(cur.b), color="C2",
+    handles += _line(axes[1], axes[1].loglog if damped else axes[1].semilogx, x, np.abs(cur.b), color="C2",
                      label=labels[2])
-    axes[2].semilogx(cur.omega, cur.loss_angle_deg, color="C3")
+    axes[2].semilogx(x, cur.loss_angle_deg, color="C3")
     _ylabel(axes[2], "loss angle (deg)")
-    _xlabel(axes[2], OMEGA_AXIS)
+    _xlabel(axes[2], _faxis(f))
     for ax in axes:
         mark = ax.axvline(w0, color="0.5", lw=0.8, ls="--")
         _lean(ax)
     _top_legend(axes[0], labels, [*handles, mark])  # one legend above the panels, over no curve
-    _fit(fig, top=0.75 + lh - 0.15)
+    _fit(fig, top=0.35 + lh - 0.15)
     return fig
 
 
@@ -892,22 +915,22 @@ def plot_criterion(cur: ReductionCurve, f: Frame, plt):
     lh = _top_height(labels)
     fig, ax = plt.subplots(figsize=(6.2, 3.0 + lh))
     damped = bool(np.any(np.abs(cur.b) > 0))
-    handles = [*_line(ax, ax.loglog if damped else ax.semilogx, cur.omega, np.abs(cur.b), label=labels[0]),
-               *_line(ax, ax.plot, cur.omega, cur.bound, label=labels[1])]
+    x = f.fx(cur.omega)
+    handles = [*_line(ax, ax.loglog if damped else ax.semilogx, x, np.abs(cur.b), label=labels[0]),
+               *_line(ax, ax.plot, x, cur.bound, label=labels[1])]
     if np.any(ok):  # an entry only for a band that is drawn
-        handles.append(ax.fill_between(cur.omega, 1e-300, 1, where=ok, transform=ax.get_xaxis_transform(),
+        handles.append(ax.fill_between(x, 1e-300, 1, where=ok, transform=ax.get_xaxis_transform(),
                                        color="C2", alpha=0.12, lw=0))
     if np.any(undefined):
-        handles.append(ax.fill_between(cur.omega, 1e-300, 1, where=undefined, transform=ax.get_xaxis_transform(),
+        handles.append(ax.fill_between(x, 1e-300, 1, where=undefined, transform=ax.get_xaxis_transform(),
                                        facecolor="0.85", edgecolor="0.55", hatch="//", lw=0, alpha=0.6))
-    handles.append(ax.axvline(f.reduction_omega, color="0.5", lw=0.8, ls="--"))
-    _xlabel(ax, OMEGA_AXIS)
+    handles.append(ax.axvline(f.fx(f.reduction_omega), color="0.5", lw=0.8, ls="--"))
+    _xlabel(ax, _faxis(f))
     _ylabel(ax, "N s/m")
-    _title(ax, Label(r"criterion (11): $b > 2\sqrt{c\, m}$", True), True)
+    _title(ax, Label(r"criterion (11): $b > 2\sqrt{c\, m}$", True))
     _lean(ax)
     _top_legend(ax, labels, handles)
-    _hz_axis(ax)
-    _fit(fig, top=0.8 + lh - 0.15)
+    _fit(fig, top=0.4 + lh - 0.15)
     return fig
 
 
@@ -1003,22 +1026,23 @@ def plot_stiffness(sc: StiffnessCurve, f: Frame, plt):
     marks = [(xs, ls, what + ("es" if what == "notch" and len(xs) > 1 else "s" if what == "peak" and len(xs) > 1
                              else "")) for xs, ls, what in ((sc.notches_hz, "--", "notch"), (sc.peaks_hz, ":", "peak"))
              if len(xs)]
-    labels = [Label(f"{what} {', '.join(f'{x:.3g}' for x in xs)} Hz") for xs, _, what in marks]
+    u = f.funit
+    labels = [Label(f"{what} {', '.join(f'{f.fh(x):.3g}' for x in xs)} {u}") for xs, _, what in marks]
     if sc.loss_peak is not None:
-        fz, deg = sc.loss_peak
-        labels.append(Label(f"largest loss angle ${deg:.3g}^{{\\circ}}$ at {fz:.3g} Hz", True))
+        fz, deg = f.fh(sc.loss_peak[0]), sc.loss_peak[1]
+        labels.append(Label(f"largest loss angle ${deg:.3g}^{{\\circ}}$ at {fz:.3g} {u}", True))
     lh = _top_height(labels) if labels else 0.0
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6 + lh), sharex=True)
-    ax1.semilogy(sc.f_hz, sc.modulus, color="C0")
+    ax1.semilogy(f.fh(sc.f_hz), sc.modulus, color="C0")
     _ylabel(ax1, Label(r"$|K^{*}|$ (N/m)", True))
-    ax2.plot(sc.f_hz, sc.loss_deg, color="C3")
+    ax2.plot(f.fh(sc.f_hz), sc.loss_deg, color="C3")
     _ylabel(ax2, "loss angle (deg)")
-    _xlabel(ax2, "frequency (Hz)")
+    _xlabel(ax2, _faxis(f))
     handles = []
     for xs, ls, _ in marks:  # notches dashed, peaks dotted
         for x in xs:
             for ax in (ax1, ax2):
-                h = ax.axvline(x, color="0.4", lw=0.8 if ls == "--" else 1.0, ls=ls)
+                h = ax.axvline(f.fh(x), color="0.4", lw=0.8 if ls == "--" else 1.0, ls=ls)
         handles.append(h)
     if sc.loss_peak is not None:
         handles += ax2.plot([fz], [deg], "o", color="C3", ms=4)
@@ -1037,15 +1061,16 @@ def plot_schemes(sc: SchemeComparison, f: Frame, plt):
     labels = [Label("network (inerter to the base)"), Label("mass-only scheme")]
     lh = _top_height(labels)
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.2, 4.6 + lh), sharex=True)
-    ax1.semilogy(sc.f_hz, sc.k_network, color="C0", label="network (inerter to the base)")
-    ax1.semilogy(sc.f_hz, sc.k_mass_only, color="C1", ls="--", label="mass-only scheme")
+    x = f.fh(sc.f_hz)
+    ax1.semilogy(x, sc.k_network, color="C0", label="network (inerter to the base)")
+    ax1.semilogy(x, sc.k_mass_only, color="C1", ls="--", label="mass-only scheme")
     _ylabel(ax1, Label(r"$|K^{*}|$ (N/m)", True))
     _title(ax1, "base fixed: the same dynamic stiffness")
     _top_legend(ax1, labels)  # the same two lines in both panels: one legend above them
-    ax2.semilogy(sc.f_hz, sc.t_network, color="C0", label="network")
-    ax2.semilogy(sc.f_hz, sc.t_mass_only, color="C1", ls="--", label="mass-only scheme")
+    ax2.semilogy(x, sc.t_network, color="C0", label="network")
+    ax2.semilogy(x, sc.t_mass_only, color="C1", ls="--", label="mass-only scheme")
     _ylabel(ax2, _cat(Label(r"$|X/X_{0}|$", True), " at ", f.junction(sc.output)))
-    _xlabel(ax2, "frequency (Hz)")
+    _xlabel(ax2, _faxis(f))
     for ax in (ax1, ax2):
         _lean(ax)
     _fit(fig, top=0.35 + lh)

@@ -20,11 +20,13 @@ derive.errors.RenderError: template sweep.md.j2 (line 1): 'title' is undefined
 """
 from __future__ import annotations
 
+import errno
 import math
 import os
 import shutil
 import signal
 import subprocess
+import unicodedata
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -34,12 +36,14 @@ import jinja2
 
 from ..core import notation
 from ..core.formatting import md_escape, num_tex, tex_escape
-from ..errors import RenderError
+from ..errors import ParameterError, RenderError
 
 __all__ = ["FORMATS", "templates_dir", "environment", "render_template", "needs_unicode", "font_preamble",
-           "compile_pdf", "breakable", "LATEX_TIMEOUT"]
+           "compile_pdf", "breakable", "LATEX_TIMEOUT", "DOCUMENT_FORMATS", "parse_formats", "one_line"]
 
 FORMATS = ("md", "tex")
+#: what ``--format`` may ask for, in ``derive report`` and ``derive sweep`` alike
+DOCUMENT_FORMATS = ("md", "tex", "pdf")
 #: seconds LaTeX may take for one document (latexmk's runs together) before it is stopped
 LATEX_TIMEOUT = 600
 #: what LaTeX leaves beside a document; removed after a run, failed or not
@@ -68,6 +72,37 @@ def templates_dir() -> Path:
     raise RenderError("cannot find the report templates (report.md.j2); reinstall derive")
 
 
+def parse_formats(text: str | None) -> tuple[str, ...]:
+    """The formats of a ``--format`` value (``"md,pdf"``), checked: the one parser of every command. ``None``
+    (not given): Markdown and LaTeX, and the PDF when latexmk is installed. An unknown format is bad input
+    (:class:`ParameterError`, exit 2).
+
+    >>> parse_formats("md, pdf")
+    ('md', 'pdf')
+    >>> parse_formats("md,html")
+    Traceback (most recent call last):
+    derive.errors.ParameterError: --format: unknown format 'html' (allowed: md, tex, pdf)
+    """
+    if text is None:
+        return DOCUMENT_FORMATS if shutil.which("latexmk") else ("md", "tex")
+    formats = tuple(dict.fromkeys(f.strip() for f in str(text).split(",") if f.strip()))
+    bad = [f for f in formats if f not in DOCUMENT_FORMATS]
+    if bad:
+        raise ParameterError("--format", "", f"unknown format {bad[0]!r} (allowed: {', '.join(DOCUMENT_FORMATS)})")
+    return formats
+
+
+def one_line(text) -> str:
+    """``text`` with line breaks and other invisible characters written as ``\\uXXXX``: user text (a file name
+    may hold a newline) never ends a paragraph, a table row or a heading of a document.
+
+    >>> one_line("my\\n\\nmount.toml")
+    'my\\\\u000a\\\\u000amount.toml'
+    """
+    return "".join(f"\\u{ord(c):04x}" if unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp") else c
+                   for c in str(text))
+
+
 def _num_or_dash(x, digits: int = 6) -> str:
     """A number as :func:`num_tex`, or ``--`` when it is missing or not finite (a sweep's NaN metric)."""
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
@@ -94,11 +129,11 @@ def environment(fmt: str) -> jinja2.Environment:
         env = jinja2.Environment(block_start_string=r"\BLOCK{", block_end_string="}", variable_start_string=r"\VAR{",
                                  variable_end_string="}", comment_start_string=r"\#{", comment_end_string="}",
                                  line_comment_prefix="%#", **common)
-        env.filters["text"] = tex_escape
+        env.filters["text"] = lambda t: tex_escape(one_line(t))
         env.filters["fmla"] = notation.tex
     else:
         env = jinja2.Environment(**common)
-        env.filters["text"] = md_escape
+        env.filters["text"] = lambda t: md_escape(one_line(t))
         env.filters["fmla"] = notation.md
     env.filters["num"] = lambda x, digits=6: num_tex(x, digits)
     env.filters["num_or_dash"] = _num_or_dash
@@ -154,7 +189,8 @@ def compile_pdf(folder: Path, name: str, *, timeout: float = LATEX_TIMEOUT) -> P
     """``folder/name.tex`` compiled to ``folder/name.pdf`` by latexmk (LuaLaTeX when the preamble loads
     fontspec, else pdfLaTeX), without shell escape, reading and writing only inside ``folder`` (and TeX's own
     files), dates fixed (the same bytes on every run). A failure is a
-    :class:`RenderError` with the log's first ``!`` line; a run past ``timeout`` seconds is stopped (with its
+    :class:`RenderError` with the log's first ``!`` line, or, when the disk is full, an ``OSError`` ENOSPC (an
+    output error, exit 5, through :func:`derive.errors.writing`); a run past ``timeout`` seconds is stopped (with its
     TeX processes). LaTeX's byproducts (aux, log, ...) are removed either way, and the PDF after a failure."""
     folder = Path(folder)
     exe = shutil.which("latexmk")
@@ -188,6 +224,8 @@ def compile_pdf(folder: Path, name: str, *, timeout: float = LATEX_TIMEOUT) -> P
         if proc.returncode != 0:
             log = folder / f"{name}.log"
             lines = log.read_text(errors="replace").splitlines() if log.exists() else out.splitlines()
+            if _disk_full(folder, lines + out.splitlines()):  # the disk, not the document: an output error (exit 5)
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
             err = next((ln for ln in lines if ln.startswith("!")), lines[-1] if lines else "no log")
             raise RenderError(f"LaTeX failed on {name}.tex: {err.strip()}")
         done = True
@@ -195,6 +233,25 @@ def compile_pdf(folder: Path, name: str, *, timeout: float = LATEX_TIMEOUT) -> P
         for ext in _BYPRODUCTS if done else (*_BYPRODUCTS, "pdf"):  # no PDF but a whole one
             (folder / f"{name}.{ext}").unlink(missing_ok=True)
     return folder / f"{name}.pdf"
+
+
+#: what TeX and latexmk say when the disk refuses a write (TeX names no errno)
+_FULL = ("No space left on device", "fwrite() failed", "fflush() failed", "I can't write on file",
+         "Disk quota exceeded")
+#: free bytes below which a failed LaTeX run is taken as the disk's doing: a run truncated by a full disk fails in
+#: many ways (a cut .aux read back as "Unicode character", a PDF cut short), and it writes a few MB
+_LOW_SPACE = 2**20
+
+
+def _disk_full(folder: Path, lines: list[str]) -> bool:
+    """Did a failed LaTeX run in ``folder`` fail because the disk is full (its messages, or hardly any space)?"""
+    if any(w in ln for ln in lines for w in _FULL):
+        return True
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return False
+    return st.f_bavail * st.f_frsize < _LOW_SPACE
 
 
 def _end(proc: subprocess.Popen) -> None:

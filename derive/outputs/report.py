@@ -23,13 +23,15 @@ from ..guard import MARKER, check_report_folder, foreign_entries, is_derive_note
 from ..stopping import checkpoint, deferred
 from . import figures, sections
 from .painter import Painter
-from .render import compile_pdf, needs_unicode, render_template, templates_dir
+from .render import DOCUMENT_FORMATS, compile_pdf, needs_unicode, one_line, parse_formats, render_template, \
+    templates_dir
 from .sections import MATRIX_BUDGET, TERM_BUDGET, Report
 
-__all__ = ["context", "render", "write_report", "templates_dir", "FORMATS", "MARKER", "TERM_BUDGET",
+__all__ = ["context", "render", "write_report", "Written", "templates_dir", "FORMATS", "MARKER", "TERM_BUDGET",
            "MATRIX_BUDGET"]
 
-FORMATS = ("md", "tex", "pdf")
+FORMATS = DOCUMENT_FORMATS
+_FIGURES = "figures"
 
 
 # --------------------------------------------------------------------------- the content
@@ -45,6 +47,7 @@ def render(a: Analysis, fmt: str, *, title: str | None = None, ctx: Report | Non
     """The report text in ``md`` or ``tex``."""
     rep = ctx if ctx is not None else context(a, title=title)
     data = rep.latexer.finish_all({k: v for k, v in asdict(rep).items() if k != "latexer"}, fmt)
+    data["source"] = one_line(data["source"])  # a file name may hold a line break: never a paragraph's end
     # the engine follows the user's text (derive's own words are typeset by pdfLaTeX's inputenc)
     m = a.model
     data["unicode"] = needs_unicode(rep.title, list(m.values()), [v.name for v in m.variants],
@@ -52,11 +55,13 @@ def render(a: Analysis, fmt: str, *, title: str | None = None, ctx: Report | Non
     return render_template(f"report.{fmt}.j2", fmt, data)
 
 
-def _publish(tmp: Path, out: Path, *, force: bool = False, params=None) -> None:
+def _publish(tmp: Path, out: Path, *, force: bool = False, params=None) -> list[str]:
     """Move the finished report ``tmp`` to ``out``, in place of a previous report there: all or nothing.
+    Returns the names of the previous report's files that were kept (see below).
 
     The previous report is checked again once it is moved aside (a file put in it meanwhile is never deleted),
-    and the notebooks derive wrote beside it are kept unless regenerated. A Ctrl-C or SIGTERM meanwhile takes
+    and the notebooks derive wrote beside it are kept unless regenerated, as is every report file and figure
+    this report does not rewrite (``--format md`` keeps the PDF and the LaTeX). A Ctrl-C or SIGTERM meanwhile takes
     effect right after (between the two renames it would leave neither report in place); a failed move puts
     the previous report back.
     """
@@ -77,6 +82,7 @@ def _publish(tmp: Path, out: Path, *, force: bool = False, params=None) -> None:
                         shutil.copy2(f, tmp / f.name, follow_symlinks=False)
                 if (old / "sweep").is_dir() and not (tmp / "sweep").exists():  # derive sweep's, checked above
                     shutil.copytree(old / "sweep", tmp / "sweep", symlinks=True)
+                kept = _keep_unwritten(old, tmp)
             tmp.rename(out)
         except BaseException:
             if old is not None:
@@ -84,6 +90,27 @@ def _publish(tmp: Path, out: Path, *, force: bool = False, params=None) -> None:
             raise
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
+    return kept if old is not None else []
+
+
+def _keep_unwritten(old: Path, tmp: Path) -> list[str]:
+    """Copy into the new report ``tmp`` the previous report's files (``old``, checked: derive's own, no links)
+    that it does not rewrite: the PDF and LaTeX after ``--format md``, the figures only they use. Returns their
+    names."""
+    kept, uses = [], set()
+    for name, figure_type in (("report.md", ".svg"), ("report.tex", ".pdf"), ("report.pdf", None)):  # a PDF holds its own
+        if (old / name).is_file() and not (tmp / name).exists():
+            shutil.copy2(old / name, tmp / name, follow_symlinks=False)
+            kept.append(name)
+            uses.add(figure_type)
+    uses.discard(None)
+    if uses and (old / _FIGURES).is_dir():  # the figures of the kept documents (never stale ones of a third type)
+        (tmp / _FIGURES).mkdir(exist_ok=True)
+        for f in sorted((old / _FIGURES).iterdir()):
+            if f.is_file() and f.suffix in uses and not (tmp / _FIGURES / f.name).exists():
+                shutil.copy2(f, tmp / _FIGURES / f.name, follow_symlinks=False)
+                kept.append(f"{_FIGURES}/{f.name}")
+    return kept
 
 
 def _build(a: Analysis, tmp: Path, formats: tuple[str, ...], title: str | None,
@@ -124,9 +151,7 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
     one the figures get their own, drawing while the text is built.
     """
     say = log or (lambda _msg: None)
-    for f in formats:
-        if f not in FORMATS:
-            raise OutputError(f"--format: unknown format {f!r} (allowed: {', '.join(FORMATS)})")
+    formats = parse_formats(",".join(formats))  # an unknown format is bad input (exit 2), as on the command line
     out = Path(out)
     params = a.model.source if Path(a.model.source).is_file() else None
     with writing(out, "the report"):
@@ -138,7 +163,7 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
         painter = Painter().start() if own else painter
         try:
             _build(a, tmp, formats, title, say, painter)
-            _publish(tmp, out, force=force, params=params)
+            kept = _publish(tmp, out, force=force, params=params)
         except BaseException:
             painter.close(kill=True)  # first: nothing may draw into the folder once it is removed
             shutil.rmtree(tmp, ignore_errors=True)
@@ -146,4 +171,14 @@ def write_report(a: Analysis, out: Path, formats: tuple[str, ...] = ("md", "tex"
         finally:
             if own:
                 painter.close()
-    return sorted(p for p in out.rglob("*") if p.is_file() and p.name != MARKER)
+    return Written(sorted(p for p in out.rglob("*") if p.is_file() and p.name != MARKER), kept)
+
+
+class Written(list):
+    """The files of a report folder after :func:`write_report` (a sorted list of paths); ``kept`` names those
+    of the previous report that this one did not rewrite and that were kept (``report.pdf`` when only Markdown
+    was asked for)."""
+
+    def __init__(self, files, kept=()):
+        super().__init__(files)
+        self.kept = tuple(kept)

@@ -20,7 +20,7 @@ import numpy as np
 import sympy as sp
 
 from .. import __version__
-from ..core.analysis import Analysis
+from ..core.analysis import Analysis, harmonics
 from ..core.derivation import (assemble, coefficient_key, coefficients, paper_determinant_forms, symbols_of,
                                term_counts)
 from ..core.formatting import Latexer, num_tex
@@ -35,6 +35,7 @@ from ..audit.paper import report_data
 from ..sweep.report import report_section
 from .figures import MANY, figure_names, shown_channels, shown_coordinates
 from .mathbreak import LINE, break_sum, fits, width
+from .render import one_line
 
 __all__ = ["Para", "Display", "Table", "Figure", "Items", "Heading", "Code", "Section", "Report", "build",
            "TERM_BUDGET", "MATRIX_BUDGET"]
@@ -162,6 +163,16 @@ def _unit(u: str) -> str:
     return UNIT_TEX.get(u, r"\mathrm{" + u.replace(" ", r"\,") + "}")
 
 
+def _fixed(x: float, decimals: int) -> str:
+    """``x`` to a fixed number of decimals (degrees to 0.1, decibels to 0.01), as the maths prints numbers."""
+    return num_tex(round(float(x), decimals) + 0.0, 12)  # + 0.0: no "-0"
+
+
+def _phase_deg(z: complex) -> float:
+    """The phase (deg) of ``Re(z e^{i w t}) = |z| sin(w t + phase)``."""
+    return float(np.degrees(np.arctan2(z.real, -z.imag)))
+
+
 def _deriv(sym: str, k: int) -> str:
     """The k-th time derivative of the coordinate ``sym`` (LaTeX, e.g. ``x_{1}``)."""
     head, _, sub = sym.partition("_")
@@ -278,6 +289,8 @@ class _Builder:
         self.title = title or m.title
         self.figures = 0
         self.network = not m.is_plain
+        self.hz = m.settings.frequency_unit == "Hz"  # every frequency of the report in Hz, else in rad/s
+        self.funit = "Hz" if self.hz else "rad/s"
         self.coord: dict[str, str] = {}
         for i, (nm, _) in enumerate(m.masses):
             sub = coordinate_sub(nm, i + 1)
@@ -613,7 +626,7 @@ class _Builder:
                         break
                     vrows += break_sum(rf"Q(D)\, {self.cx(c)}", terms or ["0"])
                 if vrows:
-                    blocks.append(Para(f"Variant {quote(v.name)} ({quote('; '.join(ld.describe() for ld in v.loads))}), "
+                    blocks.append(Para(f"Variant {quote(v.name)} ({'; '.join(self.load(ld) for ld in v.loads)}), "
                                        "the load frequencies kept as symbols (the paper's (7), (9)), $Q(D)$ as in "
                                        "the characteristic equation above:"))
                     blocks.append(Display(tuple(vrows), small=True))
@@ -629,11 +642,11 @@ class _Builder:
             z = num_tex(r.real, 10)
             if r.imag:
                 z += rf" {'+' if r.imag > 0 else '-'} {num_tex(abs(r.imag), 10)}\,i"
-            fn = None if md.natural_frequency is None else md.natural_frequency / (2 * np.pi)
-            rows.append((_m(z), md.kind, str(md.multiplicity), _numcell(md.natural_frequency), _numcell(fn, 4),
+            fn = None if md.natural_frequency is None else self.freq(md.natural_frequency)
+            rows.append((_m(z), md.kind, str(md.multiplicity), _numcell(fn, 4 if self.hz else 6),
                          _numcell(md.damping_ratio, 4), _numcell(md.time_constant)))
-        blocks.append(Table(("root", "kind", "mult.", "$\\omega_n$ (rad/s)", "$f_n$ (Hz)", "$\\zeta$", "$\\tau$ (s)"),
-                            tuple(rows), "llrrrrr", small=True))
+        blocks.append(Table(("root", "kind", "mult.", "$f_n$ (Hz)" if self.hz else "$\\omega_n$ (rad/s)", "$\\zeta$",
+                             "$\\tau$ (s)"), tuple(rows), "llrrrr", small=True))
         blocks.append(Para("With $Q(\\lambda) = a_n \\lambda^n + \\ldots + a_0$ the tests below use the paper's indices "
                            "$s_i = a_{i-1}/a_{i+1}$, $W_i = s_{i+1}/s_i$, $\\alpha_i = 1/W_i$ and "
                            "$\\Omega_i = a_i^2/(a_{i-1} a_{i+1})$, and the Hurwitz minors $H_k$; each test says what "
@@ -657,21 +670,11 @@ class _Builder:
 
     # ------------------------------------------------------------------ 5. solutions
     def solution_section(self) -> Section:
-        m, L, a = self.m, self.L, self.a
+        m, a = self.m, self.a
         blocks: list[Any] = []
         for vi, v in enumerate(m.variants, 1):
             blocks.append(Heading(f"Variant {quote(v.name)}"))
-            loads = []
-            for ld in v.loads:
-                w = L.name(ld.symbol)
-                fn = r"\sin" if ld.shape == "sin" else r"\cos"
-                ph = f" + {num_tex(ld.phase, SIG)}" if ld.phase else ""
-                where = {"force": rf"F_{{{m.dofs.index(ld.on) + 1}}}" if ld.on else "",
-                         "specific_force": rf"f_{{{m.dofs.index(ld.on) + 1}}}" if ld.on else "",
-                         "base_acceleration": r"\ddot{x}_{0}"}[ld.kind]
-                amp = "" if ld.amplitude == 1 else ("-" if ld.amplitude == -1 else num_tex(ld.amplitude, SIG) + r"\,")
-                loads.append(_m(rf"{where} = {amp}{fn}({w} t{ph}),\ {w} = "
-                                rf"{num_tex(ld.omega, SIG)}\ \mathrm{{rad/s}}"))
+            loads = [self.load(ld) for ld in v.loads]
             blocks.append(Para("Loads: " + "; ".join(loads) + "."))
             if a.resonance.get(v.name):
                 blocks.append(Para(quote(a.resonance[v.name])))
@@ -695,6 +698,7 @@ class _Builder:
             blocks.append(Para(f"Steady state (particular solution{ref}), in metres; {nt} shows the motion from "
                                f"the variant's initial state, {nf} its phase trajectories:"))
             blocks.append(Display(tuple(rows), small=True))
+            blocks += self.engineering(v)
             shown = shown_coordinates(a, v)
             sel = ""
             if len(shown) < len(m.coordinates):
@@ -706,6 +710,75 @@ class _Builder:
             blocks += self.figset(f"phase_v{vi}", f"Variant {quote(v.name)}: phase trajectories, velocity "
                                   "against displacement" + sel + ".")
         return Section("Solutions", tuple(blocks))
+
+    def load(self, ld) -> str:
+        """A load as the file gives it: its quantity, amplitude with unit, phase (rad or degrees), frequency."""
+        m = self.m
+        w = self.L.name(ld.symbol)
+        fn = r"\sin" if ld.shape == "sin" else r"\cos"
+        deg = ld.phase_deg is not None
+        p = ld.phase_deg if deg else ld.phase
+        ph = (f" {'-' if p < 0 else '+'} {num_tex(abs(p), SIG)}" + (r"^{\circ}" if deg else "")) if p else ""
+        where = {"force": rf"F_{{{m.dofs.index(ld.on) + 1}}}" if ld.on else "",
+                 "specific_force": rf"f_{{{m.dofs.index(ld.on) + 1}}}" if ld.on else "",
+                 "base_acceleration": r"\ddot{x}_{0}", "base_displacement": r"x_{0}",
+                 "base_velocity": r"\dot{x}_{0}"}[ld.kind]
+        unit = {"force": "N", "specific_force": "N/kg", "base_acceleration": "m/s^2", "base_displacement": "m",
+                "base_velocity": "m/s"}[ld.kind]
+        amp = "" if ld.amplitude == 1 else ("-" if ld.amplitude == -1 else num_tex(ld.amplitude, SIG) + r"\,")
+        tail = r"\ " + _unit(unit)
+        if self.hz:
+            hz = ld.hz if ld.hz is not None else float(ld.omega) / (2 * np.pi)
+            freq = rf"{w} = 2\pi \cdot {num_tex(hz, SIG)}\ \mathrm{{Hz}}"
+        else:
+            freq = rf"{w} = {num_tex(ld.omega, SIG)}\ \mathrm{{rad/s}}"
+        return _m(rf"{where} = {amp}{fn}({w} t{ph}){tail},\ {freq}")
+
+    def engineering(self, v) -> list[Any]:
+        """A variant's steady state as an engineer reads it: amplitude (m, mm or um), phase in degrees, the
+        transmissibility where base motion alone acts, and the force transmitted to the base."""
+        m = self.m
+        hs = harmonics(self.a, v.name)
+        if not hs:
+            return []
+        top = max(abs(x) for h in hs for x in h.x)
+        scale, unit = (1.0, r"$\mathrm{m}$") if top >= 0.1 else (1e3, r"$\mathrm{mm}$") if top >= 1e-4 else (
+            1e6, r"$\mu\mathrm{m}$")
+        many = len(hs) > 1
+        base = any(h.base_only for h in hs)
+        rows = []
+        for h in hs:
+            f = _m(num_tex(self.freq(h.omega), 5))
+            for i, c in enumerate(m.coordinates):
+                row = ([f] if many else []) + [_m(self.cx(c)), _m(num_tex(abs(h.x[i]) * scale, 5)),
+                                               _m(_fixed(_phase_deg(h.x[i]), 1))]
+                if base:
+                    tr = h.transmissibility(i)
+                    row += ["--", "--"] if tr is None else [_m(num_tex(tr, 5)), _m(_fixed(20 * np.log10(tr), 2))
+                                                            if tr > 0 else "--"]
+                rows.append(tuple(row))
+        head = ((f"frequency ({self.funit})",) if many else ()) + ("coord.", f"amplitude ({unit})", "phase (deg)")
+        if base:
+            head += ("$|X/X_0|$", "$|X/X_0|$ (dB)")
+        out: list[Any] = [Para(r"The same steady state as amplitude and phase, $x = A \sin(\omega t + \varphi)$"
+                               + (", and the motion transmissibility $|X/X_0|$ to the base motion"
+                                  if base else "") + ":"),
+                          Table(head, tuple(rows), "l" * many + "l" + "r" * (len(head) - 1 - many))]
+        forces = "; ".join(_m(rf"|F_{{\mathrm{{T}}}}| = {num_tex(abs(h.force), 5)}\ \mathrm{{N}}") + " at "
+                           + _m(rf"\varphi = {_fixed(_phase_deg(h.force), 1)}^{{\circ}}")
+                           + (f" ({_m(num_tex(self.freq(h.omega), 5))} {self.funit})" if many else "")
+                           for h in hs)
+        out.append(Para(r"Force transmitted to the base, $F_{\mathrm{T}} = |F_{\mathrm{T}}| \sin(\omega t + "
+                        r"\varphi)$: " + forces + "."))
+        return out
+
+    def freq(self, omega: float) -> float:
+        """A frequency given in rad/s, in the report's unit."""
+        return float(omega) / (2 * np.pi) if self.hz else omega
+
+    def fhz(self, hz: float) -> float:
+        """A frequency given in Hz, in the report's unit."""
+        return hz if self.hz else float(hz) * (2 * np.pi)
 
     # ------------------------------------------------------------------ 6. frequency response
     def response_section(self) -> Section:
@@ -733,28 +806,29 @@ class _Builder:
         edge = {"low": " (band's lower edge)", "high": " (band's upper edge)"}
         if len(pk_all) <= 12:  # one row per curve; beyond, one row per load channel
             for p in pk_all:
-                pk = ", ".join(_m(num_tex(w, 4)) for w in p["peaks"]) or "none"
-                nt = ", ".join(_m(num_tex(w, 4)) for w in p["notches"]) or "none"
+                pk = ", ".join(_m(num_tex(self.freq(w), 4)) for w in p["peaks"]) or "none"
+                nt = ", ".join(_m(num_tex(self.freq(w), 4)) for w in p["notches"]) or "none"
                 rows.append((self.channel(p), _m(self.cx(p["coordinate"])), pk, nt,
                              _m(num_tex(p["max"], 4) + r"\ " + _unit(p["unit"])),
-                             _m(num_tex(p["at"], 4)) + edge.get(p["where"], "")))
-            blocks.append(Table(("load channel", "coord.", "peaks (rad/s)", "notches (rad/s)", "largest amplitude",
-                                 "at (rad/s)"), tuple(rows), "plpprp", (2.7, 0, 2.5, 2.5, 0, 3.3), small=True))
+                             _m(num_tex(self.freq(p["at"]), 4)) + edge.get(p["where"], "")))
+            u = self.funit
+            blocks.append(Table(("load channel", "coord.", f"peaks ({u})", f"notches ({u})", "largest amplitude",
+                                 f"at ({u})"), tuple(rows), "plpprp", (2.7, 0, 2.5, 2.5, 0, 3.3), small=True))
         else:  # one row per load channel: a table of every coordinate would run for pages
             for ch in dict.fromkeys(p["channel"] for p in pk_all):
                 group = [p for p in pk_all if p["channel"] == ch]
                 ch = self.channel(group[0])
                 ws = sorted({round(float(w), 9) for p in group for w in p["peaks"]})
                 top = max(group, key=lambda p: p["max"])
-                pk = ", ".join(_m(num_tex(w, 4)) for w in ws) or "none"
+                pk = ", ".join(_m(num_tex(self.freq(w), 4)) for w in ws) or "none"
                 rows.append((ch, pk, _m(self.cx(top["coordinate"])),
                              _m(num_tex(top["max"], 4) + r"\ " + _unit(top["unit"])),
-                             _m(num_tex(top["at"], 4)) + edge.get(top["where"], "")))
+                             _m(num_tex(self.freq(top["at"]), 4)) + edge.get(top["where"], "")))
             blocks.append(Para("With this many curves the table gives, for each load channel, the frequencies at "
                                "which any coordinate peaks and the coordinate that moves most; every coordinate's "
                                "peaks and notches are `derive.core.verdicts.peaks(a)` in the API."))
-            blocks.append(Table(("load channel", "peaks of any coordinate (rad/s)", "largest", "amplitude",
-                                 "at (rad/s)"), tuple(rows), "pplrp", (3.0, 6.0, 0, 0, 2.6), small=True))
+            blocks.append(Table(("load channel", f"peaks of any coordinate ({self.funit})", "largest", "amplitude",
+                                 f"at ({self.funit})"), tuple(rows), "pplrp", (3.0, 6.0, 0, 0, 2.6), small=True))
         return Section("Amplitude-frequency characteristics", tuple(blocks))
 
     # ------------------------------------------------------------------ 7. reduction
@@ -784,7 +858,8 @@ class _Builder:
                 blocks.append(Display(tuple(rows), small=True))
         ratio = "--" if r.damping_ratio is None else _m(num_tex(r.damping_ratio, 4))
         blocks.append(Table(("quantity", "value", "unit"), (
-            ("$\\omega$", _numcell(r.omega), "$\\mathrm{rad/s}$"),
+            (("$f$", _numcell(self.freq(float(r.omega))), "$\\mathrm{Hz}$") if self.hz else
+             ("$\\omega$", _numcell(r.omega), "$\\mathrm{rad/s}$")),
             ("$c$", _numcell(r.c, 7), "$\\mathrm{N/m}$"),
             ("$b$", _numcell(r.b, 7), "$\\mathrm{N\\,s/m}$"),
             ("$m$", _numcell(r.m), "$\\mathrm{kg}$"),
@@ -809,16 +884,17 @@ class _Builder:
         out = self.cx(m.coordinates[m.dofs.index(r.output)]) if r.output in m.dofs else quote(r.output)
         sc = stiffness_curve(a)
         text = (f"The driving-point dynamic stiffness $K^*(\\omega)$ at ${out}$, the base fixed (the whole path to "
-                f"the base, not one element), from {_m(num_tex(sc.f_hz[0], 3))} to "
-                f"{_m(num_tex(sc.f_hz[-1], 3))} Hz")
+                f"the base, not one element), from {_m(num_tex(self.fhz(sc.f_hz[0]), 3))} to "
+                f"{_m(num_tex(self.fhz(sc.f_hz[-1]), 3))} {self.funit}")
         if sc.notches_hz:
-            text += ": notch (smallest $|K^*|$) at " + ", ".join(_m(num_tex(x, 4)) for x in sc.notches_hz) + " Hz"
+            text += (": notch (smallest $|K^*|$) at " + ", ".join(_m(num_tex(self.fhz(x), 4)) for x in sc.notches_hz)
+                     + f" {self.funit}")
         if sc.peaks_hz:
-            text += ", peak at " + ", ".join(_m(num_tex(x, 4)) for x in sc.peaks_hz) + " Hz"
+            text += ", peak at " + ", ".join(_m(num_tex(self.fhz(x), 4)) for x in sc.peaks_hz) + f" {self.funit}"
         if sc.loss_peak:
             deg = num_tex(sc.loss_peak[1], 3) + r"^{\circ}"
             text += (f"; the loss angle is largest, {_m(deg)}, at "
-                     f"{_m(num_tex(sc.loss_peak[0], 4))} Hz")
+                     f"{_m(num_tex(self.fhz(sc.loss_peak[0]), 4))} {self.funit}")
         text += (f". $|K^*|$ is {_m(num_tex(sc.modulus[0], 4))} N/m at the low end and "
                  f"{_m(num_tex(sc.modulus[-1], 4))} N/m at the high end ({self.refs()}).")
         if sc.loss_peak and sc.loss_peak[1] > 90:
@@ -828,17 +904,26 @@ class _Builder:
                                                   "mount against frequency, the base fixed.")]
         if has_base_inerters(m):
             c = scheme_comparison(a)
-            rel = np.abs(c.t_network - c.t_mass_only) / np.abs(c.t_mass_only)
+            with np.errstate(invalid="ignore", divide="ignore"):  # equal values (0 and 0 too) differ by 0
+                rel = np.where(c.t_network == c.t_mass_only, 0.0,
+                               np.abs(c.t_network - c.t_mass_only) / np.abs(c.t_mass_only))
+                kd = float(np.max(np.where(c.k_network == c.k_mass_only, 0.0,
+                                           np.abs(c.k_network - c.k_mass_only) / c.k_mass_only)))
             i = int(np.argmax(rel))
-            kd = float(np.max(np.abs(c.k_network - c.k_mass_only) / c.k_mass_only))
             agree = "exactly on the grid" if kd == 0 else f"to {_m(num_tex(kd, 2))} (largest relative difference)"
+            if float(rel[i]) == 0:  # e.g. every inerter to the base of value 0: the schemes are one network
+                moving = (f"With the base moving they agree too: the motion transmissibility $|X/X_0|$ at ${out}$ "
+                          f"is the same on the grid ({self.refs()}).")
+            else:
+                moving = (f"With the base moving it does not: the motion transmissibility $|X/X_0|$ at ${out}$ "
+                          f"differs by up to {_m(num_tex(100 * float(rel[i]), 3))} % (at "
+                          f"{_m(num_tex(self.fhz(float(c.f_hz[i])), 3))} {self.funit}: "
+                          f"{_m(num_tex(float(c.t_network[i]), 4))} against "
+                          f"{_m(num_tex(float(c.t_mass_only[i]), 4))}; {self.refs()}).")
             blocks.append(Heading("The same mount as the paper's mass-only scheme"))
             blocks.append(Para("Taking each inerter to the base as a mass on its node (the paper's scheme: the fluid's "
                                "inertia against the inertial frame) gives the same $K(\\lambda)$ with the base fixed: "
-                               f"$|K^*|$ agrees {agree}. With the base moving it does not: the motion transmissibility "
-                               f"$|X/X_0|$ at ${out}$ differs by up to {_m(num_tex(100 * float(rel[i]), 3))} % (at "
-                               f"{_m(num_tex(float(c.f_hz[i]), 3))} Hz: {_m(num_tex(float(c.t_network[i]), 4))} against "
-                               f"{_m(num_tex(float(c.t_mass_only[i]), 4))}; {self.refs()})."))
+                               f"$|K^*|$ agrees {agree}. " + moving))
             blocks.append(self.fig("schemes", "The network against the paper's mass-only scheme: dynamic stiffness "
                                    "(equal) and motion transmissibility (different)."))
         return Section("Dynamic stiffness at the impedance output", tuple(blocks))
@@ -859,7 +944,7 @@ class _Builder:
         blocks: list[Any] = [Para(f"Criterion (11) and the margins over {sec['designs']} designs{coarse}: {axes}. "
                                   f"{shares}. "
                                   "The lines are the verdicts' boundaries from their closed forms (that "
-                                  f"of (11) is $b(\\omega) = 2\\sqrt{{c(\\omega)\\,m}}$); `{quote(sec['command'])}` writes every "
+                                  f"of (11) is $b(\\omega) = 2\\sqrt{{c(\\omega)\\,m}}$); `{quote(one_line(sec['command']))}` writes every "
                                   "design (Parquet), the sensitivities and a report of its own"
                                   + (f" ({self.refs()})." if sec["map"] is not None else "."))]
         if sec["map"] is not None:

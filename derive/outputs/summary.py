@@ -54,6 +54,10 @@ def summary(a: Analysis) -> str:
             terms = " ".join(f"{float(t.sin):+.10e} sin({_g(t.omega, 6)} t) {float(t.cos):+.10e} cos({_g(t.omega, 6)} t)"
                              for t in ss.for_coordinate(name))
             out.append(f"  {name}(t) = {terms}")
+            # the same motion as an engineer reads it: A sin(omega t + phase), A in mm, phase in degrees
+            out.append("  " + " " * len(name) + "      = " + " + ".join(
+                f"{1e3 * t.amplitude:.6g} mm sin({_g(t.omega, 6)} t {'+' if t.phase_deg >= 0 else '-'} "
+                f"{abs(t.phase_deg):.4g} deg)" for t in ss.for_coordinate(name)))
     r = a.reduction
     out += ["", f"Single-mass reduction onto {r.output} at omega = {_g(r.omega)} rad/s:",
             f"  c = {_g(r.c)} N/m, b = {_g(r.b)} N s/m, |K*| = {_g(r.modulus)} N/m, "
