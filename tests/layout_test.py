@@ -22,9 +22,9 @@ ROOT = Path(derive.__file__).resolve().parent
 TOP = {"derive.errors", "derive.stopping", "derive.progress", "derive.guard", "derive.presets"}
 
 #: which stages a stage may import from
-ALLOWED = {"core": {"core"}, "sweep": {"sweep", "core"}, "audit": {"audit", "core"},
-           "outputs": {"outputs", "sweep", "audit", "core"}, "top": set(), "init": set(),
-           "cli": {"core", "sweep", "audit", "outputs"}}
+ALLOWED = {"core": {"core"}, "sweep": {"sweep", "core"}, "audit": {"audit", "core"}, "fit": {"fit", "core"},
+           "outputs": {"outputs", "sweep", "audit", "fit", "core"}, "top": set(), "init": set(),
+           "cli": {"core", "sweep", "audit", "fit", "outputs"}}
 
 #: the lazy boundary: function-level imports that are there on purpose, each with its reason
 LAZY_MODULES = {
