@@ -217,6 +217,9 @@ def _sweep_with(args: argparse.Namespace, painter) -> int:
         shown = ", ".join(f"{n} = {r[n]:.6g}" for n in best["names"])
         print(f"derive: best design: {shown}: {goal.metric} = {r[goal.metric]:.6g} (refined from the best sampled "
               f"{best['top'][0][goal.metric]:.6g}) -> {out}/best.toml (derive report {out}/best.toml)", file=sys.stderr)
+        for b in best.get("on_bounds", ()):
+            print(f"derive: warning: the best design sits on the {b['end']} bound of its range, {b['name']} = "
+                  f"{b['bound']:.6g}: the optimum may lie outside the ranges (widen them)", file=sys.stderr)
     return 0
 
 

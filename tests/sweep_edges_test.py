@@ -299,7 +299,7 @@ def test_a_refined_design_on_a_range_bound_is_named():
 
 
 @pytest.mark.slow
-def test_the_report_warns_when_the_best_design_sits_on_a_bound(tmp_path):
+def test_the_report_warns_when_the_best_design_sits_on_a_bound(tmp_path, capsys):
     from derive.cli import main
 
     out = tmp_path / "o"
@@ -307,9 +307,11 @@ def test_the_report_warns_when_the_best_design_sits_on_a_bound(tmp_path):
                  "peak_transmissibility", "--subject-to", "stable", "--out", str(out), "--format", "md,tex"]) == 0
     best = derive.load(out / "best.toml").values()
     md = (out / "sweep.md").read_text(encoding="utf-8")
+    err = capsys.readouterr().err
     for name, lo, hi in (("b", 2e3, 2e4), ("c1", 500.0, 5000.0)):
         on = min(abs(float(best[name]) - lo), abs(float(best[name]) - hi)) <= 1e-6 * hi
         assert (f"its range, {name} = " in md) == on, name
+        assert (f"bound of its range, {name} = " in err) == on, name  # the terminal says it too
     assert "| $\\text{peak\\_transmissibility}$ |" in md  # the goal's metric among the sensitivities
 
 
@@ -327,3 +329,29 @@ def test_every_column_has_its_unit(tmp_path):
     assert (units["k_r"], units["b_r"], units["m_f"], units["design"]) == ("N/m", "N*s/m", "kg", "1")
     assert units["peak_omega"] == "rad/s" and units["decay_rate"] == "1/s" and units["stable"] == "1"
     assert all(u == "m" for k, u in units.items() if k.startswith("amp_"))
+
+
+@pytest.mark.slow
+def test_the_region_map_marks_the_refined_best_design(tmp_path):
+    """Issue 19: the optimisation's best design was in best.toml and the text, not on the map."""
+    from derive.outputs.plots import Frame, plot_region
+    from derive.outputs.sweep_report import figure_twins
+    from derive.sweep.optimize import Goal
+    from derive.sweep.pipeline import sweep
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    m = derive.preset()
+    spec = spec_from(None, set(m.values()), source="t", vary=["b=2e3:2e4:9:log", "c1=500:5000:7"])
+    done = sweep(m, spec, tmp_path / "s", goal=Goal.parse("peak_transmissibility", None, "stable"))
+    best = derive.load(tmp_path / "s" / "best.toml").values()
+    (rm,) = figure_twins(m, spec, done.digest, done.best).values()
+    assert rm.best == pytest.approx((float(best["b"]), float(best["c1"])), rel=1e-12)
+    (plain,) = figure_twins(m, spec, done.digest).values()
+    assert plain.best is None
+    fig = plot_region(rm, Frame(tuple(m.coordinates), (), float(m.impedance.omega), m.impedance.output), plt)
+    drawn = [(ln.get_xdata()[0], ln.get_ydata()[0]) for ln in fig.axes[0].lines if len(ln.get_xdata()) == 1]
+    assert rm.best in drawn and rm.point in drawn
+    plt.close(fig)

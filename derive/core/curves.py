@@ -144,6 +144,7 @@ class RegionMap:
     peak: np.ndarray  # peak transmissibility
     point: tuple[float, float]  # the file's design
     curves: tuple["Boundary", ...] = ()  # the verdicts' boundaries from their closed forms
+    best: tuple[float, float] | None = None  # the optimisation's refined best design, when there is a goal
 
 
 @dataclass(frozen=True)

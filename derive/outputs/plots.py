@@ -1096,6 +1096,8 @@ def plot_region(rm: RegionMap, f: Frame, plt):
     order = list(_BOUNDARY)
     curves = sorted(rm.curves, key=lambda bd: order.index(bd.key) if bd.key in order else len(order))
     labels = [_cat(_typeset(bd.label, bd.text), " (closed form)") for bd in curves] + [Label("the file's design")]
+    if rm.best is not None:
+        labels.append(Label("the best design (refined)"))
     lh = _top_height(labels)
     fig, ax = plt.subplots(figsize=(6.2, 4.6 + lh))
     X, Y = np.meshgrid(rm.x, rm.y)
@@ -1117,6 +1119,9 @@ def plot_region(rm: RegionMap, f: Frame, plt):
         handles += ax.plot(bd.x, bd.y, color=color, ls=ls, lw=lw, alpha=0.75 if lw > 2 else 1.0, zorder=2.2 + 0.01 * k,
                            solid_capstyle="butt")
     handles += ax.plot([rm.point[0]], [rm.point[1]], "k*", ms=10)
+    if rm.best is not None:  # white-filled, so that it shows on every region's colour and beside the star
+        handles += ax.plot([rm.best[0]], [rm.best[1]], "o", ms=8, mfc="white", mec="k", mew=1.6, zorder=3,
+                           clip_on=False)  # within the ranges, often on a bound: drawn whole
     if rm.x_log:
         ax.set_xscale("log")
     if rm.y_log:

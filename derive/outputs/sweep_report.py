@@ -11,6 +11,7 @@ identifier, that name (``region_b_c1``), else the parameter's place (``region_p1
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -54,12 +55,15 @@ def _sensitivities(model: Model, spec: SweepSpec, names: list[str], best: dict |
     return rows
 
 
-def figure_twins(model: Model, spec: SweepSpec, dig: dict) -> dict[str, object]:
-    """Figure name -> data twin of the sweep's figures (region map, 1-D study, tolerance histograms)."""
+def figure_twins(model: Model, spec: SweepSpec, dig: dict, best: dict | None = None) -> dict[str, object]:
+    """Figure name -> data twin of the sweep's figures (region map, 1-D study, tolerance histograms); the
+    region map marks the refined best design of ``best`` (:func:`derive.sweep.pipeline.best_design`)."""
     cols = dig["cols"]
     twins: dict[str, object] = {}
     slugs = [figure_slug(a.name, k) for k, a in enumerate(spec.axes)]
     if (rm := region_data(cols, spec, model, dig.get("stride", (1, 1)))) is not None:
+        if best is not None and all(a.name in best["refined"] for a in spec.axes[:2]):
+            rm = replace(rm, best=tuple(float(best["refined"][a.name]) for a in spec.axes[:2]))
         twins[f"region_{slugs[0]}_{slugs[1]}"] = rm
     if (sd := study_data(cols, spec, model)) is not None:
         twins[f"study_{slugs[0]}"] = sd
@@ -109,7 +113,7 @@ def write_sweep_report(model: Model, spec: SweepSpec, dig: dict, out: Path, resu
     out = Path(out)
     params = model.source if Path(model.source).is_file() else None
     check_sweep_folder(out, params=params)
-    twins = figure_twins(model, spec, dig)
+    twins = figure_twins(model, spec, dig, best)
     texts = [fmt for fmt in ("md", "tex") if fmt in formats or (fmt == "tex" and "pdf" in formats)]
     suffixes = tuple({"md": "svg", "tex": "pdf"}[fmt] for fmt in texts)
     figs = out / "figures"
