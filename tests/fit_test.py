@@ -261,15 +261,14 @@ def test_each_amplitude_fitted_on_its_own(hydro, truth):
     assert [d["amplitude"] for d in doc["amplitudes"]] == [1e-4, 1e-3]
 
 
-def test_five_parameter_fit_of_45_points_under_two_seconds_warm(hydro, truth):
+def test_a_fit_run_twice_gives_the_same_values(hydro, truth):
+    """The multi-start is seeded: the same data give the same fitted file (the speed is benchmarks/bench_fit.py)."""
     data = measured(W45, noisy(kstar(hydro, truth, W45), 0.01, np.random.default_rng(4)))
     start = with_values(hydro, {n: 3 * truth[n] for n in FREE5})
-    fit(start, data, FREE5)  # warm: the symbolic K* compiled
-    t0 = time.perf_counter()
-    r = fit(start, data, FREE5)
-    took = time.perf_counter() - t0
-    print(f"5-parameter fit, 45 points, {r.starts} starts: {took:.3f} s warm")
-    assert took < 2.0
+    a, b = fit(start, data, FREE5), fit(start, data, FREE5)
+    assert [(p.name, p.value, p.stderr) for p in a.parameters] == [(p.name, p.value, p.stderr) for p in b.parameters]
+    for p in a.parameters:  # and from a start 3x off every value, within 3 standard errors of the truth
+        assert abs(p.value - truth[p.name]) <= 3 * p.stderr, p.name
 
 
 # --------------------------------------------------------------------------- files

@@ -111,7 +111,7 @@ def fit_context(r: FitResult, *, params: str, data: str, command: str) -> dict[s
         "correlation": [{"name": a, "tex": _texname(a), "row": [f"{r.correlation[i, j]:+.3f}" for j in range(len(names))]}
                         for i, a in enumerate(names)],
         "symbolic": len(r.model.dofs) <= SYMBOLIC_COORDINATES,
-        "starts": r.starts, "agreeing": r.agreeing, "seconds": f"{r.seconds:.2f}",
+        "starts": r.starts, "agreeing": r.agreeing,
         "rel_limit": f"{REL_STDERR_LIMIT:.0%}".replace("%", ""), "corr_limit": f"{CORRELATION_LIMIT:g}",
         "ratio_limit": f"{INADEQUATE_RATIO:g}", "floor_pct": _pct(RESIDUAL_FLOOR),
         "columns": list(r.data.columns), "f_lo": float(r.data.f_hz.min()), "f_hi": float(r.data.f_hz.max()),
