@@ -41,6 +41,8 @@ LAZY_LIBRARIES = {
     "derive.sweep.kernels": "the numba loops (the module compiles them at import): only from 200,000 designs",
     "scipy": "scipy.optimize (~0.3 s): only for `derive sweep --minimize/--maximize`",
     "nbclient": "the Jupyter kernel client (zmq, tornado; ~0.3 s): only `derive notebook --execute`",
+    "derive.core.transient": "pulses, records and PSDs (scipy.signal and scipy.linalg, ~0.9 s to import): only "
+                             "for a file with such a variant",
 }
 #: matplotlib (~0.35 s) only in the figure process: the painter forks before SymPy loads and imports it there
 MATPLOTLIB_IN = {"derive.outputs.plots", "derive.outputs.painter"}
@@ -126,6 +128,7 @@ def test_the_top_level_modules_import_only_each_other():
     assert not bad, bad
 
 
+@pytest.mark.slow
 def test_no_import_cycles():
     graph: dict[str, set[str]] = {}
     for i in _imports():
@@ -157,13 +160,14 @@ def _allowed_lazy(i: Import) -> bool:
     if i.module in LAZY_MODULES:
         return True
     head = i.target.split(".")[0]
-    if i.target in LAZY_LIBRARIES or head in LAZY_LIBRARIES:
+    if head in LAZY_LIBRARIES or any(i.target == k or i.target.startswith(k + ".") for k in LAZY_LIBRARIES):
         return True
     if head == "matplotlib" and i.module in MATPLOTLIB_IN:
         return True
     return (i.module, i.target) in PENDING or (i.module, head) in PENDING
 
 
+@pytest.mark.slow
 def test_imports_stand_at_the_top_of_their_module():
     bad = [f"{i.module}:{i.line} imports {i.target} inside a function" for i in _imports()
            if i.lazy and not _allowed_lazy(i)]

@@ -70,6 +70,25 @@ class Analysis:
         grid = self.time_grid(variant) if t is None else t
         return sol.general_solution(self.model, self.numeric.network, ss, v, grid, self.numeric.char.degree)
 
+    @cached_property
+    def load_cases(self) -> dict[str, Any]:
+        """The transient variants' peaks (:class:`~derive.core.transient.shocks.TransientResponse`) and the random
+        variants' RMS values (:class:`~derive.core.transient.random_vibration.RandomResponse`), by variant name,
+        computed on first use; the time histories: :func:`derive.core.transient.shocks.transient_response`."""
+        if all(v.case == "harmonic" for v in self.model.variants):
+            return {}
+        # only here: the transient stage imports scipy.signal and scipy.linalg (~0.9 s), which no harmonic file needs
+        from .transient import random_vibration as rnd, shocks
+
+        net, char = self.numeric.network, self.numeric.char
+        out: dict[str, Any] = {}
+        for v in self.model.variants:
+            if v.case == "transient":
+                out[v.name] = shocks.transient_response(self.model, net, char.degree, v, histories=False)
+            elif v.case == "random":
+                out[v.name] = rnd.random_response(self.model, net, char, v)
+        return out
+
     def as_dict(self) -> dict[str, Any]:
         return _document(self)
 
@@ -91,6 +110,12 @@ def analyze(model: Model, progress: Progress = NO_PROGRESS) -> Analysis:
     resonance: dict[str, str] = {}
     with progress.stage("steady states"):
         for v in model.variants:
+            if v.case != "harmonic":  # no steady state: Analysis.load_cases has its peaks or RMS values
+                steady[v.name] = None
+                what = "peaks" if v.case == "transient" else "rms"
+                resonance[v.name] = (f"A {v.case} load case: no steady state; its results are in results.json "
+                                     f"(variants.{v.name}.{what}), not yet in the report")
+                continue
             try:
                 steady[v.name] = sol.steady_state(model, num.network, num.char, v)
             except ResonanceError as exc:
@@ -104,7 +129,8 @@ def analyze(model: Model, progress: Progress = NO_PROGRESS) -> Analysis:
 def frequency_grid(a: Analysis) -> np.ndarray:
     """Log grid covering the loads, the impedance frequency and the oscillatory modes (at least 3 decades)."""
     st = a.model.settings
-    marks = [float(ld.omega) for v in a.model.variants for ld in v.loads] + [float(a.model.impedance.omega)]
+    marks = [float(ld.omega) for v in a.model.variants for ld in v.loads if ld.omega > 0]
+    marks += [float(a.model.impedance.omega)]
     marks += [m.natural_frequency for m in a.spectrum.modes if m.root.imag != 0]
     lo = float(st.omega_min) if st.omega_min is not None else min(marks) / 10
     hi = float(st.omega_max) if st.omega_max is not None else max(marks) * 10
@@ -192,7 +218,9 @@ def _document(a: Analysis) -> dict[str, Any]:
     variants = {}
     for v in m.variants:
         ss = a.steady[v.name]
-        if ss is None:
+        if v.name in a.load_cases:
+            variants[v.name] = {"terms": None, "rhs": None, **a.load_cases[v.name].as_dict()}
+        elif ss is None:
             variants[v.name] = {"terms": None, "rhs": None, "error": a.resonance[v.name]}
         else:
             terms = [t.as_dict() for t in ss.terms]

@@ -33,6 +33,7 @@ from typing import Any
 import sympy as sp
 
 from ..errors import ModelError, ParameterError
+from .transient.signals import case_of, load_fields
 from .sweep_schema import parse_table
 
 __all__ = [
@@ -85,7 +86,8 @@ _TOP_KEYS = ("title", "masses", "nodes", "elements", "variants", "impedance", "a
 _ELEMENT_KEYS = ("name", "kind", "between", "value", "ratio")
 _ELEMENT_REQUIRED = ("name", "kind", "between", "value")
 _VARIANT_KEYS = ("name", "loads", "initial")
-_LOAD_KEYS = ("kind", "on", "amplitude", "omega", "hz", "shape", "phase", "phase_deg", "symbol")
+_LOAD_KEYS = ("kind", "on", "amplitude", "omega", "hz", "shape", "phase", "phase_deg", "symbol",
+              "duration", "file", "psd", "psd_file")  # the last four: transient and random loads (core.signals)
 _IMPEDANCE_KEYS = ("output", "omega", "hz")
 _ANALYSIS_KEYS = ("t_end", "samples", "omega_min", "omega_max", "hz_min", "hz_max", "n_omega", "frequency_unit",
                   "amplitude_scale")
@@ -144,9 +146,24 @@ class Load:
     symbol: str
     hz: sp.Rational | None = None
     phase_deg: sp.Rational | None = None
+    # a transient or random load (shape beyond sin/cos; omega and phase are then 0, symbol ""): the pulse's
+    # duration (s), a measured record (core.signals.Record) and its file, a PSD (core.signals.PSD)
+    duration: sp.Rational | None = None
+    record: Any = None
+    file: str | None = None
+    psd: Any = None
 
     def describe(self) -> str:
         """Human-readable one-liner, e.g. ``specific force on m1: 10 sin(15.7 t)``."""
+        if case_of(self.shape) != "harmonic":
+            where = f" on {self.on}" if self.on else ""
+            psd = f"from {self.file}" if self.file else (f"over {self.psd.hz[0]:g} to {self.psd.hz[-1]:g} Hz"
+                                                         if self.psd else "")
+            what = {"signal": f"the record {self.file}", "random": f"a random load, PSD {psd}",
+                    "step": f"a step of {float(self.amplitude):g}"}.get(
+                self.shape, f"a {self.shape.replace('_', ' ')} pulse of {float(self.amplitude or 0):g} for "
+                            f"{float(self.duration or 0):g} s")
+            return f"{self.kind.replace('_', ' ')}{where}: {what}"
         where = f" on {self.on}" if self.on else ""
         ph = f" + {float(self.phase):g}" if self.phase else ""
         if self.phase_deg is not None:
@@ -165,6 +182,12 @@ class Variant:
     loads: tuple[Load, ...]
     x_init: tuple[sp.Rational, ...]
     v_init: tuple[sp.Rational, ...]
+
+    @property
+    def case(self) -> str:
+        """What its loads are (never mixed): ``harmonic`` (sin, cos), ``transient`` (pulses, steps, records)
+        or ``random`` (PSDs)."""
+        return case_of(self.loads[0].shape) if self.loads else "harmonic"
 
 
 @dataclass(frozen=True)
@@ -260,6 +283,7 @@ class Model:
                 {
                     "name": v.name,
                     "loads": [
+                        _transient_dict(ld) if case_of(ld.shape) != "harmonic" else
                         {"kind": ld.kind, "on": ld.on, "amplitude": float(ld.amplitude),
                          "omega": float(ld.omega), **({"hz": float(ld.hz)} if ld.hz is not None else {}),
                          "shape": ld.shape, "phase": float(ld.phase),
@@ -311,6 +335,8 @@ def check_title(title: str) -> str:
 
 
 def _toml_value(v) -> str:
+    if isinstance(v, list):  # a PSD's [[hz, G], ...]
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, bool):
@@ -649,6 +675,11 @@ class _Reader:
             for j, ld in enumerate(self.array(it.get("loads", []), f"{where}.loads")):
                 loads.append(self.load(ld, f"{where}.loads[{j}]", mass_names, element_names, symbols, auto,
                                        node_names))
+            cases = sorted({case_of(ld.shape) for ld in loads})
+            if len(cases) > 1:
+                self.fail(f"{where}.loads", f"mixes {' and '.join(cases)} loads: a variant's loads are all "
+                                            "harmonic (sin, cos), all transient (pulses, step, signal) or all "
+                                            "random; make one variant of each")
             x0, v0 = self.initial(it.get("initial", {}), f"{where}.initial", len(mass_names), len(node_names))
             out.append(Variant(vname, tuple(loads), x0, v0))
         return out
@@ -656,7 +687,7 @@ class _Reader:
     def load(self, ld: Any, where: str, mass_names: list[str], element_names: set[str],
              symbols: dict[str, sp.Rational], auto: dict[sp.Rational, str], node_names=()) -> Load:
         self.keys(ld, _LOAD_KEYS, where)
-        for k in ("kind", "amplitude"):
+        for k in ("kind", "amplitude") if ld.get("shape") not in ("signal", "random") else ("kind",):
             if k not in ld:
                 self.fail(where, f"missing key '{k}'")
         kind = ld["kind"]
@@ -676,6 +707,16 @@ class _Reader:
                 near = difflib.get_close_matches(str(on), [*mass_names, *node_names], n=1)
                 hint = f" (did you mean '{near[0]}'?)" if near else f" (masses: {', '.join(mass_names)})"
                 self.fail(f"{where}.on", f"unknown mass {on!r}{hint}")
+        if ld.get("shape", "sin") not in SHAPES:  # pulses, steps, records, PSDs: derive.core.transient.signals
+            f = load_fields(ld, where, ld["shape"], self.source, self.number)
+            return Load(kind, on, f.get("amplitude", sp.S.One), sp.S.Zero, ld["shape"], sp.S.Zero, "",
+                        duration=f.get("duration"), record=f.get("record"), file=f.get("file"),
+                        psd=f.get("psd"))
+        for k in ("duration", "file", "psd", "psd_file"):
+            if k in ld:
+                self.fail(f"{where}.{k}", "is for transient and random loads (shape half_sine, "
+                                          "haversine, rectangular, triangular, step, signal or random), not a "
+                                          "harmonic one")
         amp = self.number(ld["amplitude"], f"{where}.amplitude")
         om, hz = self.frequency(ld, where, "omega", "hz")
         shape = ld.get("shape", "sin")
@@ -735,7 +776,8 @@ class _Reader:
         if "omega" in tab or "hz" in tab:
             om, hz = self.frequency(tab, "impedance", "omega", "hz")
         else:  # the fastest load frequency (as it was given), else 1 Hz
-            fastest = max((ld for v in variants for ld in v.loads), key=lambda ld: ld.omega, default=None)
+            fastest = max((ld for v in variants for ld in v.loads if ld.shape in SHAPES),
+                          key=lambda ld: ld.omega, default=None)
             om, hz = (fastest.omega, fastest.hz) if fastest else (sp.Rational(6283, 1000), None)
         return Impedance(out, om, hz)
 
@@ -772,6 +814,17 @@ def _default_unit(model: Model) -> str:
     given = [ld.hz is not None for v in model.variants for ld in v.loads] + [model.impedance.hz is not None]
     given += [h is not None for w, h in ((st.omega_min, st.hz_min), (st.omega_max, st.hz_max)) if w is not None]
     return "Hz" if all(given) else "rad/s"
+
+
+def _transient_dict(ld: Load) -> dict[str, Any]:
+    """A transient or random load as the file gives it (the keys of derive.core.transient.signals)."""
+    out: dict[str, Any] = {"kind": ld.kind, "on": ld.on, "shape": ld.shape}
+    if ld.shape == "random":
+        return out | ({"psd_file": ld.file} if ld.file else {"psd": ld.psd.as_list()})
+    if ld.shape == "signal":
+        return out | {"file": ld.file}
+    out["amplitude"] = float(ld.amplitude)
+    return out | ({"duration": float(ld.duration)} if ld.duration else {})
 
 
 def _join(where: str, key: str) -> str:

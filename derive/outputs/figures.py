@@ -36,7 +36,8 @@ def frame(a: Analysis) -> Frame:
     frequency and mass."""
     m = a.model
     xs, vs = coordinate_labels(m.mass_names, m.nodes)
-    return Frame(tuple(m.coordinates), tuple(sorted({float(ld.omega) for v in m.variants for ld in v.loads})),
+    omegas = tuple(sorted({float(ld.omega) for v in m.variants for ld in v.loads if ld.omega > 0}))  # harmonic
+    return Frame(tuple(m.coordinates), omegas,
                  float(a.reduction.omega), m.impedance.output, dofs=tuple(m.dofs), x_labels=xs, v_labels=vs,
                  dof_labels=tuple(name_label(d) for d in m.dofs), units=units(m),
                  frequency_unit=m.settings.frequency_unit, amplitude_scale=m.settings.amplitude_scale)

@@ -713,6 +713,8 @@ class _Builder:
 
     def load(self, ld) -> str:
         """A load as the file gives it: its quantity, amplitude with unit, phase (rad or degrees), frequency."""
+        if ld.shape not in ("sin", "cos"):  # a pulse, step, record or PSD (issue 21): its one-line description
+            return quote(ld.describe())
         m = self.m
         w = self.L.name(ld.symbol)
         fn = r"\sin" if ld.shape == "sin" else r"\cos"

@@ -409,7 +409,7 @@ def _compile(model: Model, omega: np.ndarray) -> Compiled:
     tr_num = [fn(c) for c in reversed(poly.all_coeffs())]
     amplitudes = []
     columns = amplitude_columns(model)
-    for v in model.variants:
+    for v in (v for v in model.variants if v.case == "harmonic"):  # transient, random: no amplitudes
         groups: dict = {}
         for ld in v.loads:
             groups.setdefault(ld.omega, []).append(ld)
@@ -456,7 +456,7 @@ def exact_metrics(model: Model, vals: dict[str, float], omega: np.ndarray) -> di
         if c.key in ("paper_W_necessary", "paper_W_margin", "hutchinson_kurtz"):
             out[c.key] = c.holds
     columns = amplitude_columns(model)
-    for v in model.variants:
+    for v in (v for v in model.variants if v.case == "harmonic"):
         for t in a.steady[v.name].terms:
             out[columns[(v.name, t.coordinate, t.symbol)]] = math.hypot(float(t.sin), float(t.cos))
     return out
@@ -478,8 +478,8 @@ def amplitude_columns(model: Model) -> dict[tuple[str, str, str], str]:
     >>> list(amplitude_columns(derive.preset()).values())[:3]
     ['amp_I_x1_eta', 'amp_I_x2_eta', 'amp_I_x1_mu']
     """
-    keys = [(v.name, coord, sym) for v in model.variants for sym in dict.fromkeys(ld.symbol for ld in v.loads)
-            for coord in model.coordinates]
+    keys = [(v.name, coord, sym) for v in model.variants if v.case == "harmonic"
+            for sym in dict.fromkeys(ld.symbol for ld in v.loads) for coord in model.coordinates]
     natural = [f"amp_{_slug(v)}_{_slug(c)}_{_slug(sym)}" for v, c, sym in keys]
     taken = set(natural)
     out: dict[tuple[str, str, str], str] = {}
