@@ -290,6 +290,7 @@ def test_a_mass_on_an_inerter_of_value_zero_puts_no_nan_in_the_report():
     assert "they agree too" in md and "differs by up to" not in md  # not "it does not: differs by up to 0 %"
 
 
+@pytest.mark.slow
 def test_the_matrix_exponential_route_is_balanced_and_matches_an_ode_solver():
     """A critically damped mode (a defective double root) takes the matrix-exponential route, now applied to
     the balanced state matrix; against scipy's Radau on the same equations of motion."""

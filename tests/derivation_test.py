@@ -1,6 +1,7 @@
 """Symbolic identities of the derivation, exact (canonical forms compared, no floating point)."""
 from __future__ import annotations
 
+import pytest
 import sympy as sp
 
 from derive.core.derivation import (LAMBDA, OMEGA, assemble, derive, generic_characteristic, numeric,
@@ -67,6 +68,7 @@ def test_W1_is_Omega1_times_Omega2():
     assert all(sp.cancel(w * al - 1) == 0 for w, al in zip(W, alpha))
 
 
+@pytest.mark.slow
 def test_reduction_is_the_schur_complement(paper, three_mass):
     """Fully symbolic for the paper; for three masses with the numbers in and omega symbolic (still exact)."""
     for model in (paper, three_mass):

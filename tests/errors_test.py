@@ -142,6 +142,7 @@ INJECT = "__import__('os').system('touch PWNED')"
 
 @pytest.mark.parametrize("field", ["title", "mass name", "element name", "kind", "between", "variant", "load kind",
                                    "on", "shape", "symbol", "output", "number"])
+@pytest.mark.slow
 def test_nothing_in_a_file_is_evaluated(tmp_path, capsys, monkeypatch, field):
     monkeypatch.chdir(tmp_path)
     text = {
@@ -182,6 +183,7 @@ def test_every_command_has_help(capsys, cmd):
     assert "exit codes" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_report_bytes_are_deterministic(tmp_path, three_analysis):
     from derive.outputs.report import write_report
 
@@ -236,6 +238,7 @@ def test_a_stopped_report_leaves_nothing_behind(tmp_path, sig, code, delay, grou
     assert group_ended(p.pid), "a process of the report is still running"  # the figure process, its drawers
 
 
+@pytest.mark.slow
 def test_a_stop_whose_exception_was_dropped_still_stops_the_report(tmp_path):
     """A SIGTERM handled inside a finaliser: Python prints its SystemExit and drops it; derive stops anyway."""
     import subprocess
@@ -272,6 +275,7 @@ def test_a_stop_whose_exception_was_dropped_still_stops_the_report(tmp_path):
     assert not out.exists() and not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum,exc", [("SIGINT", KeyboardInterrupt), ("SIGTERM", SystemExit)])
 def test_nothing_is_published_once_a_stop_was_asked(paper_analysis, tmp_path, monkeypatch, signum, exc):
     import signal

@@ -266,6 +266,7 @@ def test_frame_labels_come_from_the_model(paper_analysis):
     assert [x.text for x in p.x_labels] == ["$x_{1}$", "$x_{2}$"] and [d.text for d in p.dof_labels] == ["$m_{1}$", "$m_{2}$"]
 
 
+@pytest.mark.slow
 def test_names_reach_the_drawn_labels():
     """Axis labels and legends say x_engine, v_fluid; a name that is not maths is literal, in a font that has it."""
     from matplotlib.text import Text
@@ -347,6 +348,7 @@ def test_many_coordinates_show_the_channels_in_use_and_split_into_figures(chain1
     assert [n for n, _ in figures.figure_names(small, "afc")] == ["afc"] and figures.figure_data(small)["afc"].__class__ is not plots.Part
 
 
+@pytest.mark.slow
 def test_every_panel_is_readable(chain12_all, tmp_path):
     """At the report's 0.85 \\linewidth on A4 with 2 cm margins (a 6.2 in figure at 0.9175): every panel at least
     4 cm wide with its labels, every figure shorter than the page."""
@@ -376,6 +378,7 @@ def test_the_painter_weighs_figures_by_their_panels(chain12_all):
 
 # -- fonts and style -----------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.skipif(not shutil.which("pdffonts"), reason="poppler-utils not installed")
 @pytest.mark.parametrize("key", ["paper", "hydromount", "two-stage"])
 def test_pdf_figures_embed_truetype_computer_modern(key, tmp_path):
@@ -413,6 +416,7 @@ _DRAW = textwrap.dedent("""\
 """)
 
 
+@pytest.mark.slow
 def test_a_users_matplotlibrc_changes_no_figure(tmp_path):
     """A matplotlibrc in the working folder (text.usetex, a 9 pt line) and one in MPLCONFIGDIR: the figures draw,
     byte for byte the same as without them."""
@@ -439,6 +443,7 @@ def test_a_users_matplotlibrc_changes_no_figure(tmp_path):
     assert runs["user"][2:] == runs["clean"][2:] and len(runs["user"]) == 2 + 6
 
 
+@pytest.mark.slow
 def test_a_report_in_a_folder_with_a_usetex_matplotlibrc(tmp_path):
     (tmp_path / "matplotlibrc").write_text("text.usetex: True\nlines.linewidth: 9\n")
     res = subprocess.run([sys.executable, "-m", "derive.cli", "report", "paper", "--out", str(tmp_path / "r"),

@@ -111,6 +111,7 @@ def test_responses_and_reduction_agree_with_the_oracle(model):
         _close(cur.c[k] + 1j * wk * cur.b[k], o["Kstar"])
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(networks())
 def test_the_steady_state_solves_the_coupled_equations_exactly(model):
@@ -279,6 +280,7 @@ def test_plain_networks_keep_their_per_mass_forms(paper):
     assert "b12" in a.numeric.coefficients
 
 
+@pytest.mark.slow
 def test_general_solution_with_inerters_agrees_with_an_ode_solver():
     """An inerter between two masses (M not diagonal): the general solution against scipy's Radau."""
     from scipy.integrate import solve_ivp
@@ -434,6 +436,7 @@ initial = { x = [0.01, -0.02, 0.004], v = [0.0, 0.1] }
 """
 
 
+@pytest.mark.slow
 def test_general_solution_with_massless_nodes_agrees_with_radau():
     """A massless node with a damper (one state) and one with springs only (none): the minimal realisation
     against scipy's Radau on the descriptor form, integrated from the same consistent initial state."""

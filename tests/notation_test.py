@@ -54,6 +54,7 @@ def test_json_keeps_machine_keys_and_gives_the_texts_in_unicode(paper_analysis):
     assert item["quantity"] == "x:I:x1:mu:sin" and item["label"] == "variant I, x₁: amplitude of sin μ t"
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(st.text(min_size=1))
 def test_quoted_user_text_is_always_literal(text):

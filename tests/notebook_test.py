@@ -66,6 +66,7 @@ def test_papermill_overrides_as_a_dict_or_as_json_text(three_mass, tmp_path, how
         "characteristic"]["Delta"]
 
 
+@pytest.mark.slow
 def test_failing_cell_is_named(paper):
     nb = build(paper)
     nb.cells.insert(2, nbformat.v4.new_code_cell("raise ValueError('boom')"))
@@ -81,6 +82,7 @@ def test_committed_paper_notebook_is_current(paper, paper_analysis):
     assert _results(nb) == json.loads(derive.to_json(paper_analysis))
 
 
+@pytest.mark.slow
 def test_executed_notebooks_are_the_same_bytes_whatever_the_environment(tmp_path):
     """Issue 13: run to run, across PYTHONHASHSEED, umask, a fresh matplotlib config, time zone and locale
     (before: the kernel's stdout arrived split into a varying number of stream outputs)."""

@@ -49,6 +49,7 @@ def _forcing(model, net, variant):
     return f
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["paper_analysis", "three_analysis"])
 def test_general_solution_matches_solve_ivp(which, request):
     a = request.getfixturevalue(which)

@@ -164,6 +164,7 @@ def test_arrangement_search_recovers_a_series_pair():
     assert found and "b1 -- c1" in found.replace("c1 -- b1", "b1 -- c1"), found
 
 
+@pytest.mark.slow
 def test_check_paper_cli_json():
     out = subprocess.run([sys.executable, "-m", "derive.cli", "check-paper", "--json"], capture_output=True, text=True,
                          check=True).stdout
@@ -179,6 +180,7 @@ def test_eval_rejects_unknown_locators():
         _Eval(preset())("nonsense:1")
 
 
+@pytest.mark.slow
 def test_the_typo_screen_agrees_with_exact_evaluation():
     """The vectorised float pre-filter of the digit-typo search, against the exact value of the same edits."""
     from derive.audit.paper import _hypotheses, _Screen
@@ -201,6 +203,7 @@ def test_the_typo_screen_agrees_with_exact_evaluation():
             assert screen.maybe(Item("s", q, f"{exact:.9e}"), h)
 
 
+@pytest.mark.slow
 def test_the_typo_screen_decides_nothing_itself():
     """check-paper with and without the screen gives the same findings (the screen only skips hopeless edits)."""
     import derive.audit.paper as P

@@ -112,6 +112,7 @@ def data(paper_analysis):
     return figures.figure_data(paper_analysis), figures.frame(paper_analysis)
 
 
+@pytest.mark.slow
 def test_forked_and_in_process_drawing_give_the_same_bytes(data, tmp_path):
     d, fr = data
     with painter.Painter(workers=1) as p:  # not started: draws here
@@ -135,6 +136,7 @@ def test_a_failing_figure_is_a_render_error(data, tmp_path):
             p.wait()
 
 
+@pytest.mark.slow
 def test_after_a_kill_nothing_draws(data, tmp_path):
     d, fr = data
     many = {f"time_v{k}": d["time_v1"] for k in range(1, 121)}  # ~6 s for two drawers: stopped midway
@@ -234,6 +236,7 @@ def _pixels(pdf: Path, tmp: Path) -> np.ndarray:
     return mi.imread(str(stem) + ".png")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not shutil.which("pdftoppm"), reason="poppler-utils not installed")
 @pytest.mark.parametrize("name", ["afc", "schematic", "criterion", "phase_v2"])
 def test_one_drawing_for_svg_and_pdf_matches_two_savefigs(data, tmp_path, name):
@@ -277,6 +280,7 @@ def test_the_merged_save_falls_back_to_savefig(data, tmp_path, monkeypatch):
     assert (tmp_path / "criterion.svg").stat().st_size > 1000 and (tmp_path / "criterion.pdf").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_render_all_without_a_painter_draws_every_figure(paper_analysis, data, tmp_path):
     names = figures.render_all(paper_analysis, tmp_path, ("svg",), data=data[0], workers=2)
     assert sorted(names) == sorted(data[0]) and sorted(p.stem for p in tmp_path.glob("*.svg")) == sorted(data[0])
@@ -286,6 +290,7 @@ def _legends(fig):
     return [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend() is not None)]
 
 
+@pytest.mark.slow
 def test_legends_are_outside_the_panels(paper_analysis):
     """No legend lies over a plotting area (it hid curves, the start marker of a phase portrait)."""
     fr, data = figures.frame(paper_analysis), figures.figure_data(paper_analysis)

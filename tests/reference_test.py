@@ -94,6 +94,7 @@ def test_hutchinson_converse_fails():
     assert sp_.all_real and sp_.modes[0].multiplicity == 4
 
 
+@pytest.mark.slow
 def test_analyze_json_document():
     out = subprocess.run([sys.executable, "-m", "derive.cli", "analyze", "--json"], capture_output=True, text=True,
                          check=True).stdout

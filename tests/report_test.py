@@ -26,6 +26,7 @@ def test_every_template_resolves():
         assert (d / name).is_file()
 
 
+@pytest.mark.slow
 def test_installed_templates_resolve_through_the_package(tmp_path):
     """Outside the checkout (cwd elsewhere), the installed package must carry and find its templates and preset."""
     code = ("import derive, derive.outputs.report as r; p = r.templates_dir(); print(derive.__file__); print(p); "
@@ -58,6 +59,7 @@ def rendered(paper_analysis):
     return {fmt: render(paper_analysis, fmt) for fmt in ("md", "tex")}
 
 
+@pytest.mark.slow
 def test_golden_equations_of_motion(rendered):
     _golden("paper_eom.md", _section(rendered["md"], "## 2. Equations of motion", "## 3."))
     _golden("paper_eom.tex", _section(rendered["tex"], r"\section{Equations of motion}", r"\section{"))
@@ -84,6 +86,7 @@ def special_report(tmp_path_factory):
     return model, out
 
 
+@pytest.mark.slow
 def test_special_characters_are_escaped_in_markdown(special_report):
     model, out = special_report
     md = (out / "report.md").read_text()
@@ -105,6 +108,7 @@ def test_special_characters_compile_and_print_literally(special_report):
     assert "root:" not in text  # /etc/passwd was not read
 
 
+@pytest.mark.slow
 def test_three_mass_report(three_analysis, tmp_path):
     files = write_report(three_analysis, tmp_path / "three", ("md", "tex"))
     names = {p.name for p in files}
@@ -113,6 +117,7 @@ def test_three_mass_report(three_analysis, tmp_path):
     assert "x_{3}" in md and "Variant road" in md
 
 
+@pytest.mark.slow
 def test_report_refuses_a_foreign_folder_and_is_atomic(paper_analysis, tmp_path):
     foreign = tmp_path / "mine"
     foreign.mkdir()
@@ -139,6 +144,7 @@ def test_report_refuses_a_foreign_folder_and_is_atomic(paper_analysis, tmp_path)
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".derive-")]
 
 
+@pytest.mark.slow
 def test_a_failed_move_puts_the_previous_report_back(paper_analysis, tmp_path, monkeypatch):
     out = tmp_path / "r"
     write_report(paper_analysis, out, ("md",))
@@ -157,6 +163,7 @@ def test_a_failed_move_puts_the_previous_report_back(paper_analysis, tmp_path, m
     assert sorted(x.name for x in tmp_path.iterdir()) == ["r"]
 
 
+@pytest.mark.slow
 def test_a_stop_during_the_move_takes_effect_after_it(paper_analysis, tmp_path, monkeypatch):
     """SIGTERM between moving the old report aside and the new one in: held back, so one report is in place."""
     import signal
@@ -217,6 +224,7 @@ def test_committed_hydromount_report_is_current(tmp_path):
     assert "massless node" in md and "inerter" in md and "order 4" in md
 
 
+@pytest.mark.slow
 def test_committed_paper_report_is_current(tmp_path):
     """Regenerates reports/paper and compares every committed file (PDF by its text)."""
     out = _committed_is_current(tmp_path, "paper")
@@ -227,6 +235,7 @@ def test_committed_paper_report_is_current(tmp_path):
         assert key in flat, key
 
 
+@pytest.mark.slow
 def test_default_format_without_tex_writes_md_and_tex(tmp_path, monkeypatch, capsys):
     import shutil as _sh
 

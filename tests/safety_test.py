@@ -92,6 +92,7 @@ def test_force_never_replaces_the_parameter_files_folder(tmp_path, monkeypatch, 
     assert (params / "p.toml").read_bytes() == PRESET.read_bytes()
 
 
+@pytest.mark.slow
 def test_a_file_put_into_a_report_is_kept_even_with_force(paper_analysis, report, tmp_path):
     out = report
     (out / "notes.txt").write_text("my notes")
@@ -101,6 +102,7 @@ def test_a_file_put_into_a_report_is_kept_even_with_force(paper_analysis, report
     assert (out / "notes.txt").read_text() == "my notes" and (out / "report.md").is_file()
 
 
+@pytest.mark.slow
 def test_a_file_put_into_the_report_while_it_is_built_is_not_deleted(paper_analysis, report, tmp_path, monkeypatch):
     import derive.outputs.report as rep
 
@@ -118,6 +120,7 @@ def test_a_file_put_into_the_report_while_it_is_built_is_not_deleted(paper_analy
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
 
 
+@pytest.mark.slow
 def test_force_replaces_derives_own_outputs_without_the_marker(paper_analysis, report, tmp_path):
     out = report
     (out / ".derive-report").unlink()
@@ -148,6 +151,7 @@ def test_a_linked_out_is_refused_and_leaves_nothing(paper_analysis, report, tmp_
     assert link.is_symlink() and sorted(p.name for p in tmp_path.iterdir()) == ["link", "r"]
 
 
+@pytest.mark.slow
 def test_the_notebook_derive_wrote_is_kept_beside_a_regenerated_report(paper, paper_analysis, report):
     from derive.outputs.notebook import write_notebook
 
@@ -208,6 +212,7 @@ def test_a_module_planted_beside_the_notebook_is_not_run(tmp_path, monkeypatch):
     assert (out / "paper.ipynb").is_file()
 
 
+@pytest.mark.slow
 def test_report_folder_and_files_follow_the_umask(paper_analysis, tmp_path):
     old = os.umask(0o027)
     try:
@@ -344,6 +349,7 @@ def test_characters_no_font_covers_are_refused_when_read(ch, capsys, tmp_path):
     assert f"variants[0].name: U+{ord(ch):04X}" in err and "Latin, Greek and Cyrillic" in err and "\n" not in err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("target", ["report.md", "results.json", ".derive-report", "notebook", "figure"])
 def test_a_full_disk_is_one_line_and_exit_5(tmp_path, monkeypatch, capsys, target):
     """Before: a full disk gave exit 4 (report) or 70 "internal error" (notebook); the README promises 5."""
@@ -380,6 +386,7 @@ def test_a_full_disk_is_one_line_and_exit_5(tmp_path, monkeypatch, capsys, targe
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # nothing half-written, no temporary left
 
 
+@pytest.mark.slow
 def test_an_error_output_in_the_notebook_is_a_failure(paper):
     """Before: an error shown as an output without raising (a figure that failed) still exited 0."""
     import nbformat
@@ -444,6 +451,7 @@ def test_dollars_in_names_are_literal_in_notebook_figures():
             plt.close(fig)
 
 
+@pytest.mark.slow
 def test_an_unusable_home_leaves_no_matplotlib_folder(tmp_path):
     """Before: with HOME unusable, every run left a /tmp/matplotlib-* folder (and a warning on stderr)."""
     import subprocess

@@ -46,6 +46,7 @@ def topologies(draw):
     return tuple(masses), tuple((f"e{k}", kind, (a, b)) for k, (kind, a, b) in enumerate(elements))
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(topologies())
 def test_matrix_tree_derivation_equals_the_domainmatrix_determinant_and_adjugate(topology):
@@ -175,6 +176,7 @@ def test_the_two_frequency_response_routes_agree(n):
     assert np.allclose(P, S, rtol=1e-11, atol=0) and np.allclose(mp, ms, rtol=1e-11, atol=0)
 
 
+@pytest.mark.slow
 def test_a_twelve_mass_chain_report_is_readable(tmp_path):
     """The whole pipeline at N = 12: Q (over 10^6 terms in the symbols) is summarised, never derived."""
     import re

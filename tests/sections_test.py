@@ -37,6 +37,7 @@ def rendered():
     return out
 
 
+@pytest.mark.slow
 def test_the_paper_s_two_by_two_forms_appear_exactly_for_the_plain_two_mass_network(rendered):
     for name, (a, _, text) in rendered.items():
         plain2 = a.model.is_plain and a.model.n == 2

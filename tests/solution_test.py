@@ -71,6 +71,7 @@ def test_numeric_steady_state_has_exact_zero_residual(paper, three_mass):
                 assert _canonical_zero(r)
 
 
+@pytest.mark.slow
 def test_symbolic_steady_state_has_exact_zero_residual(paper):
     d = derive(paper)
     v = paper.variants[1]
@@ -80,6 +81,7 @@ def test_symbolic_steady_state_has_exact_zero_residual(paper):
         assert _canonical_zero(r)
 
 
+@pytest.mark.slow
 def test_Q_of_D_on_the_solution_is_the_decoupled_rhs(paper):
     d = derive(paper)
     v = paper.variants[1]

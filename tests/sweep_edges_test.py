@@ -39,6 +39,7 @@ def _verdicts(model, vals: dict) -> dict:
     return ref
 
 
+@pytest.mark.slow
 def test_hydromount_with_k1_and_bf_zero_is_not_stable():
     """k_1 = b_f = 0 leaves the fluid an undamped oscillator: a Hurwitz minor is exactly 0, rounding made it
     positive and the sweep wrote stable = True (reproduced first); derive.analyze says False."""

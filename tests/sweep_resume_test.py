@@ -41,6 +41,7 @@ def test_parts_are_bound_to_their_run_and_designs(tmp_path):
         (lo, lo + 100, 100) for lo in range(0, 400, 100)]
 
 
+@pytest.mark.slow
 def test_a_part_of_another_model_is_never_resumed(tmp_path):
     """sweep.json removed, the file's values changed, and the old parts copied back with another run's
     sweep.json: before, the parts were kept ("10 of 10 chunks kept") and the dataset mixed two models."""

@@ -91,6 +91,7 @@ def test_the_library_run_follows_the_same_rules(tmp_path):
     assert [p.name for p in out.iterdir()] == ["sweep.md"]
 
 
+@pytest.mark.slow
 def test_the_sweep_writes_its_marker_first_and_resumes_its_own_folder(tmp_path, capsys):
     out = tmp_path / "s"
     args = ["sweep", "paper", "--vary", "b=1e3:1e5:3", "--out", str(out), "--format", "md"]
@@ -100,6 +101,7 @@ def test_the_sweep_writes_its_marker_first_and_resumes_its_own_folder(tmp_path, 
     assert "chunks kept from before" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_force_replaces_an_unmarked_folder_of_sweep_files_and_never_resumes_its_parts(tmp_path):
     first, out = tmp_path / "first", tmp_path / "s"
     assert main(["sweep", "paper", "--vary", "b=1e3:1e5:4", "--out", str(first), "--format", "md"]) == 0
@@ -118,6 +120,7 @@ def test_force_replaces_an_unmarked_folder_of_sweep_files_and_never_resumes_its_
 NAMES = ["x)[click](javascript:alert(1))(", r"x\csname @@input\endcsname", "a/b", "../up", "αβγ", "k $x$ `y`"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 @pytest.mark.parametrize("axes", [1, 2])
 def test_a_varied_name_never_reaches_a_path_a_link_or_tex_unescaped(tmp_path, name, axes):
@@ -154,6 +157,7 @@ def test_the_pdf_of_such_a_sweep_is_made_greek_and_cyrillic_by_lualatex(tmp_path
                                                      "sweep.pdf", "sweep.tex"]  # no LaTeX byproducts
 
 
+@pytest.mark.slow
 def test_a_greek_or_cyrillic_text_chooses_the_unicode_preamble(tmp_path):
     f = _file_with_name(tmp_path, "αβγ")
     out = tmp_path / "s"
@@ -249,6 +253,7 @@ def test_four_axes_of_65536_points_are_counted_exactly_and_refused(capsys):
     assert not Path("never-written").exists()
 
 
+@pytest.mark.slow
 def test_report_evaluates_a_large_sweep_table_on_a_bounded_grid(tmp_path):
     """A file whose [sweep] asks for 1e7 designs: derive report built them all in memory (2.3 GB); now at
     most REPORT_DESIGNS, on a coarser grid over the same ranges, and the report says how many of how many."""

@@ -79,6 +79,7 @@ def compiled_paper():
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                   HealthCheck.function_scoped_fixture])
+@pytest.mark.slow
 @given(b=st.floats(200.0, 2e5), c1=st.floats(50.0, 2e4), m2=st.floats(5.0, 300.0))
 def test_every_metric_agrees_with_the_single_design_analysis(compiled_paper, b, c1, m2):
     model, cp = compiled_paper
@@ -105,6 +106,7 @@ def test_sharp_resonances_are_found_between_the_coarse_grid_points(compiled_pape
             _agree(out[key][0], ref[key], key)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("loops", [False, True])
 def test_a_sharp_peak_hidden_between_grid_points_behind_a_broad_one_is_found(loops):
     """Three masses, a 100x range of every value: one design in a hundred has a resonance so sharp that on the
@@ -155,6 +157,7 @@ def test_closed_form_boundaries_are_where_the_single_design_verdicts_change(plan
                 assert side[0] != side[1]
 
 
+@pytest.mark.slow
 def test_roots_agree_with_lapack_also_where_roots_are_multiple():
     from derive.sweep.compiled import all_roots
 
@@ -238,6 +241,7 @@ def test_designs_the_iteration_does_not_settle_go_to_lapack(monkeypatch):
         assert np.allclose(np.sort_complex(lam[k]), np.sort_complex(np.array([-50.0, -2 - 3j, -2 + 3j, -1.0])))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("loops", [False, True])
 @pytest.mark.parametrize("which", ["three", "hydromount"])
 def test_metrics_agree_on_a_three_mass_network_and_the_hydromount(which, loops):
@@ -318,6 +322,7 @@ def test_bad_sweeps_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, args
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_a_scheduler_that_does_not_answer_is_a_clear_error_within_seconds(tmp_path, capsys):
     t = time.perf_counter()
     code = main(["sweep", "--vary", "b=1e3:1e5:5", "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "s"),
@@ -327,6 +332,7 @@ def test_a_scheduler_that_does_not_answer_is_a_clear_error_within_seconds(tmp_pa
     assert time.perf_counter() - t < 30
 
 
+@pytest.mark.slow
 def test_the_sweep_table_of_a_file_and_flags_that_override_it(tmp_path):
     text = (DATA.parent.parent / "derive" / "presets" / "paper.toml").read_text()
     text = text[: text.index("[sweep]")]  # the preset's own table, replaced below
@@ -343,6 +349,7 @@ def test_the_sweep_table_of_a_file_and_flags_that_override_it(tmp_path):
     assert main(["analyze", str(f)]) == 2  # checked when the file is read
 
 
+@pytest.mark.slow
 def test_the_committed_paper_sweep_is_current(tmp_path):
     """reports/paper/sweep holds `derive sweep paper --out reports/paper/sweep`: the same designs and metrics."""
     root = Path(__file__).resolve().parents[1]
@@ -357,6 +364,7 @@ def test_the_committed_paper_sweep_is_current(tmp_path):
     assert "Region map" in md and "Sensitivities" in md
 
 
+@pytest.mark.slow
 def test_a_report_keeps_the_sweep_folder_and_refuses_a_foreign_file_in_it(tmp_path):
     from derive.outputs.report import write_report
 
@@ -411,6 +419,7 @@ def test_a_tolerance_study_scatters_around_the_design_point(tmp_path):
     assert "## Tolerances" in md and (tmp_path / "t" / "figures" / "tolerance.svg").exists()
 
 
+@pytest.mark.slow
 def test_the_best_design_is_refined_checked_and_written_as_a_file(tmp_path):
     out = tmp_path / "o"
     assert main(["sweep", "paper", "--vary", "b=2e3:2e4:9:log", "--vary", "c1=500:5000:7", "--minimize",
@@ -444,6 +453,7 @@ def test_bad_goals_are_refused_before_any_work(tmp_path, capsys, args, rule):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_columns_choose_what_is_written_and_the_report_keeps_its_own(tmp_path, capsys):
     out = tmp_path / "c"
     assert main(["sweep", "paper", "--vary", "b=1e3:1e5:12:log", "--vary", "c1=500:5000:5", "--columns",

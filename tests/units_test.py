@@ -314,6 +314,7 @@ def test_the_sweep_amplitudes_of_base_displacement_and_velocity():
     assert sorted(got[k][0] for k in cols) == pytest.approx(sorted(X.values()), rel=1e-10)
 
 
+@pytest.mark.slow
 def test_the_command_line_says_where_a_misplaced_key_belongs(tmp_path):
     text = NETWORK.replace("LOADS", '{ kind = "force", on = "engine", amplitude = 1.0, hz = 2.0 }')
     f = tmp_path / "late.toml"

@@ -406,19 +406,20 @@ def _by_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.n
                     X[k] = np.linalg.solve(K[k], F[k])
                 except np.linalg.LinAlgError:  # singular in doubles: marked, solved exactly below
                     X[k] = np.inf
-        # kappa_1 = |K|_1 |K^-1|_1 (the inverse: the unit-force columns; inf where singular), bounded above by
-        # |C|_1 + w^2 |M|_1 + w |B|_1 and, within a factor 2, by |Re| + |Im| (no square roots)
-        kappa = (nC + w * w * nM + w * nB) * np.abs(X[:, :, :n].view(float)).sum(axis=1).max(axis=1)
-        redo.extend(lo + np.flatnonzero(~(kappa <= _KAPPA_EXACT)))
-        ft = np.einsum("mi,mij->mj", z0, X[:, :, : n + 1])
-        c, b, m = rel.r0
-        ft[:, n] = np.einsum("mi,mi->m", z0, X[:, :, n + 1]) - (c + 1j * w * b - w**2 * m)
-        motion[:, lo: lo + w.size] = X[:, :, n].T
-        scale = (-1.0 / (w * w))[:, None]  # per unit base acceleration
-        out[:, :n, lo: lo + w.size] = np.transpose(X[:, :, : n + 1], (2, 1, 0))
-        out[n, :n, lo: lo + w.size] *= scale.T
-        out[:, n, lo: lo + w.size] = ft.T
-        out[n, n, lo: lo + w.size] *= scale[:, 0]
+        with np.errstate(invalid="ignore", over="ignore"):  # rows marked inf: solved exactly below
+            # kappa_1 = |K|_1 |K^-1|_1 (the inverse: the unit-force columns; inf where singular), bounded above by
+            # |C|_1 + w^2 |M|_1 + w |B|_1 and, within a factor 2, by |Re| + |Im| (no square roots)
+            kappa = (nC + w * w * nM + w * nB) * np.abs(X[:, :, :n].view(float)).sum(axis=1).max(axis=1)
+            redo.extend(lo + np.flatnonzero(~(kappa <= _KAPPA_EXACT)))
+            ft = np.einsum("mi,mij->mj", z0, X[:, :, : n + 1])
+            c, b, m = rel.r0
+            ft[:, n] = np.einsum("mi,mi->m", z0, X[:, :, n + 1]) - (c + 1j * w * b - w**2 * m)
+            motion[:, lo: lo + w.size] = X[:, :, n].T
+            scale = (-1.0 / (w * w))[:, None]  # per unit base acceleration
+            out[:, :n, lo: lo + w.size] = np.transpose(X[:, :, : n + 1], (2, 1, 0))
+            out[n, :n, lo: lo + w.size] *= scale.T
+            out[:, n, lo: lo + w.size] = ft.T
+            out[n, n, lo: lo + w.size] *= scale[:, 0]
     poles = []
     for k in redo:  # the exact solution at this float frequency
         got = _exact_solve(net, float(w_all[k]))
