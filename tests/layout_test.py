@@ -206,3 +206,14 @@ def test_the_modules_have_one_name_each(old):
     """The names before the grouping into stages are gone (derive.core.model, not derive.model)."""
     with pytest.raises(ModuleNotFoundError):
         __import__(f"derive.{old}")
+
+
+def test_every_subpackage_is_installed():
+    """A regular install (`pip install .`, as CI does) takes only the packages pyproject.toml lists: the new
+    derive.core.transient was missing, and every test importing it failed outside an editable install."""
+    import tomllib
+
+    repo = Path(__file__).resolve().parent.parent  # the checkout, wherever derive is installed
+    listed = set(tomllib.loads((repo / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(f.parent.relative_to(repo).parts) for f in (repo / "derive").rglob("__init__.py")}
+    assert found <= listed, sorted(found - listed)
