@@ -7,9 +7,10 @@ API (the test imports this file):
 
 - :func:`corpus` the corpus as ``{name: parameter file}`` (the presets ``paper``, ``hydromount`` and every
   ``tests/data/corpus/*.toml``); :data:`PAGE_LIMITS` the page budget of some of them.
-- :func:`build` runs ``derive report PARAMS --out OUTDIR --format md,tex,pdf`` in a subprocess, then LaTeX
-  again the way derive does (``derive/outputs/report.py``: ``_latexmk``) with ``-outdir=_latex`` to keep
-  the log that latexmk deletes on success; when derive fails it builds ``md,tex`` only, so the log shows why.
+- :func:`build` runs ``derive report PARAMS --out OUTDIR --format md,tex,pdf`` in a subprocess, derive told to
+  keep the log of its LaTeX run (``derive/outputs/render.py``: ``compile_pdf`` removes it), which goes to
+  ``_latex/``; when derive fails it builds ``md,tex`` only and runs LaTeX the way derive does
+  (:func:`compile_log`, ``-outdir=_latex``), so the log shows why.
   It writes ``OUTDIR/_build.json`` (exit codes, stderr, seconds).
 - :func:`check_report` the list of problems of a built report folder (empty: fine). Each problem is one
   line, ``"<check>: <file>[:<line>]: <what>"``; the checks are in :data:`CHECKS`.
@@ -68,15 +69,15 @@ def corpus() -> dict[str, Path]:
 # ----------------------------------------------------------------------------------------------------- build
 
 
-def _derive_command() -> list[str]:
-    exe = Path(sys.executable).with_name("derive")
-    if exe.exists():
-        return [str(exe)]
-    found = shutil.which("derive")
-    if found:
-        return [found]
-    code = "import sys; from derive.cli import run; sys.argv[0] = 'derive'; sys.exit(run())"
-    return [sys.executable, "-c", code]
+#: the ``derive`` command keeping its LaTeX log: the report's PDF and the log checked come from one LaTeX run,
+#: derive's own (its other byproducts removed as always); the log is moved to ``_latex/report.log``
+_KEEP_LOG = ("import sys\n"
+             "import derive.outputs.render as r\n"
+             "assert 'log' in r._BYPRODUCTS, r._BYPRODUCTS  # derive still removes the log: keep it\n"
+             "r._BYPRODUCTS = tuple(x for x in r._BYPRODUCTS if x != 'log')\n"
+             "from derive.cli import run\n"
+             "sys.argv[0] = 'derive'\n"
+             "sys.exit(run())\n")
 
 
 def _latex_env() -> dict[str, str]:
@@ -112,16 +113,20 @@ def build(params: str | Path, outdir: str | Path, *, timeout: float = 600) -> di
     outdir.parent.mkdir(parents=True, exist_ok=True)
     info: dict = {"params": str(params)}
     t0 = time.perf_counter()
-    cmd = [*_derive_command(), "report", str(params), "--out", str(outdir), "--format", "md,tex,pdf"]
+    cmd = [sys.executable, "-c", _KEEP_LOG, "report", str(params), "--out", str(outdir), "--format", "md,tex,pdf"]
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=outdir.parent)
     info.update(rc=res.returncode, stderr=res.stderr[-4000:], seconds=round(time.perf_counter() - t0, 2))
+    if res.returncode == 0 and (outdir / "report.log").is_file():  # derive's own LaTeX run: its log kept
+        (outdir / "_latex").mkdir()
+        (outdir / "report.log").rename(outdir / "_latex" / "report.log")
+        info["latex_rc"], info["latex_seconds"] = 0, "in derive's run"
     if res.returncode != 0:  # the text of the report still shows what went wrong
         shutil.rmtree(outdir, ignore_errors=True)
         res2 = subprocess.run([*cmd[:-1], "md,tex"], capture_output=True, text=True, timeout=timeout,
                               cwd=outdir.parent)
         info.update(rc_md_tex=res2.returncode, stderr_md_tex=res2.stderr[-2000:])
     outdir.mkdir(parents=True, exist_ok=True)
-    if (outdir / "report.tex").exists():
+    if (outdir / "report.tex").exists() and not (outdir / "_latex" / "report.log").exists():
         t1 = time.perf_counter()
         try:
             info["latex_rc"], _ = compile_log(outdir, timeout=timeout)

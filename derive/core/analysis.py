@@ -114,7 +114,7 @@ def analyze(model: Model, progress: Progress = NO_PROGRESS) -> Analysis:
                 steady[v.name] = None
                 what = "peaks" if v.case == "transient" else "rms"
                 resonance[v.name] = (f"A {v.case} load case: no steady state; its results are in results.json "
-                                     f"(variants.{v.name}.{what}), not yet in the report")
+                                     f"(variants.{v.name}.{what}) and in the report's section on it")
                 continue
             try:
                 steady[v.name] = sol.steady_state(model, num.network, num.char, v)

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["Channel", "FrequencyResponse", "ReductionCurve", "GeneralSolution", "StiffnessCurve",
-           "SchemeComparison", "RegionMap", "Boundary", "Study", "Scatter"]
+           "SchemeComparison", "RegionMap", "Boundary", "Study", "Scatter", "ShockHistory", "ShockSpectrum",
+           "ResponsePSD"]
 
 
 @dataclass(frozen=True)
@@ -180,3 +181,54 @@ class Scatter:
     values: tuple[np.ndarray, ...]
     nominal: tuple[float, ...]
     limits: tuple[float | None, ...]  # the verdict's threshold on each (None: none)
+
+
+@dataclass(frozen=True)
+class ShockHistory:
+    """A transient variant's response in time (pulse, step or record): each shown mass coordinate's
+    displacement relative to the base ``x_i - x0`` (m) and absolute acceleration ``x_i''`` (m/s^2), the base
+    acceleration (m/s^2; None without base motion) and the force the network puts on the base (N).
+
+    ``items`` are the coordinates shown (0-based, of the frame's coordinates); ``record_t``, ``record_y``
+    the measured record as given (a ``signal`` variant; min-max decimated past a few thousand samples) and
+    ``record_label`` what it is, with its unit."""
+
+    variant: str
+    t: np.ndarray
+    items: tuple[int, ...]
+    relative: np.ndarray  # (shown, time)
+    acceleration: np.ndarray  # (shown, time)
+    base_acceleration: np.ndarray | None
+    force: np.ndarray
+    record_t: np.ndarray | None = None
+    record_y: np.ndarray | None = None
+    record_label: str = ""
+
+
+@dataclass(frozen=True)
+class ShockSpectrum:
+    """The maximax absolute-acceleration shock response spectrum (m/s^2) of the isolated mass's acceleration
+    (coordinate ``output``, 0-based) over natural frequencies ``f_hz``, damping ratio ``zeta``; ``base`` the
+    same of the base acceleration (None without base motion)."""
+
+    variant: str
+    f_hz: np.ndarray
+    response: np.ndarray
+    base: np.ndarray | None
+    zeta: float
+    output: int
+
+
+@dataclass(frozen=True)
+class ResponsePSD:
+    """A random variant's one-sided response PSDs over ``f_hz`` (Hz): each shown coordinate's absolute
+    acceleration ((m/s^2)^2/Hz) and displacement relative to the base (m^2/Hz), the transmitted force (N^2/Hz)
+    and the base acceleration's own PSD (None without base motion)."""
+
+    variant: str
+    f_hz: np.ndarray
+    items: tuple[int, ...]
+    acceleration: np.ndarray  # (shown, frequency)
+    relative: np.ndarray  # (shown, frequency)
+    force: np.ndarray
+    base_acceleration: np.ndarray | None

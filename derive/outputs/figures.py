@@ -20,6 +20,7 @@ from ..core.analysis import Analysis
 from ..core.model import Model
 from ..core.mounts import has_base_inerters, scheme_comparison, stiffness_curve
 from ..sweep.report import report_section
+from . import load_cases
 from .painter import Painter
 from .plots import (MAX_CHANNELS, MAX_COORDINATES, SCHEMATIC_SCALE, SYMBOL_HALF, Frame, Label, Part, Schematic,
                     SchematicElement, _em, coordinate_labels, mass_label, name_label, part_name, plot_afc,
@@ -150,6 +151,7 @@ def _plan(a: Analysis) -> list[tuple[str, str, str, tuple[int, ...] | None, int,
                         f", {_span([coords[i] for i in items])}")
                 out.append((part_name(base, p), f"{words}, variant {v.name}{more}", f"gs:{v.name}",
                             None if whole and len(groups) == 1 else items, p, len(groups)))
+    out += [(name, words, key, None, 1, 1) for name, words, key in load_cases.plan(a)]  # shocks, records, PSDs
     return out
 
 
@@ -189,6 +191,8 @@ def figure_data(a: Analysis) -> dict[str, object]:
                 sources[key] = scheme_comparison(a)
             elif key == "sweep_map":
                 sources[key] = _sweep_map(a)
+            elif key.startswith("lc:"):  # a load case without a steady state (derive.outputs.load_cases)
+                sources[key] = load_cases.twin(a, key)
             else:
                 sources[key] = a.general_solution(key[3:])
         return sources[key]

@@ -171,6 +171,31 @@ def build(model: Model, where: Path | None = None) -> nbformat.NotebookNode:
         _code("r = a.reduction\nprint(r.as_dict())\ncur = a.reduction_curve()\n"
               "figures.plot_reduction(cur, frame, plt); plt.show()\nfigures.plot_criterion(cur, frame, plt); plt.show()"),
     ]
+    if any(v.case != "harmonic" for v in model.variants):  # shocks, records, random loads (issue 21)
+        cells += [_md("## Shocks, records and random vibration\n\nThe peaks (with their times) and the rattle space "
+                      "of every element for each transient variant, with its time histories and shock response "
+                      "spectrum (maximax, 5 % damping); RMS and 3-sigma values and the response PSDs for each "
+                      "random variant: the numbers of `results.json` and of the report."),
+                  _code("from derive.outputs import load_cases, plots\n"
+                        "for v in model.variants:\n"
+                        "    r = a.load_cases.get(v.name)\n"
+                        "    if r is None:\n        continue\n"
+                        "    if v.case == 'random':\n"
+                        "        for x in r.rms:\n"
+                        "            print(v.name, x.coordinate, 'RMS x', x.displacement, 'x - x0', x.relative_displacement,\n"
+                        "                  'x\\'\\'', x.acceleration, '3 sigma', 3 * x.acceleration)\n"
+                        "        print(v.name, 'transmitted force RMS', r.force_rms)\n"
+                        "        plots.plot_psd(load_cases.response_psd(a, v.name), frame, plt); plt.show()\n"
+                        "        continue\n"
+                        "    for p in r.peaks:\n"
+                        "        print(v.name, p.coordinate, 'max |x - x0|', p.relative_displacement, 'at',\n"
+                        "              p.time_relative_displacement, \"max |x''|\", p.acceleration, 'at', p.time_acceleration)\n"
+                        "    print(v.name, 'transmitted force', r.force_peak, 'at', r.force_time)\n"
+                        "    s = load_cases.shock(a, v.name)\n"
+                        "    for names, lo, hi, ratio, peak, t in s.deformations:\n"
+                        "        print(v.name, 'rattle space', names, f'{lo}-{hi}', peak, 'at', t)\n"
+                        "    plots.plot_shock(s.history, frame, plt); plt.show()\n"
+                        "    plots.plot_srs(s.spectrum, frame, plt); plt.show()")]
     if is_paper:
         cells += [_md("## The paper's printed numbers\n\nEach reproduced, or its error found by a search "
                       "(`derive check-paper`)."),

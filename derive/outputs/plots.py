@@ -24,8 +24,8 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from ..core.curves import (FrequencyResponse, GeneralSolution, ReductionCurve, RegionMap, Scatter, SchemeComparison,
-                           StiffnessCurve, Study)
+from ..core.curves import (FrequencyResponse, GeneralSolution, ReductionCurve, RegionMap, ResponsePSD, Scatter,
+                           SchemeComparison, ShockHistory, ShockSpectrum, StiffnessCurve, Study)
 from ..core.names import coordinate_sub, is_word, mass_tex, tex_name
 from ..errors import STORAGE, RenderError
 
@@ -1215,7 +1215,7 @@ def _kind(name: str) -> str:
     head, _, tail = name.rpartition("_")
     if head and tail.isdigit():
         name = head
-    return name.split("_v")[0] if name.startswith(("time_v", "phase_v")) else name
+    return name.split("_v")[0] if name.startswith(("time_v", "phase_v", *_LOAD_CASE_KINDS)) else name
 
 
 _META = {"svg": {"Date": None}, "pdf": {"CreationDate": None, "ModDate": None}}  # no dates: same bytes
@@ -1335,3 +1335,99 @@ def draw(name: str, data: object, frame: Frame, folder: Path, formats: tuple[str
     finally:
         plt.close("all")
     return name
+
+
+# -- load cases without a steady state (issue 21): shocks, records, random vibration ---------------------------
+
+_LOAD_CASE_KINDS = ("shock_v", "record_v", "srs_v", "psd_v")  # per variant: shock_v2 is variant 2's, of kind shock
+
+
+def plot_shock(d: ShockHistory, f: Frame, plt):
+    """A transient variant against time: the record (a ``signal`` variant), then ``x_i - x0`` of each shown
+    coordinate, the accelerations (the base's dotted) and the transmitted force, one panel each."""
+    rec = d.record_t is not None
+    labels = [f.x_labels[i] for i in d.items]
+    lh = _top_height(labels)
+    n = 3 + rec
+    fig, axes = plt.subplots(n, 1, figsize=(6.2, 1.55 * n + 0.55 + lh), sharex=True)
+    axes = list(axes)
+    if rec:
+        ax = axes.pop(0)
+        ax.plot(d.record_t, d.record_y, color="0.25", lw=0.7)
+        _ylabel(ax, "record")
+        _title(ax, Label("the record: " + d.record_label.replace("^2", "$^{2}$"), "^2" in d.record_label))
+    k_x, e_x = _scaled(d.relative)
+    k_a, e_a = _scaled(d.acceleration, *(() if d.base_acceleration is None else (d.base_acceleration,)))
+    k_f, e_f = _scaled(d.force)
+    handles = []
+    for j, i in enumerate(d.items):
+        handles += _line(axes[0], axes[0].plot, d.t, k_x * d.relative[j], label=labels[j], **_style(j))
+        axes[1].plot(d.t, k_a * d.acceleration[j], **_style(j))
+    _ylabel(axes[0], _with_unit(Label("$x_i - x_{0}$", True), e_x, "m"))
+    _title(axes[0], "displacement relative to the base")
+    if d.base_acceleration is not None:
+        axes[1].plot(d.t, k_a * d.base_acceleration, color="0.4", lw=0.8, ls=":")
+    _ylabel(axes[1], Label(r"$\ddot{x}_i$ (" + ("" if e_a == 0 else f"$10^{{{e_a}}}$ ") + "m/s$^{2}$)", True))
+    _title(axes[1], "absolute acceleration")
+    axes[2].plot(d.t, k_f * d.force, color="C3")
+    _ylabel(axes[2], _with_unit(Label(r"$F_{\mathrm{T}}$", True), e_f, "N"))
+    _title(axes[2], "force transmitted to the base")
+    _xlabel(axes[2], Label("time $t$ (s)", True))
+    _top_legend(axes[0], labels, handles)
+    _fit(fig, top=0.35 + lh - 0.15, hspace=0.5)
+    return fig
+
+
+def plot_srs(d: ShockSpectrum, f: Frame, plt):
+    """The maximax shock response spectrum of the isolated mass's acceleration (and of the base's, dashed)."""
+    lab = f.x_labels[d.output] if d.output < len(f.x_labels) else Label(f"x{d.output + 1}")
+    labels = [_cat("SRS of ", _wrap(lab, (r"\ddot{", "}"), ("", "''")))]
+    if d.base is not None:
+        labels.append(Label(r"SRS of the base acceleration $\ddot{x}_{0}$", True))
+    lh = _top_height(labels)
+    fig, ax = plt.subplots(figsize=(6.2, 3.2 + lh))
+    x = f.fh(d.f_hz)
+    handles = _line(ax, ax.loglog, x, d.response, label=labels[0], color="C0")
+    if d.base is not None:
+        handles += _line(ax, ax.loglog, x, d.base, label=labels[1], color="0.4", ls="--")
+    _xlabel(ax, Label(f"natural frequency $f_n$ ({f.funit})", True) if f.funit == "Hz" else
+            Label(r"natural frequency $\omega_n$ (rad/s)", True))
+    _ylabel(ax, Label("peak acceleration (m/s$^{2}$)", True))
+    _title(ax, f"maximax, {round(100 * d.zeta):g} % damping")
+    _lean(ax)
+    _top_legend(ax, labels, handles)
+    _fit(fig, top=0.4 + lh - 0.15)
+    return fig
+
+
+def plot_psd(d: ResponsePSD, f: Frame, plt):
+    """One-sided response PSDs of a random variant: accelerations (the base's dotted), relative displacements
+    and the transmitted force, one panel each, on log axes."""
+    labels = [f.x_labels[i] for i in d.items]
+    lh = _top_height(labels)
+    fig, axes = plt.subplots(3, 1, figsize=(6.2, 6.4 + lh), sharex=True)
+    x = f.fh(d.f_hz)
+    handles = []
+    pos = lambda y: np.where(y > 0, y, np.nan)  # noqa: E731 (a zero of a PSD: a gap on log axes)
+    for j in range(len(d.items)):
+        handles += _line(axes[0], axes[0].loglog, x, pos(d.acceleration[j]), label=labels[j], **_style(j))
+        axes[1].loglog(x, pos(d.relative[j]), **_style(j))
+    if d.base_acceleration is not None:
+        axes[0].loglog(x, pos(d.base_acceleration), color="0.4", lw=0.8, ls=":")
+    _ylabel(axes[0], Label("(m/s$^{2}$)$^{2}$/Hz", True))
+    _title(axes[0], "absolute acceleration")
+    _ylabel(axes[1], Label("m$^{2}$/Hz", True))
+    _title(axes[1], "displacement relative to the base")
+    axes[2].loglog(x, pos(d.force), color="C3")
+    _ylabel(axes[2], Label("N$^{2}$/Hz", True))
+    _title(axes[2], "force transmitted to the base")
+    _xlabel(axes[2], _faxis(f))
+    for ax in axes:
+        _lean(ax)
+    _top_legend(axes[0], labels, handles)
+    _fit(fig, top=0.35 + lh - 0.15)
+    return fig
+
+
+_PLOTS.update({"shock": plot_shock, "record": plot_shock, "srs": plot_srs, "psd": plot_psd})
+__all__ += ["plot_shock", "plot_srs", "plot_psd"]

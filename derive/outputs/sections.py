@@ -33,6 +33,8 @@ from ..core.solution import steady_state
 from ..core.verdicts import conclusions, peaks
 from ..audit.paper import report_data
 from ..sweep.report import report_section
+from . import load_cases
+from .blocks import Code, Display, Figure, Heading, Items, Para, Section, Table
 from .figures import MANY, figure_names, shown_channels, shown_coordinates
 from .mathbreak import LINE, break_sum, fits, width
 from .render import one_line
@@ -57,80 +59,7 @@ UNIT_TEX = {"N/m": r"\mathrm{N/m}", "N s/m": r"\mathrm{N\,s/m}", "kg": r"\mathrm
             "m s^2/m": r"\mathrm{m\,s^2/m}", "deg": r"^{\circ}"}
 
 
-# --------------------------------------------------------------------------- blocks
-
-@dataclass(frozen=True)
-class Para:
-    """A paragraph: a notation string."""
-
-    text: str
-    kind: str = "para"
-
-
-@dataclass(frozen=True)
-class Display:
-    """Displayed mathematics: the rows of an aligned environment (each row holds its ``&``)."""
-
-    lines: tuple[str, ...]
-    small: bool = False
-    kind: str = "display"
-
-
-@dataclass(frozen=True)
-class Table:
-    """A table of notation strings; ``align`` one of l, r, p per column (p: a wrapping text column whose
-    width in cm is in ``widths``)."""
-
-    head: tuple[str, ...]
-    rows: tuple[tuple[str, ...], ...]
-    align: str
-    widths: tuple[float, ...] = ()
-    small: bool = False
-    bold: tuple[int, ...] = ()  # columns set in bold (verdicts)
-    kind: str = "table"
-
-
-@dataclass(frozen=True)
-class Figure:
-    """A figure file (``figures/<name>.pdf`` / ``.svg``), numbered in order, with its caption."""
-
-    name: str
-    caption: str
-    number: int
-    kind: str = "figure"
-
-
-@dataclass(frozen=True)
-class Items:
-    """A bulleted list of notation strings; ``leads``, when given, a bold lead word for each item."""
-
-    items: tuple[str, ...]
-    leads: tuple[str, ...] = ()
-    kind: str = "items"
-
-
-@dataclass(frozen=True)
-class Heading:
-    """An unnumbered sub-heading (plain user-safe text as a notation string)."""
-
-    title: str
-    kind: str = "heading"
-
-
-@dataclass(frozen=True)
-class Code:
-    """Verbatim text (a parameter file)."""
-
-    text: str
-    lang: str = "toml"
-    kind: str = "code"
-
-
-@dataclass(frozen=True)
-class Section:
-    title: str
-    blocks: tuple[Any, ...]
-
+# --------------------------------------------------------------------------- the report (its blocks: .blocks)
 
 @dataclass(frozen=True)
 class Report:
@@ -677,7 +606,7 @@ class _Builder:
             loads = [self.load(ld) for ld in v.loads]
             blocks.append(Para("Loads: " + "; ".join(loads) + "."))
             if a.resonance.get(v.name):
-                blocks.append(Para(quote(a.resonance[v.name])))
+                blocks.append(Para(load_cases.pointer(self, v) or quote(a.resonance[v.name])))
                 continue
             ss = a.steady[v.name]
             rows: list[str] = []
@@ -1008,7 +937,8 @@ class _Builder:
     def build(self) -> Report:
         self.prepare()
         secs = [self.model_section(), self.motion_section(), self.determinant_section(), self.stability_section(),
-                self.solution_section(), self.response_section(), self.reduction_section()]
+                self.solution_section(), *load_cases.sections(self), self.response_section(),
+                self.reduction_section()]
         if self.network:
             secs.append(self.mount_section())
         sw = self.sweep_section()
