@@ -30,27 +30,33 @@ def _one_line(err: str) -> str:
 
 
 @pytest.mark.slow
-def test_debug_is_accepted_after_the_command_too(tmp_path):
+def test_debug_is_accepted_after_the_command_too(tmp_path, capsys):
     """Before: `derive analyze FILE --debug` was refused ("unrecognized arguments: --debug", exit 2), though the
     message of an internal error says "rerun with --debug"."""
     ok = _derive("analyze", "--debug", cwd=tmp_path)
     assert ok.returncode == 0 and "unrecognized" not in ok.stderr, ok.stderr
     missing = tmp_path / "missing.toml"
     after = _derive("analyze", missing, "--debug", cwd=tmp_path)
-    before = _derive("--debug", "analyze", missing, cwd=tmp_path)
-    for res in (after, before):  # the traceback, both ways
-        assert "Traceback" in res.stderr and "ParameterError" in res.stderr and "unrecognized" not in res.stderr
-    plain = _derive("analyze", missing, cwd=tmp_path)
-    assert plain.returncode == 2 and "Traceback" not in plain.stderr
+    assert "Traceback" in after.stderr and "ParameterError" in after.stderr and "unrecognized" not in after.stderr
+    # the other places of --debug in this process (the command's own exit is checked above): the error raised,
+    # so the interpreter prints its traceback; without --debug one line, exit 2
+    with pytest.raises(ParameterError):
+        cli.main(["--debug", "analyze", str(missing)])
+    with pytest.raises(ParameterError):
+        cli.main(["analyze", str(missing), "--debug"])
+    capsys.readouterr()
+    assert cli.main(["analyze", str(missing)]) == 2
+    assert "Traceback" not in capsys.readouterr().err
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("command", [["report"], ["sweep", "--vary", "b=1e3:1e5:3"]])
-def test_an_unknown_format_is_bad_input_in_every_command(tmp_path, command):
+def test_an_unknown_format_is_bad_input_in_every_command(tmp_path, command, monkeypatch, capsys):
     """Before: `report --format html` exited 5 (an output error), `sweep --format html` 2: two parsers."""
-    res = _derive(*command, "--format", "md,html", "--out", tmp_path / "out", cwd=tmp_path)
-    assert res.returncode == 2
-    assert _one_line(res.stderr) == "derive: error: --format: unknown format 'html' (allowed: md, tex, pdf)"
+    monkeypatch.chdir(tmp_path)  # the command in this process: its exit code and its message are what is checked
+    assert cli.main([*command, "--format", "md,html", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert _one_line(err) == "derive: error: --format: unknown format 'html' (allowed: md, tex, pdf)"
     assert not (tmp_path / "out").exists()
 
 
@@ -75,11 +81,11 @@ INTERNAL_KEY = re.compile(r"\b(coef|eq6|force|delta|index|rhs|x):[^\s,]*")
 
 
 @pytest.mark.slow
-def test_check_paper_prints_words_wrapped_to_the_terminal():
+def test_check_paper_prints_words_wrapped_to_the_terminal(monkeypatch, capsys):
     """Before: lines up to 401 characters and machine keys (``rhs:I:x1:eta:sin:2``) on a terminal."""
-    res = _derive("check-paper", env={"COLUMNS": "72"})
-    assert res.returncode == 0, res.stderr
-    text = res.stdout
+    monkeypatch.setenv("COLUMNS", "72")  # the command in this process: what it prints is what is checked
+    assert cli.main(["check-paper"]) == 0, capsys.readouterr().err
+    text = capsys.readouterr().out
     assert not INTERNAL_KEY.search(text), INTERNAL_KEY.search(text)
     head, _, rest = text.partition("That arrangement as a parameter file")
     toml, _, tail = rest.partition("\n\n[")  # the parameter file (code to save) is printed as it is
@@ -91,7 +97,8 @@ def test_check_paper_prints_words_wrapped_to_the_terminal():
 
     body = toml.split("\n\n", 1)[1]
     assert tomllib.loads(body)["variants"]  # still a parameter file after its long lines were split
-    as_json = json.loads(_derive("check-paper", "--json", env={"COLUMNS": "72"}).stdout)
+    assert cli.main(["check-paper", "--json"]) == 0
+    as_json = json.loads(capsys.readouterr().out)
     assert any(i["quantity"] == "rhs:I:x1:eta:sin:2" for i in as_json["items"])  # the JSON keeps its keys
 
 
@@ -108,9 +115,10 @@ exit 12
 def _fake_latexmk(tmp_path: Path) -> dict:
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
-    exe = bin_dir / "latexmk"
-    exe.write_text(FAKE_LATEXMK)
-    exe.chmod(0o755)
+    for tool in ("latexmk", "pdflatex"):  # derive runs the engine itself (latexmk is still required)
+        exe = bin_dir / tool
+        exe.write_text(FAKE_LATEXMK)
+        exe.chmod(0o755)
     return {"PATH": f"{bin_dir}{os.pathsep}{os.environ.get('PATH', '')}"}
 
 

@@ -29,6 +29,7 @@ import numpy as np
 import sympy as sp
 
 from ..core import derivation as dv
+from ..core.cache import cached
 from ..core.analysis import analyze
 from ..core.impedance import paper_printed_reduction, reduction, reduction_symbolic
 from ..core.formatting import latex_name, md_escape, num_tex
@@ -800,7 +801,15 @@ def claims(analysis=None) -> list[dict]:
 
 def report_data(analysis=None, notation: bool = False) -> dict[str, Any]:
     """Everything check-paper says, as plain data (the JSON document and the report section); the texts in
-    Unicode, or as :mod:`derive.core.notation` strings with ``notation``."""
+    Unicode, or as :mod:`derive.core.notation` strings with ``notation``.
+
+    Kept on disk between runs (:mod:`derive.core.cache`, keyed by the claims' model and derive's code): the typo
+    search is a pure function of the two, and most of a cold report's own work otherwise."""
+    model = analysis.model if analysis is not None else preset("paper")
+    return cached("check-paper", f"{notation}|{model!r}", lambda: _report_data(analysis, notation))
+
+
+def _report_data(analysis, notation: bool) -> dict[str, Any]:
     checks = check_paper()
     text = (lambda x: x) if notation else plain
     cls = [{**c, "claim": text(c["claim"]), "verdict": text(c["verdict"])} for c in claims(analysis)]

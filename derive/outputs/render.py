@@ -23,9 +23,11 @@ from __future__ import annotations
 import errno
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
+import time
 import unicodedata
 from functools import lru_cache
 from importlib import resources
@@ -186,15 +188,14 @@ def font_preamble(unicode: bool) -> str:
 
 
 def compile_pdf(folder: Path, name: str, *, timeout: float = LATEX_TIMEOUT) -> Path:
-    """``folder/name.tex`` compiled to ``folder/name.pdf`` by latexmk (LuaLaTeX when the preamble loads
-    fontspec, else pdfLaTeX), without shell escape, reading and writing only inside ``folder`` (and TeX's own
+    """``folder/name.tex`` compiled to ``folder/name.pdf`` by pdfLaTeX (LuaLaTeX when the preamble loads
+    fontspec), run as latexmk runs it (the same bytes, a draft first run), without shell escape, reading and writing only inside ``folder`` (and TeX's own
     files), dates fixed (the same bytes on every run). A failure is a
     :class:`RenderError` with the log's first ``!`` line, or, when the disk is full, an ``OSError`` ENOSPC (an
     output error, exit 5, through :func:`derive.errors.writing`); a run past ``timeout`` seconds is stopped (with its
     TeX processes). LaTeX's byproducts (aux, log, ...) are removed either way, and the PDF after a failure."""
     folder = Path(folder)
-    exe = shutil.which("latexmk")
-    if exe is None:
+    if shutil.which("latexmk") is None:  # the documented requirement (TeX Live's tools), checked as before
         raise RenderError("PDF asked for but latexmk is not installed (install TeX Live: latexmk, "
                           "texlive-latex-recommended, texlive-latex-extra)")
     source = folder / f"{name}.tex"
@@ -205,34 +206,72 @@ def compile_pdf(folder: Path, name: str, *, timeout: float = LATEX_TIMEOUT) -> P
     # dates fixed (the same bytes on every run); TeX reads and writes nothing outside the folder but its own
     # files (kpathsea's paranoid mode: no absolute paths, no .., no dot files), whatever a document asks
     env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1", "openin_any": "p", "openout_any": "p"}
-    cmd = [exe, "-lualatex" if unicode else "-pdf", "-interaction=nonstopmode", "-halt-on-error",
-           "-no-shell-escape", f"{name}.tex"]
+    engine = shutil.which("lualatex" if unicode else "pdflatex")
+    if engine is None:
+        raise RenderError(f"PDF asked for but {'lualatex' if unicode else 'pdflatex'} is not installed (install TeX "
+                          "Live: texlive-latex-recommended, texlive-latex-extra)")
+    # the engine run as latexmk runs it, until its cross-reference files (aux, out, toc) and the log stop asking
+    # for another run; the first run in draft mode (no PDF written, no figure embedded: it only writes those
+    # files), a third less work than latexmk's two full runs, the same bytes
+    cmd = [engine, "-interaction=nonstopmode", "-halt-on-error", "-no-shell-escape", f"{name}.tex"]
+    deadline = time.monotonic() + timeout
     done = False
     try:
-        # its own process group: a timeout or a stop ends latexmk's TeX runs too, not latexmk alone
-        proc = subprocess.Popen(cmd, cwd=folder, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, text=True, errors="replace", env=env,
-                                start_new_session=True)
-        try:
-            out, _ = proc.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            _end(proc)
-            raise RenderError(f"LaTeX took more than {timeout:g} s on {name}.tex and was stopped") from None
-        except BaseException:  # Ctrl-C, SIGTERM: no TeX process outlives derive
-            _end(proc)
-            raise
-        if proc.returncode != 0:
-            log = folder / f"{name}.log"
-            lines = log.read_text(errors="replace").splitlines() if log.exists() else out.splitlines()
-            if _disk_full(folder, lines + out.splitlines()):  # the disk, not the document: an output error (exit 5)
-                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-            err = next((ln for ln in lines if ln.startswith("!")), lines[-1] if lines else "no log")
-            raise RenderError(f"LaTeX failed on {name}.tex: {err.strip()}")
+        state = _cross_refs(folder, name)
+        for run in range(_MAX_RUNS):
+            out = _engine_run(cmd[:1] + (["-draftmode"] if run == 0 else []) + cmd[1:], folder, env, deadline,
+                              timeout, name)
+            now = _cross_refs(folder, name)
+            if run > 0 and now == state and not _RERUN.search(out):
+                break
+            state = now
+        else:
+            raise RenderError(f"LaTeX did not settle on {name}.tex in {_MAX_RUNS} runs (cross-references keep "
+                              "changing)")
         done = True
     finally:
         for ext in _BYPRODUCTS if done else (*_BYPRODUCTS, "pdf"):  # no PDF but a whole one
             (folder / f"{name}.{ext}").unlink(missing_ok=True)
     return folder / f"{name}.pdf"
+
+
+#: runs of the engine at most (latexmk's default), the first in draft mode
+_MAX_RUNS = 5
+#: what LaTeX and its packages log when the document needs another run (latexmk's own test, and its words)
+_RERUN = re.compile(r"(Rerun to get|Rerun LaTeX|Label\(s\) may have changed|Please rerun LaTeX|"
+                    r"Table widths have changed)")
+
+
+def _cross_refs(folder: Path, name: str) -> tuple:
+    """The files a LaTeX run reads back in the next one, as they are now."""
+    out = []
+    for ext in ("aux", "out", "toc", "lof", "lot"):
+        f = folder / f"{name}.{ext}"
+        out.append(f.read_bytes() if f.is_file() else None)
+    return tuple(out)
+
+
+def _engine_run(cmd: list[str], folder: Path, env: dict, deadline: float, timeout: float, name: str) -> str:
+    """One run of the TeX engine in ``folder``; its terminal output. A failure raises (see :func:`compile_pdf`)."""
+    # its own process group: a timeout or a stop ends the TeX run and whatever it started
+    proc = subprocess.Popen(cmd, cwd=folder, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, errors="replace", env=env, start_new_session=True)
+    try:
+        out, _ = proc.communicate(timeout=max(0.0, deadline - time.monotonic()))
+    except subprocess.TimeoutExpired:
+        _end(proc)
+        raise RenderError(f"LaTeX took more than {timeout:g} s on {name}.tex and was stopped") from None
+    except BaseException:  # Ctrl-C, SIGTERM: no TeX process outlives derive
+        _end(proc)
+        raise
+    if proc.returncode != 0:
+        log = folder / f"{name}.log"
+        lines = log.read_text(errors="replace").splitlines() if log.exists() else out.splitlines()
+        if _disk_full(folder, lines + out.splitlines()):  # the disk, not the document: an output error (exit 5)
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        err = next((ln for ln in lines if ln.startswith("!")), lines[-1] if lines else "no log")
+        raise RenderError(f"LaTeX failed on {name}.tex: {err.strip()}")
+    return out
 
 
 #: what TeX and latexmk say when the disk refuses a write (TeX names no errno)
