@@ -2,6 +2,7 @@
 nothing is allocated for the designs before it is needed, and stops keep whole parts."""
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import shutil
@@ -103,6 +104,59 @@ def test_a_huge_sweep_allocates_nothing_before_connecting(tmp_path):
     assert chunks.count == 10**7 and chunks.bounds(chunks.count - 1) == (10**12 - 100_000, 10**12)
 
 
+@pytest.mark.slow
+def test_a_scheduler_whose_workers_are_all_lost_is_one_line_not_a_hang(tmp_path, monkeypatch):
+    """Issue 20: after connecting, collecting the chunks had no deadline: a scheduler whose only worker was
+    killed (SIGKILL) mid-run left derive sweep waiting for ever (over 150 s in the probe). Now a remote
+    cluster without a worker for WORKERLESS_SECONDS is exit 2 in one line, the finished parts kept."""
+    from dask.distributed import LocalCluster
+
+    import derive.sweep.run as sweep_run
+
+    monkeypatch.setattr(sweep_run, "POLL_SECONDS", 0.5)
+    monkeypatch.setattr(sweep_run, "WORKERLESS_SECONDS", 1.0)
+    cluster = LocalCluster(n_workers=0, processes=False, protocol="tcp", host="127.0.0.1",
+                           dashboard_address=None)  # a scheduler without a worker
+    box: dict = {}
+
+    def go() -> None:
+        try:
+            run(MODEL, spec_from({"vary": ["b=1e3:1e5:300"], "chunk": 100}, set(MODEL.values()), source="t"),
+                tmp_path / "s", scheduler=cluster.scheduler_address, checks=0)
+        except BaseException as exc:
+            box["error"] = exc
+
+    try:
+        t = threading.Thread(target=go, daemon=True)
+        t.start()
+        t.join(60)
+        assert not t.is_alive(), "the sweep still waits for a worker"
+    finally:
+        cluster.close()
+    exc = box.get("error")
+    assert isinstance(exc, derive.ParameterError) and exc.exit_code == 2, exc
+    assert "no dask worker for 1 s" in str(exc) and "\n" not in str(exc)
+
+
+@pytest.mark.slow
+def test_workers_beside_another_cluster_print_only_derives_line(tmp_path):
+    """With port 8787 taken (another sweep with --workers, any dask dashboard), the local cluster's scheduler
+    printed dask's 4-line "UserWarning: Port 8787 is already in use" on stderr."""
+    held = socket.socket()
+    held.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    with contextlib.suppress(OSError):  # taken already: all the better
+        held.bind(("", 8787))
+        held.listen()
+    try:
+        res = subprocess.run([sys.executable, "-m", "derive.cli", "sweep", "paper", "--vary", "b=1e3:1e5:3",
+                              "--workers", "1", "--out", str(tmp_path / "s"), "--format", "md"],
+                             capture_output=True, text=True, timeout=300)
+    finally:
+        held.close()
+    assert res.returncode == 0, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and res.stderr.startswith("derive: 3 designs"), res.stderr
+
+
 # --------------------------------------------------------------------------- the disk
 
 @pytest.mark.slow
@@ -157,6 +211,32 @@ def test_a_real_full_disk_is_exit_5(tmp_path):
         assert not list((tiny / "s" / "designs.parquet").glob("*.tmp"))
     finally:
         subprocess.run(["umount", str(tiny)])
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not _can_mount(), reason="needs root to mount a tmpfs")
+def test_a_read_only_disk_is_exit_5_and_changes_nothing(tmp_path, capsys):
+    """A read-only disk (issue 20: exit 70 before): a new sweep, and a resume that must write a part, are one
+    line with exit 5; the sweep already there is left as it was."""
+    disk = tmp_path / "ro"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=20m", "tmpfs", str(disk)]).returncode:
+        pytest.skip("mount refused")
+    try:
+        args = ["sweep", "paper", "--vary", "b=1e3:1e5:30", "--vary", "c1=500:5000:20", "--format", "md"]
+        assert main([*args, "--out", str(disk / "old")]) == 0
+        capsys.readouterr()
+        (disk / "old" / "designs.parquet" / "part-000000.parquet").unlink()
+        before = sorted((p.relative_to(disk), p.stat().st_size) for p in disk.rglob("*"))
+        assert subprocess.run(["mount", "-o", "remount,ro", str(disk)]).returncode == 0
+        for out in ("new", "old"):
+            assert main([*args, "--out", str(disk / out)]) == 5
+            assert "Read-only file system" in _one_line(capsys)
+        assert main([*args, "--out", str(disk / "old"), "--force"]) == 5
+        assert "Read-only file system" in _one_line(capsys)
+        assert sorted((p.relative_to(disk), p.stat().st_size) for p in disk.rglob("*")) == before
+    finally:
+        subprocess.run(["umount", str(disk)])
 
 
 @pytest.mark.slow

@@ -109,3 +109,31 @@ def test_a_bad_sweep_json_is_refused_in_one_line(tmp_path, text):
     with pytest.raises(derive.OutputError, match="no sweep.json of a sweep") as exc:
         run(MODEL, SPECS["a"], out, checks=0, threads=1)
     assert "\n" not in str(exc.value)
+
+
+def _flip(part: Path, at: int, mask: int = 0x01) -> None:
+    data = bytearray(part.read_bytes())
+    data[at] ^= mask
+    part.write_bytes(bytes(data))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("damage", ["one_byte", "page_header"])
+def test_a_part_with_damaged_data_and_an_intact_footer_is_recomputed(tmp_path, damage):
+    """The binding lives in the footer: a part whose data pages were damaged but whose footer was intact was
+    kept on resume. One flipped byte in a page gave a silently wrong dataset; a damaged page header exited 70
+    (OSError: Couldn't deserialize thrift) when the report read it."""
+    out = tmp_path / "s"
+    run(MODEL, SPECS["a"], out, checks=0, threads=1)
+    want = load_designs(out)
+    part = sorted((out / "designs.parquet").glob("part-*.parquet"))[1]
+    assert part_binding(part, whole=True) is not None
+    if damage == "one_byte":
+        _flip(part, 300)
+    else:
+        for at in range(200, 1400):
+            _flip(part, at, 0x5A)
+    assert part_binding(part) is not None  # the footer alone still binds it
+    res = run(MODEL, SPECS["a"], out, checks=0, threads=1)
+    assert (res.resumed, res.recomputed) == (3, 1)
+    assert _same(load_designs(out), want)

@@ -26,13 +26,13 @@ from ..errors import ParameterError
 
 __all__ = ["Axis", "Tolerance", "SweepTable", "axis", "tolerance", "columns", "parse_table", "METHODS",
            "DEFAULT_N", "MAX_AXIS_POINTS", "TABLE_KEYS", "METRICS", "REPORT_COLUMNS", "VERDICT_COLUMNS",
-           "NUMERIC_COLUMNS", "DISTRIBUTIONS"]
+           "NUMERIC_COLUMNS", "DISTRIBUTIONS", "LOAD_CASE_METRICS"]
 
 METHODS = ("grid", "lhs", "random")
 DISTRIBUTIONS = ("normal", "uniform")
 DEFAULT_N = 21
 MAX_AXIS_POINTS = 100_000
-TABLE_KEYS = ("vary", "method", "samples", "seed", "tolerance", "n_omega", "chunk", "columns")
+TABLE_KEYS = ("vary", "method", "samples", "seed", "tolerance", "n_omega", "chunk", "columns", "variant")
 
 #: the metric columns of a sweep, with what they mean (README, sweep report); ``amp_<variant>_<coordinate>_
 #: <symbol>`` columns besides (the steady-state amplitudes, chosen together as ``amplitudes``)
@@ -50,14 +50,21 @@ METRICS = {
     "criterion_11": "criterion (11) holds: b > 2 sqrt(c m)",
     "peak_transmissibility": "largest |X/X0| of the impedance output under base motion on the analysis band",
     "peak_omega": "where it occurs (rad/s)",
+    "peak_relative_displacement": "largest |x_o - x0| of the impedance output (the isolated mass) under the transient "
+                                  "variant ([sweep] variant), over [0, t_end] (m)",
+    "peak_acceleration": "largest |x_o''| of the impedance output under the transient variant (m/s^2)",
+    "rms_acceleration": "RMS of x_o'' of the impedance output under the random variant (m/s^2)",
 }
+#: the metrics of a load case (``[sweep] variant`` or ``--variant``), with the kind of variant each needs
+LOAD_CASE_METRICS = {"peak_relative_displacement": "transient", "peak_acceleration": "transient",
+                     "rms_acceleration": "random"}
 #: the metric columns every dataset has: the report's verdict shares, region map and histograms need them
 REPORT_COLUMNS = ("stable", "paper_W_margin", "aperiodic", "criterion_11", "criterion_ratio", "W_min",
                   "peak_transmissibility")
 #: the yes/no metrics (a constraint by name) and the numeric ones (a goal, or a constraint with a bound)
 VERDICT_COLUMNS = ("stable", "aperiodic", "paper_W_margin", "hutchinson_kurtz", "paper_W_necessary", "criterion_11")
 NUMERIC_COLUMNS = ("W_min", "Omega_min", "decay_rate", "damping_ratio_min", "criterion_ratio",
-                   "peak_transmissibility", "peak_omega")
+                   "peak_transmissibility", "peak_omega", *LOAD_CASE_METRICS)
 
 
 @dataclass(frozen=True)
@@ -102,6 +109,7 @@ class SweepTable:
     n_omega: int = 64
     chunk: int = 100_000
     columns: tuple[str, ...] | None = None
+    variant: str | None = None  # the load case of the load-case metrics (LOAD_CASE_METRICS)
 
 
 def _fail(source: str, key: str, rule: str):
@@ -248,7 +256,10 @@ def parse_table(table: dict, known, *, source: str, complete: bool = True) -> Sw
     if isinstance(chunk, bool) or not isinstance(chunk, int) or not 100 <= chunk <= 10_000_000:
         _fail(source, "sweep.chunk", f"must be an integer between 100 and 10000000, got {chunk!r}")
     cols = columns(table["columns"], source, "sweep.columns") if "columns" in table else None
+    variant = table.get("variant")
+    if variant is not None and (not isinstance(variant, str) or not variant.strip()):
+        _fail(source, "sweep.variant", f"must be the name of a variant of the file (a string), got {variant!r}")
     if complete and not axes and not tols:
         _fail(source, "sweep.vary", "nothing to sweep: give vary = [\"NAME=LO:HI[:N][:log]\", ...] or "
                                     "tolerance = [\"NAME=PCT\", ...]")
-    return SweepTable(axes, method, samples, seed, tols, n_omega, chunk, cols)
+    return SweepTable(axes, method, samples, seed, tols, n_omega, chunk, cols, variant)

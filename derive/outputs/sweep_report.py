@@ -92,6 +92,9 @@ def sweep_context(model: Model, spec: SweepSpec, dig: dict, result, twins: dict[
             "constraints": best["goal"].text, "top": best["top"], "refined": best["refined"], "file": best["file"],
             "on_bounds": [{**b, "tex": _texname(b["name"])} for b in best.get("on_bounds", ())]},
         "curves": [{"label": c.label, "key": c.key} for c in (rm.curves if rm is not None else ())],
+        "load_case": None if not dig.get("load_case") else {
+            **dig["load_case"], "variant": spec.variant, "output": model.impedance.output,
+            "kind": next(v.case for v in model.variants if v.name == spec.variant)},
     }
     for fmt, suffix in (("md", "svg"), ("tex", "pdf")):
         for kind in ("region", "study", "tolerance"):

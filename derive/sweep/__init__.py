@@ -2,7 +2,8 @@
 
 Stages: :mod:`.spec` (what varies, checked once; the ``[sweep]`` table's rules in
 :mod:`derive.core.sweep_schema`), :mod:`.compiled` (the topology's closed forms as numpy, the metrics of a chunk)
-with :mod:`.kernels` (roots and peaks, compiled loops), :mod:`.run` (designs in chunks, in threads or on dask,
+with :mod:`.kernels` (roots and peaks, compiled loops) and :mod:`.load_cases` (a transient or random
+variant's metrics, per design), :mod:`.run` (designs in chunks, in threads or on dask,
 streamed to Parquet), :mod:`.boundary` (the verdicts' boundaries from their closed forms), :mod:`.report` (what
 the report shows, as data), :mod:`.optimize` (the best designs), :mod:`.pipeline` (a whole sweep). The files
 ``sweep.md`` / ``.tex`` / ``.pdf`` are rendered by :mod:`derive.outputs.sweep_report`.

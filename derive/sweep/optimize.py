@@ -19,6 +19,7 @@ import numpy as np
 
 from ..core.sweep_schema import NUMERIC_COLUMNS, VERDICT_COLUMNS
 from ..errors import ParameterError
+from .load_cases import metrics_at, run_columns
 
 __all__ = ["parse_constraints", "Goal", "feasible", "best_designs", "refine"]
 
@@ -109,16 +110,18 @@ def refine(cp, spec, goal: Goal, start: dict) -> dict:
     def to_vals(x):
         return {a.name: (math.exp(v) if a.log else v) for a, v in zip(axes, x)}
 
+    needed = [goal.metric, *(c[0] for c in goal.constraints)]
+    costly = any(n in run_columns(spec, cp.model) for n in needed)  # a matrix-exponential problem per step
+
     def f(x):
-        vals = to_vals(x)
-        cols = cp.evaluate({k: np.array([v]) for k, v in vals.items()})
-        cols["design"] = np.array([0])
+        cols = metrics_at(cp, spec, to_vals(x), needed)
         if not feasible(cols, goal.constraints)[0] or not np.isfinite(cols[goal.metric][0]):
             return 1e300
         return sign * float(cols[goal.metric][0])
 
     bounds = [((math.log(a.lo), math.log(a.hi)) if a.log else (a.lo, a.hi)) for a in axes]
     x0 = to_x(start)
-    res = minimize(f, x0, method="Powell", bounds=bounds, options={"xtol": 1e-6, "ftol": 1e-10, "maxfev": 4000})
+    res = minimize(f, x0, method="Powell", bounds=bounds,
+                   options={"xtol": 1e-6, "ftol": 1e-10, "maxfev": 300 if costly else 4000})
     x = res.x if res.fun <= f(x0) else x0
     return {**to_vals(x), goal.metric: sign * float(f(x))}

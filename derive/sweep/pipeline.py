@@ -12,6 +12,7 @@ import numpy as np
 from ..core.model import Model, dumps, with_values
 from ..errors import ModelError, writing
 from ..guard import check_sweep_folder
+from . import load_cases
 from .compiled import check, compile_model
 from .optimize import Goal, feasible, refine
 from .report import digest
@@ -38,6 +39,7 @@ def sweep(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = Non
     """Run the sweep into ``out`` (resuming its finished chunks; ``force`` as in
     :func:`derive.guard.check_sweep_folder`), digest it and, with a ``goal``, find and write the best design."""
     out = Path(out)
+    load_cases.check_goal(model, spec, goal)  # before anything is written
     result = run(model, spec, out, workers=workers, scheduler=scheduler, progress=progress, force=force)
     dig = digest(out, spec, goal)  # one streamed pass: memory stays bounded for any number of designs
     best = best_design(model, spec, goal, dig["top"], out) if goal is not None else None
@@ -52,9 +54,13 @@ def best_design(model: Model, spec: SweepSpec, goal: Goal, top: list, out: Path)
     cp = compile_model(model, grid_omega(model, spec.n_omega))
     refined = refine(cp, spec, goal, top[0]) if spec.axes else dict(top[0])
     vals = {n: refined[n] for n in names}
-    metrics = cp.evaluate({k: np.array([v]) for k, v in vals.items()})
-    metrics["design"] = np.array([0])
-    check(cp, {k: np.array([v]) for k, v in vals.items()}, metrics, [0])  # exact, or it raises
+    metrics = load_cases.metrics_at(cp, spec, vals)
+    params = {k: np.array([v]) for k, v in vals.items()}
+    check(cp, params, metrics, [0])  # exact, or it raises
+    cases = load_cases.run_columns(spec, model)
+    if cases:
+        load_cases.check(model, spec.variant, params, metrics, [0], cases)
+        refined.update({n: float(metrics[n][0]) for n in cases if n not in refined})
     if not feasible(metrics, goal.constraints)[0]:  # the optimizer never returns an infeasible point
         raise ModelError("the refined design breaks a constraint (a bug: please report it)")
     text = dumps(with_values(model, vals, source="sweep"))

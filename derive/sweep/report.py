@@ -14,13 +14,16 @@ import numpy as np
 import sympy as sp
 
 from ..core.analysis import analyze
+from ..core.cache import cached
 from ..core.curves import RegionMap, Scatter, Study
 from ..core.derivation import OMEGA
 from ..core.impedance import reduction_symbolic
 from ..core.model import Model
 from ..core.stability import indices
+from ..core.sweep_schema import LOAD_CASE_METRICS
 from .boundary import boundaries
 from .compiled import analysis_peak, compile_model
+from .load_cases import metrics_at
 from .optimize import best_designs
 from .run import check_rules, designs, grid_omega, part_binding
 from .spec import SweepSpec, spec_from
@@ -58,10 +61,16 @@ def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
     top: list = []
     # only the columns the report shows (a goal's ranking may look at any metric: then all of them)
     wanted = None if goal is not None else sorted(set(PLANE) | set(TOLERANCE) | {"design", "W_min", *names, *counts})
+    cases = [n for n in LOAD_CASE_METRICS if n in data.schema.names]  # the load-case metrics' NaN designs
+    if wanted is not None:
+        wanted += cases
+    nan = 0
     for batch in data.to_batches(columns=wanted, batch_size=1 << 20):
         cols = {n: batch.column(n).to_numpy(zero_copy_only=False) for n in batch.schema.names}
         for k in counts:
             counts[k] += int(np.sum(cols[k]))
+        if cases:  # a design without a bounded response (not stable) or that the core refused
+            nan += int(np.sum(np.any(np.stack([np.isnan(cols[n].astype(float)) for n in cases]), axis=0)))
         d = cols["design"]
         if plane:  # the map's plane (other axes at their first value), every s-th point along each axis
             pidx = d // rest
@@ -83,7 +92,8 @@ def digest(out: Path, spec: SweepSpec, goal=None) -> dict:
     # tolerance draws outside the parameter rules, drawn again (the truncation), as each part recorded them
     again = sum((part_binding(Path(f)) or {}).get("redrawn", 0) for f in data.files) if spec.tolerances else 0
     return {"total": total, "summary": shares, "cols": picked, "top": top, "stride": (s1, s2),
-            "sampled": None if step == 1 or plane or study else int(picked["design"].size), "redrawn": again}
+            "sampled": None if step == 1 or plane or study else int(picked["design"].size), "redrawn": again,
+            "load_case": {"columns": cases, "nan": nan} if cases else None}
 
 
 def varied_names(spec: SweepSpec) -> list[str]:
@@ -138,7 +148,7 @@ def metric_sensitivities(model: Model, spec: SweepSpec, metric: str, names: list
     vals = {n: float(v) for n, v in model.values().items() if n in names}
 
     def at(scale: dict[str, float]) -> float:
-        return float(cp.evaluate({n: np.array([vals[n] * scale.get(n, 1.0)]) for n in names})[metric][0])
+        return float(metrics_at(cp, spec, {n: vals[n] * scale.get(n, 1.0) for n in names}, [metric])[metric][0])
 
     value = at({})
     row = {"metric": metric, "tex": r"\text{" + metric.replace("_", r"\_") + "}", "value": value, "s": {},
@@ -250,10 +260,17 @@ def report_section(model: Model) -> dict | None:
     full = spec_from(json.loads(model.sweep), set(model.values()), source=model.source, has_scheduler=True)
     check_rules(full, model, f"{model.source}: sweep.vary")
     spec = bounded(full)
-    cp = compile_model(model, grid_omega(model, spec.n_omega))
-    params = designs(spec, model, 0, spec.size)
-    cols = {"design": np.arange(spec.size), **params, **cp.evaluate(params)}
-    out = {"map": region_data(cols, spec, model), "summary": summary(cols), "designs": full.size,
+
+    def evaluated() -> tuple:
+        cp = compile_model(model, grid_omega(model, spec.n_omega))
+        params = designs(spec, model, 0, spec.size)
+        cols = {"design": np.arange(spec.size), **params, **cp.evaluate(params)}
+        return region_data(cols, spec, model), summary(cols)
+
+    # kept on disk between runs (derive.core.cache): a pure function of the model and derive's code, and a
+    # third of a cold report's own work otherwise (compiling the closed forms, the boundary curves)
+    region, shares = cached("report-map", repr(model), evaluated)
+    out = {"map": region, "summary": shares, "designs": full.size,
            "evaluated": spec.size,
            "axes": [{"name": a.name, "lo": a.lo, "hi": a.hi, "n": a.n, "log": a.log} for a in full.axes],
            "command": "derive sweep " + Path(model.source).name}

@@ -16,7 +16,7 @@ import os
 import re
 import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
@@ -29,6 +29,7 @@ from ..core.model import UNITS as ELEMENT_UNITS
 from ..errors import OutputError, ParameterError, writing
 from ..guard import FIGURE_SUFFIXES, FIGURES, SWEEP_FILES, SWEEP_MARKER, SWEEP_PARTS, check_sweep_folder
 from ..stopping import checkpoint, children_ignore_stops, deferred
+from . import load_cases
 from .compiled import LOOPS_FROM, Compiled, check, compile_model
 from .spec import SweepSpec
 
@@ -155,6 +156,9 @@ def _chunk(cp: Compiled, spec: SweepSpec, lo: int, hi: int) -> tuple[dict[str, n
     metrics = cp.evaluate(params, loops=spec.size >= LOOPS_FROM,  # one way for every chunk of a run
                           amplitudes=spec.columns is None or "amplitudes" in spec.columns)
     metrics = {k: v for k, v in metrics.items() if spec.keeps(k)}
+    names = load_cases.run_columns(spec, cp.model)
+    if names:  # a matrix-exponential problem per design (the stable ones)
+        metrics.update(load_cases.evaluate(cp.model, spec.variant, params, metrics["stable"], names))
     return {"design": np.arange(lo, hi, dtype=np.int64), **params, **metrics}, again
 
 
@@ -163,7 +167,8 @@ PART_KEY = b"derive.sweep"
 
 
 #: the unit of every metric column (Parquet field metadata ``unit``; ``1``: a number or a verdict)
-METRIC_UNITS = {"decay_rate": "1/s", "peak_omega": "rad/s"}
+METRIC_UNITS = {"decay_rate": "1/s", "peak_omega": "rad/s", "peak_relative_displacement": "m",
+                "peak_acceleration": "m/s^2", "rms_acceleration": "m/s^2"}
 
 
 def column_units(model: Model) -> dict[str, str]:
@@ -196,17 +201,26 @@ def fingerprint(desc: dict) -> str:
     return hashlib.sha256(json.dumps(desc, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
-def part_binding(path: Path) -> dict | None:
+def part_binding(path: Path, *, whole: bool = False) -> dict | None:
     """A part's binding (its run, first and last design + 1, rows), or None when the file is no whole part of
-    any run (truncated, garbage, written before parts were bound)."""
+    any run (truncated, garbage, written before parts were bound). With ``whole``, every data page is read
+    too and checked against its CRC, and the ``design`` column must be the bound designs: a part whose footer
+    is intact but whose data is damaged (one flipped byte was kept, silently wrong; a damaged page header
+    exited 70 in the report) is None."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     try:
         meta = pq.read_metadata(path)
         bound = json.loads((meta.schema.to_arrow_schema().metadata or {})[PART_KEY])
-        return {"run": str(bound["run"]), "lo": int(bound["lo"]), "hi": int(bound["hi"]), "rows": meta.num_rows,
-                "redrawn": int(bound.get("redrawn", 0))}
+        out = {"run": str(bound["run"]), "lo": int(bound["lo"]), "hi": int(bound["hi"]), "rows": meta.num_rows,
+               "redrawn": int(bound.get("redrawn", 0))}
+        if whole:
+            table = pq.ParquetFile(path, page_checksum_verification=True).read()
+            design = table.column("design").to_numpy()
+            if table.num_rows != out["rows"] or not np.array_equal(design, np.arange(out["lo"], out["hi"])):
+                return None
+        return out
     except (OSError, KeyError, TypeError, ValueError, pa.ArrowException):
         return None
 
@@ -224,6 +238,8 @@ class RunResult:
 
 def _describe(spec: SweepSpec, model: Model) -> dict:
     d = asdict(spec)
+    if d["variant"] is None:  # a run without load-case metrics: described as before they existed (it resumes)
+        del d["variant"]
     d["model"] = model.as_dict()
     if spec.method == "lhs":  # the strata's permutation (a run of the quadratic one is another run)
         d["permutation"] = "feistel-4/splitmix64"
@@ -304,7 +320,9 @@ def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None,
         cp = compile_model(model, omega)
         total = spec.size
         folder = Path(out) / PARTS
-        chunks = Chunks(total, min(spec.chunk, max(1000, total)), folder)
+        names = load_cases.run_columns(spec, model)
+        size = min(spec.chunk, max(1000, total))
+        chunks = Chunks(total, min(size, load_cases.CHUNK) if names else size, folder)
         with writing(out, "the sweep"):
             folder.mkdir(exist_ok=True)
             for stale in folder.glob("part-*.parquet.tmp"):  # a part being written when a run was stopped
@@ -334,6 +352,8 @@ def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None,
             varied = designs(spec, model, lo, lo + 1)
             picks = np.random.default_rng([spec.seed, 99]).choice(hi - lo, size=min(checks, hi - lo), replace=False)
             checked = check(cp, {a: cols[a] for a in varied}, cols, picks)
+            if names:  # and the load-case metrics against derive.analyze's load_cases
+                load_cases.check(model, spec.variant, {a: cols[a] for a in varied}, cols, picks, names)
             finished(first, chunk_)
         if client is not None or workers:
             _on_dask(cp, spec, chunks, todo, finished, workers=workers, client=client, run_id=run_id, out=out)
@@ -357,7 +377,7 @@ def _kept(chunks: Chunks, run_id: str) -> tuple[set[int], int]:
             continue
         digits = name[5:-8]
         k = int(digits) if digits.isdigit() else -1
-        b = part_binding(Path(e.path)) if 0 <= k < chunks.count and chunks.path(k).name == name else None
+        b = part_binding(Path(e.path), whole=True) if 0 <= k < chunks.count and chunks.path(k).name == name else None
         lo, hi = chunks.bounds(k)
         if b is None or b["run"] != run_id or (b["lo"], b["hi"]) != (lo, hi) or b["rows"] != hi - lo:
             os.unlink(e.path)
@@ -416,7 +436,8 @@ def _write(pq, table, path: Path, out: Path | None = None) -> None:
     with writing(out if out is not None else path.parent.parent, "the sweep"):
         try:
             # no dictionary pages: nearly every value of a metric is distinct, and trying costs 3x the write time
-            pq.write_table(table, tmp, use_dictionary=False)
+            # page CRCs: a resume reads every kept part whole and recomputes one whose data is damaged
+            pq.write_table(table, tmp, use_dictionary=False, write_page_checksum=True)
         except BaseException:
             with contextlib.suppress(OSError):
                 tmp.unlink()
@@ -492,19 +513,56 @@ def _quietly(close) -> None:
             lg.setLevel(level)
 
 
+#: seconds between looks at a remote cluster while no chunk finishes, and the longest it may have no worker
+#: (the workers of a scheduler all lost: collecting the chunks waited for ever)
+POLL_SECONDS = 10.0
+WORKERLESS_SECONDS = 60.0
+
+
+def _lost(client, why: str) -> ParameterError:
+    return ParameterError("--scheduler", "", f"{client.scheduler.address}: {why}; the finished chunks are kept: "
+                                             "run the same command to resume")
+
+
+def _has_workers(client, seconds: float | None = None) -> None:
+    """Return when the scheduler of ``client`` has a worker within ``seconds``, else the one-line error."""
+    seconds = WORKERLESS_SECONDS if seconds is None else seconds
+    try:
+        client.wait_for_workers(1, timeout=seconds)
+    except (TimeoutError, OSError) as exc:
+        raise _lost(client, f"no dask worker for {seconds:.0f} s ({_one_line(exc)})") from None
+
+
+def _collected(fut, client):
+    """A finished chunk's result; on a remote cluster (``client``), a chunk lost with its workers (killed,
+    cancelled, the connection closed) is the one-line error, never a dask traceback."""
+    if client is None:
+        return fut.result()
+    from distributed.comm import CommClosedError
+    from distributed.scheduler import KilledWorker
+
+    try:
+        return fut.result()
+    except (KilledWorker, CancelledError, CommClosedError, OSError) as exc:
+        raise _lost(client, f"a chunk was lost with its workers ({type(exc).__name__}: {_one_line(exc)})") from None
+
+
 def _on_dask(cp: Compiled, spec: SweepSpec, chunks: Chunks, todo, finished, *, workers, client, run_id,
              out: Path) -> None:
     """The chunks ``todo`` on ``client``'s cluster, or on a local one of ``workers`` processes; at most a few
     chunks per worker in flight (submitted as others finish: the chunks are never listed)."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, LocalCluster
+    from dask.distributed import wait as dask_wait
 
     cluster = None
     own = client is None
     try:
         if own:
             with children_ignore_stops():  # the terminal's Ctrl-C reaches them too: this process stops them
+                # any free port: without a dashboard the scheduler's HTTP server still took 8787, and a second
+                # sweep with --workers on the machine printed dask's 4-line "Port 8787 is already in use"
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=logging.ERROR)
+                                       dashboard_address=":0", silence_logs=logging.ERROR)
             client = Client(cluster)
         model, omega = cp.model, cp.omega
         # a local cluster shares this file system: its workers write their parts themselves (the client
@@ -519,13 +577,20 @@ def _on_dask(cp: Compiled, spec: SweepSpec, chunks: Chunks, todo, finished, *, w
             return fut
 
         which: dict = {}
-        pending = as_completed([submit(k) for k in itertools.islice(todo, window)])
-        for fut in pending:
-            k = which.pop(fut)
-            finished(k, fut.result())
-            nxt = next(todo, None)
-            if nxt is not None:
-                pending.add(submit(nxt))
+        inflight = {submit(k) for k in itertools.islice(todo, window)}
+        while inflight:
+            try:
+                done, inflight = dask_wait(inflight, timeout=POLL_SECONDS, return_when="FIRST_COMPLETED")
+            except TimeoutError:  # nothing finished meanwhile: a remote cluster must still have a worker
+                if not own:
+                    _has_workers(client)
+                continue
+            for fut in done:
+                k = which.pop(fut)
+                finished(k, _collected(fut, client if not own else None))
+                nxt = next(todo, None)
+                if nxt is not None:
+                    inflight.add(submit(nxt))
     finally:
         if own and client is not None:
             _quietly(client.close)

@@ -14,11 +14,12 @@ import math
 
 from dataclasses import dataclass
 
-
 from ..core.sweep_schema import columns as parse_columns
 from ..core.sweep_schema import (DEFAULT_N, MAX_AXIS_POINTS, METHODS, REPORT_COLUMNS, Axis, Tolerance, axis,
                                  check_samples, check_seed, no_repeats, parse_table, tolerance)
 from ..errors import ParameterError
+from .load_cases import MAX_DESIGNS as MAX_LOAD_DESIGNS
+from .load_cases import RATE, check_metrics, variant_case, wanted
 
 __all__ = ["Axis", "Tolerance", "SweepSpec", "axis", "tolerance", "spec_from", "METHODS", "MAX_DESIGNS",
            "DEFAULT_N", "MAX_AXIS_POINTS", "REPORT_COLUMNS"]
@@ -38,6 +39,7 @@ class SweepSpec:
     n_omega: int = 64  # the coarse grid of the transmissibility peak search (the roots find sharp peaks)
     chunk: int = 100_000
     columns: tuple[str, ...] | None = None  # metric columns to write besides REPORT_COLUMNS; None: all
+    variant: str | None = None  # the load case of peak_relative_displacement, peak_acceleration, rms_acceleration
 
     def keeps(self, column: str) -> bool:
         """Whether the dataset has this metric column."""
@@ -55,9 +57,12 @@ class SweepSpec:
 
 
 def spec_from(table: dict | None, known, *, source: str, vary=(), method=None, samples=None, seed=None,
-              tolerances=(), has_scheduler: bool = False, columns: str | None = None) -> SweepSpec:
+              tolerances=(), has_scheduler: bool = False, columns: str | None = None, variant: str | None = None,
+              model=None) -> SweepSpec:
     """The sweep of a ``[sweep]`` table, with command-line values overriding it: ``vary`` replaces the table's
-    axes, ``tolerances`` its tolerances (``--tolerance`` alone: a tolerance study around the design point)."""
+    axes, ``tolerances`` its tolerances (``--tolerance`` alone: a tolerance study around the design point).
+    ``variant`` (``--variant``) replaces the table's load case; with ``model`` it is checked against the file's
+    variants (:func:`.load_cases.variant_case`), and so are the load-case columns asked for."""
     t = parse_table(dict(table or {}), known, source=source, complete=False)
     if vary:
         axes = tuple(axis(v, known, "--vary") for v in vary)
@@ -80,7 +85,19 @@ def spec_from(table: dict | None, known, *, source: str, vary=(), method=None, s
         raise ParameterError(source, "vary", "nothing to sweep: give --vary NAME=LO:HI[:N][:log] (or --tolerance), "
                                              "or a [sweep] table with vary = [...]")
     cols = parse_columns(columns, "--columns", "") if columns is not None else t.columns
-    spec = SweepSpec(axes, method, samples, int(seed), tols, t.n_omega, t.chunk, columns=cols)
+    var = variant if variant is not None else t.variant
+    spec = SweepSpec(axes, method, samples, int(seed), tols, t.n_omega, t.chunk, columns=cols, variant=var)
+    if model is not None:
+        case = (variant_case(model, var, "--variant" if variant is not None else source,
+                             "" if variant is not None else "sweep.variant") if var is not None else None)
+        check_metrics(cols or (), case, var, "--columns" if columns is not None else source)
+        if var is not None and wanted(spec, case) and spec.size > MAX_LOAD_DESIGNS and not has_scheduler:
+            minutes = spec.size / RATE / 60
+            raise ParameterError("--vary" if vary else source, "size",
+                                 f"{spec.size} designs with load-case metrics ({', '.join(wanted(spec, case))}) is "
+                                 f"more than {MAX_LOAD_DESIGNS} without a scheduler (a matrix-exponential problem per "
+                                 f"design: about {minutes:.0f} min at {RATE:g} designs/s): use fewer points, "
+                                 "--method lhs --samples K, --columns without them, or --scheduler ADDRESS")
     if spec.size > MAX_DESIGNS and not has_scheduler:
         hours = spec.size / 1e8 * 1.5
         raise ParameterError("--vary" if vary else source, "size",
