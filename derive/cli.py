@@ -183,7 +183,7 @@ def _sweep_with(args: argparse.Namespace, painter) -> int:
     table = json.loads(model.sweep) if model.sweep else None
     spec = spec_from(table, set(model.values()), source=model.source, vary=args.vary, method=args.method,
                      samples=args.samples, seed=args.seed, tolerances=args.tolerance,
-                     has_scheduler=bool(args.scheduler), columns=args.columns)
+                     has_scheduler=bool(args.scheduler), columns=args.columns, variant=args.variant, model=model)
     cores = os.cpu_count() or 1  # each worker is a process of 0.2-0.3 GB: more than the cores only wait
     if args.workers is not None and args.scheduler:
         raise ParameterError("--workers", "", "cannot be given with --scheduler (the scheduler's cluster has its "
@@ -290,6 +290,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "criterion_11, criterion_ratio, W_min, peak_transmissibility); 'amplitudes' for every "
                          "amp_ column; default: all")
     sw.add_argument("--format", default=None, help="report formats: md, tex, pdf (default: md,tex and pdf with TeX)")
+    sw.add_argument("--variant", metavar="NAME",
+                    help="the transient or random variant of peak_relative_displacement, peak_acceleration "
+                         "(transient) and rms_acceleration (random), of the impedance output (default: [sweep] "
+                         "variant)")
     sw.add_argument("--minimize", metavar="METRIC", help="the best designs by this metric (e.g. peak_transmissibility)")
     sw.add_argument("--maximize", metavar="METRIC", help="the best designs by this metric, largest first")
     sw.add_argument("--subject-to", metavar="CONSTRAINT,...",
@@ -366,14 +370,18 @@ def _matplotlib_config() -> str | None:
 
     if os.environ.get("MPLCONFIGDIR"):
         return None
-    base = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
-    path = os.path.join(base, "matplotlib")
-    try:
-        os.makedirs(path, exist_ok=True)
-        if os.access(path, os.W_OK):
-            return None
-    except OSError:
-        pass
+    home = os.path.expanduser("~")
+    # matplotlib keeps its configuration and its font cache in two places; both must be usable
+    usable = True
+    for var, default in (("XDG_CONFIG_HOME", ".config"), ("XDG_CACHE_HOME", ".cache")):
+        path = os.path.join(os.environ.get(var) or os.path.join(home, default), "matplotlib")
+        try:
+            os.makedirs(path, exist_ok=True)
+            usable = usable and os.access(path, os.W_OK)
+        except OSError:
+            usable = False
+    if usable:
+        return None
     # one folder per user, kept (matplotlib's font cache takes seconds to build), if it is safely ours
     import stat
 

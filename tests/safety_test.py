@@ -495,3 +495,21 @@ def test_a_stopped_notebook_execution_is_clean(tmp_path, sig, code, words, group
     assert p.returncode == code and err.strip() == f"derive: {words}", err
     assert sorted(x.name for x in tmp_path.iterdir()) == []
     assert group_ended(p.pid), "the kernel is still running"
+
+
+def test_an_unusable_cache_folder_alone_also_gets_a_private_matplotlib_folder(tmp_path, monkeypatch):
+    """Before: a usable HOME but an unusable XDG_CACHE_HOME left matplotlib's font cache nowhere to go: it
+    printed 'mkdir -p failed for path /proc/nope/matplotlib' on every sweep and report."""
+    from derive.cli import _matplotlib_config
+
+    monkeypatch.setenv("HOME", str(tmp_path))
+    monkeypatch.delenv("XDG_CONFIG_HOME", raising=False)
+    monkeypatch.delenv("MPLCONFIGDIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", "/proc/nope")
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr("tempfile.tempdir", None)
+    own = _matplotlib_config()
+    assert own is None and os.environ["MPLCONFIGDIR"] == str(tmp_path / f"derive-matplotlib-{os.getuid()}")
+    monkeypatch.delenv("MPLCONFIGDIR")
+    monkeypatch.delenv("XDG_CACHE_HOME")  # both usable: matplotlib's own folders
+    assert _matplotlib_config() is None and "MPLCONFIGDIR" not in os.environ
