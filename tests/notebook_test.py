@@ -171,3 +171,33 @@ def test_papermill_takes_a_preset_name(tmp_path):
     assert res.returncode == 0, res.stderr[-2000:]
     got = _results(nbformat.read(str(out), as_version=4))
     assert got == json.loads(derive.to_json(derive.analyze(derive.preset("hydromount"))))
+
+
+def test_a_relative_parameter_file_is_found_from_a_notebook_folder_not_made_yet(tmp_path):
+    """Before: `derive notebook engine.toml --out newd/x.ipynb --execute` failed in cell 2 ('../engine.toml' is
+    neither a file ...): the kernel looked through newd/.., and newd did not exist yet."""
+    from derive.outputs.notebook import load_params
+
+    from derive.core.model import preset_path
+
+    (tmp_path / "engine.toml").write_text(preset_path("paper").read_text(encoding="utf-8"), encoding="utf-8")
+    m = load_params("../engine.toml", here=tmp_path / "newd")
+    assert m.values() == derive.preset("paper").values()
+
+
+def test_a_failed_cell_is_one_line_without_terminal_colours():
+    """Before: 'notebook cell [2] failed: \\x1b[31mParameterError\\x1b[39m: ...' (the kernel's ANSI colours)."""
+    import nbformat
+
+    from derive.errors import RenderError
+    from derive.outputs.notebook import _failed
+
+    class CellExecutionError(Exception):
+        pass
+
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_markdown_cell("m"), nbformat.v4.new_code_cell("x", outputs=[
+        nbformat.v4.new_output("error", ename="ParameterError", evalue="bad", traceback=[])])]
+    with pytest.raises(RenderError) as exc:
+        _failed(CellExecutionError("Traceback\n\x1b[31mParameterError\x1b[39m: params: bad"), nb, CellExecutionError)
+    assert str(exc.value) == "notebook cell [1] failed: ParameterError: params: bad"

@@ -9,6 +9,7 @@ import asyncio
 import json
 import logging
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -82,7 +83,9 @@ def load_params(params, overrides=None, *, here: str | os.PathLike | None = None
     here = Path(here or os.environ.get(NOTEBOOK_DIR) or os.getcwd())
     name = str(params)
     path = Path(name).expanduser()
-    path = path if path.is_absolute() else here / path
+    # lexically: the notebook's folder may not exist yet (--execute runs before the notebook is written), and
+    # the OS does not walk '..' out of a folder that is not there
+    path = path if path.is_absolute() else Path(os.path.normpath(here / path))
     if name in PRESETS and not path.exists():
         model = preset(name)
     elif path.exists():
@@ -306,12 +309,17 @@ def _run(client, nb: nbformat.NotebookNode, CellExecutionError, env: dict | None
         quiet.setLevel(level)
 
 
+#: a terminal colour sequence (ESC [ ... m)
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
 def _failed(exc: Exception, nb: nbformat.NotebookNode, CellExecutionError) -> None:
     """Raise a RenderError naming the cell that failed, or what went wrong with the kernel."""
     if isinstance(exc, CellExecutionError):
         idx = next((k for k, c in enumerate(nb.cells) if c.cell_type == "code" and any(
             o.get("output_type") == "error" for o in c.get("outputs", []))), None)
-        first = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+        text = _ANSI.sub("", str(exc)).strip()  # the kernel colours its traceback for a terminal
+        first = text.splitlines()[-1] if text else type(exc).__name__
         raise RenderError(f"notebook cell [{idx}] failed: {first}") from None
     # the kernel could not start, a timeout
     raise RenderError(f"notebook execution failed: {type(exc).__name__}: {exc}") from None
