@@ -29,6 +29,16 @@ def three_analysis(three_mass):
     return derive.analyze(three_mass)
 
 
+@pytest.fixture(scope="session")
+def three_report(three_analysis, tmp_path_factory):
+    """``(folder, files)``: the three-mass report in Markdown and LaTeX (with its figures), written once per
+    worker by ``write_report``. Tests read it (or copy it) and never write into it."""
+    from derive.outputs.report import write_report
+
+    out = tmp_path_factory.mktemp("three_report") / "r"
+    return out, write_report(three_analysis, out, ("md", "tex"))
+
+
 @pytest.fixture
 def group_ended():
     """``group_ended(pgid)``: has every process of that process group ended within a few seconds?"""

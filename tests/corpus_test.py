@@ -82,22 +82,13 @@ def test_corpus_shapes():
     assert {"omega_road", "nu"} <= {ld.symbol for v in names.variants for ld in v.loads}
 
 
-@pytest.fixture(scope="session")
-def built(tmp_path_factory):
-    """Every corpus report, built two at a time (each build is a process of its own, LaTeX included)."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    root = tmp_path_factory.mktemp("corpus")
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        list(pool.map(lambda n: cc.build(CORPUS[n], root / n), CORPUS))
-    return root
-
-
 @pytest.mark.slow
 @needs_tex
 @pytest.mark.parametrize("name", list(CORPUS))
-def test_corpus_report_is_clean(name, built):
-    folder = built / name
+def test_corpus_report_is_clean(name, tmp_path):
+    """Each report built by its own test (one derive run, one LaTeX run): the workers share the corpus."""
+    folder = tmp_path / name
+    cc.build(CORPUS[name], folder)
     problems = cc.check_report(folder, max_pages=cc.PAGE_LIMITS.get(name))
     if problems:
         head = f"{len(problems)} problem(s) in the {name} report:\n"

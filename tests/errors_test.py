@@ -184,11 +184,10 @@ def test_every_command_has_help(capsys, cmd):
 
 
 @pytest.mark.slow
-def test_report_bytes_are_deterministic(tmp_path, three_analysis):
+def test_report_bytes_are_deterministic(tmp_path, three_analysis, three_report):
     from derive.outputs.report import write_report
 
-    a, b = tmp_path / "a", tmp_path / "b"
-    write_report(three_analysis, a, ("md", "tex"))
+    a, b = three_report[0], tmp_path / "b"  # the shared one, written earlier, and one written now
     write_report(three_analysis, b, ("md", "tex"))
     files = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
     assert files and all((a / f).read_bytes() == (b / f).read_bytes() for f in files)

@@ -51,11 +51,13 @@ def _forcing(model, net, variant):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("which", ["paper_analysis", "three_analysis"])
-def test_general_solution_matches_solve_ivp(which, request):
+@pytest.mark.parametrize("k", [0, 1])  # each variant a test of its own (Radau is slow): two workers share them
+def test_general_solution_matches_solve_ivp(which, k, request):
     a = request.getfixturevalue(which)
     model, net = a.model, a.numeric.network
     A = state_matrix(net)
-    for v in model.variants:
+    assert len(model.variants) == 2, "one test per variant: extend k"
+    for v in model.variants[k:k + 1]:
         t = np.linspace(0.0, 1.0, 201)
         gs = a.general_solution(v.name, t)
         f = _forcing(model, net, v)

@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from dataclasses import replace
 
 import pytest
@@ -165,10 +163,11 @@ def test_arrangement_search_recovers_a_series_pair():
 
 
 @pytest.mark.slow
-def test_check_paper_cli_json():
-    out = subprocess.run([sys.executable, "-m", "derive.cli", "check-paper", "--json"], capture_output=True, text=True,
-                         check=True).stdout
-    doc = json.loads(out)
+def test_check_paper_cli_json(capsys):
+    from derive.cli import main  # the command in this process: what it prints is what is checked
+
+    assert main(["check-paper", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
     keys = {"where", "quantity", "printed", "derived", "rel_error", "digits", "verdict", "explanation"}
     assert all(keys <= set(i) for i in doc["items"])
     assert {i["verdict"] for i in doc["items"]} <= {"match", "rounding", "mismatch"}

@@ -3,8 +3,6 @@ derivation of the model."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 import sympy as sp
@@ -95,10 +93,11 @@ def test_hutchinson_converse_fails():
 
 
 @pytest.mark.slow
-def test_analyze_json_document():
-    out = subprocess.run([sys.executable, "-m", "derive.cli", "analyze", "--json"], capture_output=True, text=True,
-                         check=True).stdout
-    doc = json.loads(out)
+def test_analyze_json_document(capsys):
+    from derive.cli import main  # the command in this process: what it prints is what is checked
+
+    assert main(["analyze", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
     assert doc["schema"] == "derive.results/1"
     assert set(doc) >= {"model", "coefficients", "characteristic", "stability", "variants", "impedance"}
     assert set(doc["coefficients"]) == {f"{p}{i}{j}" for p in "bc" for i in (1, 2) for j in (0, 1, 2)}

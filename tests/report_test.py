@@ -109,11 +109,11 @@ def test_special_characters_compile_and_print_literally(special_report):
 
 
 @pytest.mark.slow
-def test_three_mass_report(three_analysis, tmp_path):
-    files = write_report(three_analysis, tmp_path / "three", ("md", "tex"))
+def test_three_mass_report(three_report):
+    out, files = three_report
     names = {p.name for p in files}
     assert {"report.md", "report.tex", "results.json", "afc.svg", "afc.pdf", "time_v2.svg"} <= names
-    md = (tmp_path / "three" / "report.md").read_text()
+    md = (out / "report.md").read_text()
     assert "x_{3}" in md and "Variant road" in md
 
 
@@ -252,11 +252,11 @@ def test_default_format_without_tex_writes_md_and_tex(tmp_path, monkeypatch, cap
 
 
 @pytest.mark.slow
-def test_a_report_in_fewer_formats_keeps_what_it_does_not_rewrite(three_analysis, tmp_path):
+def test_a_report_in_fewer_formats_keeps_what_it_does_not_rewrite(three_analysis, three_report, tmp_path):
     """Before: `derive report --format md` into a report folder silently deleted its report.tex and report.pdf
     (and the PDF figures they use). Now they are kept, and write_report says which."""
     out = tmp_path / "r"
-    write_report(three_analysis, out, ("md", "tex"))
+    shutil.copytree(three_report[0], out)  # a report folder of md and tex, as write_report wrote it
     tex = (out / "report.tex").read_bytes()
     pdf_figures = sorted(p.name for p in (out / "figures").glob("*.pdf"))
     assert pdf_figures
@@ -273,13 +273,16 @@ def test_a_report_in_fewer_formats_keeps_what_it_does_not_rewrite(three_analysis
 
 
 @pytest.mark.slow
-def test_the_command_says_in_one_line_what_it_kept(tmp_path):
+def test_the_command_says_in_one_line_what_it_kept(tmp_path, monkeypatch, capsys):
+    from derive.cli import main  # the command in this process: what it prints is all that is checked
+
+    monkeypatch.chdir(tmp_path)
     out = tmp_path / "r"
-    cmd = [sys.executable, "-m", "derive.cli", "report", "--out", str(out), "--format"]
-    first = subprocess.run(cmd + ["md,tex"], capture_output=True, text=True, timeout=300, cwd=tmp_path)
-    assert first.returncode == 0, first.stderr
-    res = subprocess.run(cmd + ["md"], capture_output=True, text=True, timeout=300, cwd=tmp_path)
-    assert res.returncode == 0, res.stderr
-    said = [ln for ln in res.stderr.splitlines() if "kept" in ln]
-    assert len(said) == 1 and said[0].startswith("derive: kept report.tex and ") and "--format md" in said[0], res.stderr
-    assert "(report.md, results.json)" in res.stdout and (out / "report.tex").is_file()
+    cmd = ["report", "--out", str(out), "--format"]
+    assert main(cmd + ["md,tex"]) == 0, capsys.readouterr().err
+    capsys.readouterr()
+    assert main(cmd + ["md"]) == 0
+    res = capsys.readouterr()
+    said = [ln for ln in res.err.splitlines() if "kept" in ln]
+    assert len(said) == 1 and said[0].startswith("derive: kept report.tex and ") and "--format md" in said[0], res.err
+    assert "(report.md, results.json)" in res.out and (out / "report.tex").is_file()

@@ -372,16 +372,19 @@ def _pulse(shape: str, A: float, T: float, t: float) -> float:
 
 
 @pytest.mark.slow
-def test_random_chains_and_pulses_match_radau():
+@pytest.mark.parametrize("on_base", [False, True], ids=["on_a_mass", "on_the_base"])
+def test_random_chains_and_pulses_match_radau(on_base):
     """Hypothesis: random chains of 1 to 3 masses (every mass to the base or to the previous one), any pulse
-    shape on a mass or on the base; the histories of x against Radau on the equations built here."""
+    shape on a mass or on the base; the histories of x against Radau on the equations built here.
+    Radau is nearly all the time: the pulse on a mass and on the base are two tests of 4 examples each (8 in
+    all, as before), so that two workers share them."""
     from hypothesis import given, settings, strategies as st
 
     shapes = ("half_sine", "haversine", "rectangular", "triangular", "step")
 
-    @settings(max_examples=8, deadline=None, derandomize=True)
+    @settings(max_examples=4, deadline=None, derandomize=True)
     @given(n=st.integers(1, 3), seed=st.integers(0, 10_000), shape=st.sampled_from(shapes),
-           on_base=st.booleans(), duration=st.floats(0.005, 0.2))
+           on_base=st.just(on_base), duration=st.floats(0.005, 0.2))
     def check(n, seed, shape, on_base, duration):
         rng = np.random.default_rng(seed)
         m = rng.uniform(0.5, 20.0, n)

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import math
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -315,15 +313,15 @@ def test_the_sweep_amplitudes_of_base_displacement_and_velocity():
 
 
 @pytest.mark.slow
-def test_the_command_line_says_where_a_misplaced_key_belongs(tmp_path):
+def test_the_command_line_says_where_a_misplaced_key_belongs(tmp_path, capsys):
     text = NETWORK.replace("LOADS", '{ kind = "force", on = "engine", amplitude = 1.0, hz = 2.0 }')
     f = tmp_path / "late.toml"
     f.write_text(text.replace('nodes = ["fluid"]\n[masses]\nengine = 80.0', '[masses]\nengine = 80.0\nnodes = ["fluid"]'),
                  encoding="utf-8")
-    res = subprocess.run([sys.executable, "-m", "derive.cli", "analyze", str(f)], capture_output=True, text=True,
-                         timeout=120)
-    assert res.returncode == 2 and res.stdout == ""
-    lines = res.stderr.strip().splitlines()
+    assert main(["analyze", str(f)]) == 2  # the command in this process: its exit code and what it prints
+    res = capsys.readouterr()
+    assert res.out == ""
+    lines = res.err.strip().splitlines()
     assert len(lines) == 1 and str(f) in lines[0] and "masses.nodes" in lines[0]
     assert "move it to the top of the file, before any [table]" in lines[0]
 
