@@ -131,7 +131,7 @@ def test_the_notebook_names_its_parameter_file_relative_to_itself(tmp_path, monk
     moved = tmp_path / "moved"
     shutil.copytree(tmp_path, moved, ignore=shutil.ignore_patterns("moved"))
     monkeypatch.chdir(moved / "nb")  # Jupyter starts the kernel in the notebook's folder
-    assert load_params("../models/mount.toml").source == str(Path("../models/mount.toml").absolute())
+    assert Path(load_params("../models/mount.toml").source) == (moved / "models" / "mount.toml").absolute()
     assert load_params("../models/mount.toml", here=moved / "nb").title.startswith("Hydraulic engine mount")
 
 
