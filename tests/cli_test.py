@@ -240,3 +240,20 @@ def test_the_readme_walkthrough_model_is_read_and_says_what_the_readme_says():
     engine = next(t for t in a.steady["floor"].terms if t.coordinate == "x1")
     assert round(1e3 * float((engine.sin ** 2 + engine.cos ** 2) ** 0.5), 2) == 0.26  # mm, for 1 mm of floor
     assert "--minimize peak_transmissibility" in section and "best.toml" in section
+
+
+@pytest.mark.slow
+def test_the_cli_items_as_a_user_meets_them_in_a_terminal(tmp_path):
+    """Issue 19 asks for each CLI item as a separate process (the in-process tests above check the details):
+    --debug after the command, an unknown format in report and sweep, check-paper in words within $COLUMNS."""
+    res = _derive("analyze", tmp_path / "missing.toml", "--debug")
+    assert res.returncode != 0 and "Traceback" in res.stderr  # --debug after the command shows the traceback
+    for command in (["report"], ["sweep", "--vary", "b=1e3:1e5:3"]):
+        res = _derive(*command, "--format", "md,html", "--out", tmp_path / "out", cwd=tmp_path)
+        assert res.returncode == 2, res.stderr
+        assert _one_line(res.stderr) == "derive: error: --format: unknown format 'html' (allowed: md, tex, pdf)"
+    res = _derive("check-paper", env={"COLUMNS": "72"})
+    assert res.returncode == 0, res.stderr
+    head = res.stdout.partition("That arrangement as a parameter file")[0]
+    assert not INTERNAL_KEY.search(head) and max(map(len, head.splitlines())) <= 72
+    assert "variant I, x₁: amplitude of sin μ t" in " ".join(head.split())
