@@ -21,10 +21,13 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import stat
 from pathlib import Path
+from typing import Callable
 
 from .errors import OutputError
+from .stopping import checkpoint, deferred
 
 __all__ = ["MARKER", "REPORT_FILES", "foreign_entries", "is_derive_notebook", "check_report_folder",
            "check_notebook_file", "umask", "check_sweep_folder", "sweep_foreign_entries", "is_sweep_manifest",
@@ -225,3 +228,37 @@ def check_sweep_folder(out: Path, *, force: bool = False, params: str | os.PathL
         raise OutputError(f"{out}: holds derive sweep's file names but no {SWEEP_MARKER} of a sweep (not a sweep "
                           "derive wrote?); use --force to replace it")
     return marked
+
+
+def replace_folder(tmp: Path, out: Path, *, check: Callable[[], None], foreign: Callable[[Path], list[str]],
+                   what: str, carry: Callable[[Path, Path], list[str]] | None = None) -> list[str]:
+    """Move the finished folder ``tmp`` to ``out``, in place of a previous one there: all or nothing.
+
+    ``check()`` decides once more that ``out`` may be replaced; the previous folder, once moved aside, is checked
+    again with ``foreign`` (a file put in it meanwhile is never deleted) and ``carry(old, tmp)`` may copy what is
+    kept of it into the new one (returns the names kept). A Ctrl-C or SIGTERM meanwhile takes effect right after
+    (between the two renames it would leave neither folder in place); a failed move puts the previous one back.
+    """
+    kept: list[str] = []
+    with deferred():
+        checkpoint()  # a Ctrl-C or SIGTERM whose exception was dropped (in a finaliser) still stops us here
+        check()
+        old = out.parent / f".derive-old-{os.getpid()}-{out.name}" if out.exists() else None
+        if old is not None:
+            out.rename(old)
+        try:
+            if old is not None:
+                bad = foreign(old)
+                if bad:
+                    raise OutputError(f"{out}: refusing to replace this folder: {', '.join(bad[:4])} appeared "
+                                      f"in it while the {what} was built")
+                if carry is not None:
+                    kept = carry(old, tmp)
+            tmp.rename(out)
+        except BaseException:
+            if old is not None:
+                old.rename(out)
+            raise
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    return kept

@@ -257,14 +257,15 @@ def test_a_stop_whose_exception_was_dropped_still_stops_the_report(tmp_path):
             Finaliser()
             return real(*a, **k)
         report.context = context
-        real_checkpoint = report.checkpoint
+        from derive import guard  # the report is moved into place by guard.replace_folder
+        real_checkpoint = guard.checkpoint
         def checkpoint():
             try:
                 real_checkpoint()
             except BaseException:
                 print("stopped by the checkpoint", flush=True)  # not by the dropped exception
                 raise
-        report.checkpoint = checkpoint
+        guard.checkpoint = checkpoint
         sys.argv = ["derive", "report", "--format", "md", "--out", {str(out)!r}]
         cli.run()
     """

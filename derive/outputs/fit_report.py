@@ -29,8 +29,7 @@ from ..core.formatting import latex_name, tex_escape
 from ..errors import OutputError, RenderError, STORAGE, writing
 from ..fit.result import FitResult, curves, fitted_toml, to_json
 from ..fit.solve import CORRELATION_LIMIT, INADEQUATE_RATIO, REL_STDERR_LIMIT, RESIDUAL_FLOOR, SYMBOLIC_COORDINATES
-from ..guard import _existing_folder, umask
-from ..stopping import checkpoint, deferred
+from ..guard import _existing_folder, replace_folder, umask
 from .plots import Label, _fit, _finish, _lean, _mpl, _save, _top_height, _top_legend, _xlabel, _ylabel
 from .render import compile_pdf, needs_unicode, render_template
 
@@ -211,23 +210,8 @@ def _draw(r: FitResult, folder: Path, suffixes: tuple[str, ...]) -> dict[str, st
 
 def _publish(tmp: Path, out: Path, *, force: bool, params) -> None:
     """Move the finished folder ``tmp`` to ``out``, in place of a previous fit there: all or nothing."""
-    with deferred():
-        checkpoint()
-        check_fit_folder(out, force=force, params=params)
-        old = out.parent / f".derive-old-{os.getpid()}-{out.name}" if out.exists() else None
-        if old is not None:
-            out.rename(old)
-        try:
-            if old is not None and fit_foreign_entries(old):  # written there while the fit was being built
-                raise OutputError(f"{out}: refusing to replace this folder: files appeared in it while the fit "
-                                  "was written")
-            tmp.rename(out)
-        except BaseException:
-            if old is not None:
-                old.rename(out)
-            raise
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+    replace_folder(tmp, out, check=lambda: check_fit_folder(out, force=force, params=params),
+                   foreign=fit_foreign_entries, what="fit")
 
 
 def write_fit(r: FitResult, out: Path, formats: tuple[str, ...] = FORMATS, *, params: str, data: str,

@@ -8,7 +8,6 @@ into place only when complete, so a failure leaves the previous report untouched
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import tempfile
 import time
@@ -18,9 +17,8 @@ from typing import Callable
 
 from .. import __version__
 from ..core.analysis import Analysis, to_json
-from ..errors import OutputError, writing
-from ..guard import MARKER, check_report_folder, foreign_entries, is_derive_notebook, umask
-from ..stopping import checkpoint, deferred
+from ..errors import writing
+from ..guard import MARKER, check_report_folder, foreign_entries, is_derive_notebook, replace_folder, umask
 from . import figures, sections
 from .painter import Painter
 from .render import DOCUMENT_FORMATS, compile_pdf, needs_unicode, one_line, parse_formats, render_template, \
@@ -65,32 +63,16 @@ def _publish(tmp: Path, out: Path, *, force: bool = False, params=None) -> list[
     effect right after (between the two renames it would leave neither report in place); a failed move puts
     the previous report back.
     """
-    with deferred():
-        checkpoint()  # a Ctrl-C or SIGTERM whose exception was dropped (in a finaliser) still stops us here
-        check_report_folder(out, force=force, params=params)
-        old = out.parent / f".derive-old-{os.getpid()}-{out.name}" if out.exists() else None
-        if old is not None:
-            out.rename(old)
-        try:
-            if old is not None:
-                foreign = foreign_entries(old)  # written there while the report was being built
-                if foreign:
-                    raise OutputError(f"{out}: refusing to replace this folder: {', '.join(foreign[:4])} appeared "
-                                      "in it while the report was built")
-                for f in old.iterdir():  # regular files only (checked): links were refused above
-                    if f.suffix == ".ipynb" and is_derive_notebook(f) and not (tmp / f.name).exists():
-                        shutil.copy2(f, tmp / f.name, follow_symlinks=False)
-                if (old / "sweep").is_dir() and not (tmp / "sweep").exists():  # derive sweep's, checked above
-                    shutil.copytree(old / "sweep", tmp / "sweep", symlinks=True)
-                kept = _keep_unwritten(old, tmp)
-            tmp.rename(out)
-        except BaseException:
-            if old is not None:
-                old.rename(out)
-            raise
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    return kept if old is not None else []
+    def carry(old: Path, tmp: Path) -> list[str]:
+        for f in old.iterdir():  # regular files only (checked): links were refused above
+            if f.suffix == ".ipynb" and is_derive_notebook(f) and not (tmp / f.name).exists():
+                shutil.copy2(f, tmp / f.name, follow_symlinks=False)
+        if (old / "sweep").is_dir() and not (tmp / "sweep").exists():  # derive sweep's, checked above
+            shutil.copytree(old / "sweep", tmp / "sweep", symlinks=True)
+        return _keep_unwritten(old, tmp)
+
+    return replace_folder(tmp, out, check=lambda: check_report_folder(out, force=force, params=params),
+                          foreign=foreign_entries, what="report", carry=carry)
 
 
 def _keep_unwritten(old: Path, tmp: Path) -> list[str]:
