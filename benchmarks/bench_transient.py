@@ -27,16 +27,7 @@ from derive.core import derivation as dv
 from derive.core.transient.shocks import Excitation, histories, simulate
 from derive.core.transient.signals import Record
 
-
-def chain(n: int) -> str:
-    lines = ["[masses]"] + [f"m{i} = {1.0 + i}" for i in range(1, n + 1)]
-    prev = "base"
-    for i in range(1, n + 1):
-        for kind, v in (("spring", 1e4 * i), ("damper", 10.0 * i)):
-            lines += ["[[elements]]", f'name = "{kind[0]}{i}"', f'kind = "{kind}"', f'between = ["{prev}", "m{i}"]',
-                      f"value = {v}"]
-        prev = f"m{i}"
-    return "\n".join(lines)
+from bench_core import chain  # the damped chain every benchmark uses
 
 
 def median_time(fn, repeat=3):

@@ -229,6 +229,11 @@ class Realisation:
     to_v: np.ndarray  # v = to_v @ s
     from_x: np.ndarray  # the state components of an (x, v) pair: s = from_x @ x + from_v @ v
     from_v: np.ndarray
+    # the input maps of a generalised force f (one per coordinate): s' = A s + Bs f, x = to_x s + Dx f,
+    # v = to_v s + Dv f + Dx f'; Dx is nonzero on springs-only nodes, Dv on nodes with dampers
+    Bs: np.ndarray
+    Dx: np.ndarray
+    Dv: np.ndarray
 
 
 def _psd_split(S: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
@@ -297,7 +302,16 @@ def realisation(net: Network, degree: int) -> Realisation:
     from_x[:r] = T[:, :r].T
     from_x[2 * r:] = T[:, r:k].T
     from_v[r:2 * r] = T[:, :r].T
-    return Realisation(A, T @ z_of_s, T @ zd_of_s, from_x, from_v)
+    # a force f acts on zr through P after the static condensation (zb = G zr + Cbb^-1 Tb^T f)
+    P = T[:, :k].T + G.T @ T[:, k:].T
+    za_in = np.linalg.inv(Baa) @ P[r:] if na else np.zeros((0, n))
+    Bs = np.zeros((d, n))
+    Bs[2 * r:] = za_in
+    if r:
+        Bs[r:2 * r] = M11inv @ (P[:r] - Brr[:r, r:] @ za_in)
+    Dv = T @ np.vstack([np.zeros((r, n)), za_in, G[:, r:] @ za_in])
+    Dx = T @ np.vstack([np.zeros((k, n)), np.linalg.solve(Cbb, T[:, k:].T) if n - k else np.zeros((0, n))])
+    return Realisation(A, T @ z_of_s, T @ zd_of_s, from_x, from_v, Bs, Dx, Dv)
 
 
 def evaluate_terms(terms: Sequence[Term], names: Sequence[str], t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

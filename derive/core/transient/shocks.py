@@ -36,6 +36,7 @@ from scipy.signal import lfilter
 from ..derivation import Network
 from ...errors import ModelError
 from ..model import Model, Variant
+from ..solution import realisation
 from .signals import PULSES, TRANSIENT_SHAPES, Record
 
 __all__ = ["PULSES", "TRANSIENT_SHAPES", "Excitation", "System", "system", "Peak", "TransientResponse",
@@ -141,12 +142,6 @@ class System:
     from_v: np.ndarray
 
 
-def _psd_split(S: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
-    w, V = np.linalg.eigh(S)
-    big = w > tol * max(1.0, float(np.max(np.abs(w))) if w.size else 1.0)
-    return V[:, big], V[:, ~big]
-
-
 def system(net: Network, degree: int) -> System:
     """The state-space form of ``M x'' + B x' + C x = f`` (M may be singular: massless nodes).
 
@@ -155,8 +150,8 @@ def system(net: Network, degree: int) -> System:
     """
     M, B, C = (np.array(x.tolist(), dtype=float) for x in (net.M, net.B, net.C))
     n = M.shape[0]
-    V1, V0 = _psd_split(M, 1e-12)
-    if not V0.shape[1]:  # M invertible: s = [x, v]
+    w = np.linalg.eigvalsh(M)
+    if np.all(w > 1e-12 * max(1.0, float(np.max(np.abs(w))))):  # M invertible: s = [x, v]
         Minv = np.linalg.inv(M)
         Z, I = np.zeros((n, n)), np.eye(n)
         A = np.block([[Z, I], [-Minv @ C, -Minv @ B]])
@@ -164,56 +159,8 @@ def system(net: Network, degree: int) -> System:
             raise ModelError(f"the realisation has {2 * n} states but Q has degree {degree}")
         return System(A, np.vstack([Z, Minv]), np.hstack([I, Z]), np.hstack([Z, I]), Z, Z, np.vstack([I, Z]),
                       np.vstack([Z, I]))
-    Wa, Wb = _psd_split(V0.T @ B @ V0, 1e-12)
-    T = np.hstack([V1, V0 @ Wa, V0 @ Wb])
-    r, na = V1.shape[1], Wa.shape[1]
-    k, d = r + na, 2 * V1.shape[1] + Wa.shape[1]
-    if d != degree:
-        raise ModelError(f"the realisation has {d} states but Q has degree {degree}")
-    Mz, Bz, Cz = T.T @ M @ T, T.T @ B @ T, T.T @ C @ T
-    Crr, Crb, Cbb = Cz[:k, :k], Cz[:k, k:], Cz[k:, k:]
-    if n - k:
-        if np.linalg.matrix_rank(Cbb) < n - k:
-            raise ModelError("a massless node held by neither a damper nor enough springs: its motion is not "
-                             "determined")
-        Cbb_inv = np.linalg.inv(Cbb)
-        G = -Cbb_inv @ Crb.T  # zb = G zr + Cbb^-1 fb
-    else:
-        Cbb_inv, G = np.zeros((0, 0)), np.zeros((0, k))
-    Cc = Crr + Crb @ G
-    P = T[:, :k].T + G.T @ T[:, k:].T  # the force on zr after condensation: P f
-    # s = [z1, z1', za]; zr = [z1, za]
-    zr_of_s = np.zeros((k, d))
-    zr_of_s[:r, :r] = np.eye(r)
-    zr_of_s[r:, 2 * r:] = np.eye(na)
-    z1d_of_s = np.zeros((r, d))
-    z1d_of_s[:, r:2 * r] = np.eye(r)
-    if na:  # za' = Baa^-1 (P_a f - Ba1 z1' - Cc_a zr)
-        Binv = np.linalg.inv(Bz[r:k, r:k])
-        za_dot_of_s = -Binv @ (Bz[r:k, :r] @ z1d_of_s + Cc[r:, :] @ zr_of_s)
-        za_in = Binv @ P[r:]
-    else:
-        za_dot_of_s, za_in = np.zeros((0, d)), np.zeros((0, n))
-    A = np.zeros((d, d))
-    Bs = np.zeros((d, n))
-    A[:r, r:2 * r] = np.eye(r)
-    A[2 * r:] = za_dot_of_s
-    Bs[2 * r:] = za_in
-    if r:
-        M11inv = np.linalg.inv(Mz[:r, :r])
-        zr_dot_of_s = np.vstack([z1d_of_s, za_dot_of_s])
-        A[r:2 * r] = -M11inv @ (Bz[:r, :k] @ zr_dot_of_s + Cc[:r, :] @ zr_of_s)
-        Bs[r:2 * r] = M11inv @ (P[:r] - Bz[:r, r:k] @ za_in)
-    to_x = T @ np.vstack([zr_of_s, G @ zr_of_s])
-    to_v = T @ np.vstack([z1d_of_s, za_dot_of_s, G @ np.vstack([z1d_of_s, za_dot_of_s])])
-    Dv = T @ np.vstack([np.zeros((r, n)), za_in, G[:, r:] @ za_in])
-    Dx = T @ np.vstack([np.zeros((k, n)), Cbb_inv @ T[:, k:].T])
-    from_x = np.zeros((d, n))
-    from_v = np.zeros((d, n))
-    from_x[:r] = T[:, :r].T
-    from_x[2 * r:] = T[:, r:k].T
-    from_v[r:2 * r] = T[:, :r].T
-    return System(A, Bs, to_x, to_v, Dx, Dv, from_x, from_v)
+    R = realisation(net, degree)  # massless nodes: the general solution's decomposition, its input maps too
+    return System(R.A, R.Bs, R.to_x, R.to_v, R.Dx, R.Dv, R.from_x, R.from_v)
 
 
 # --------------------------------------------------------------------------- results
