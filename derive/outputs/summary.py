@@ -1,6 +1,8 @@
 """Plain-text summary of an analysis for the terminal (``derive analyze``)."""
 from __future__ import annotations
 
+import math
+
 from ..core.analysis import Analysis
 from ..core.model import UNITS
 from ..core.notation import plain
@@ -12,9 +14,58 @@ def _g(x, digits: int = 10) -> str:
     return "undefined" if x is None else f"{float(x):.{digits}g}"
 
 
-def summary(a: Analysis) -> str:
-    """A readable overview: coefficients, Q, roots, stability verdicts, steady states, reduction."""
+_G = 9.80665  # standard gravity, m/s^2: accelerations are also given in g
+
+
+def _freq(w, hz: bool, digits: int = 6) -> str:
+    """A frequency given in rad/s, as the file's unit writes it (Hz files: Hz, with rad/s beside)."""
+    if w is None:
+        return "undefined"
+    if not hz:
+        return f"{_g(w, digits)} rad/s"
+    return f"{_g(float(w) / (2 * math.pi), digits)} Hz ({_g(w, digits)} rad/s)"
+
+
+def _mm(x: float) -> str:
+    return f"{1e3 * x:.4g} mm"
+
+
+def _acc(x: float) -> str:
+    return f"{x:.4g} m/s^2 ({x / _G:.3g} g)"
+
+
+def _load_case(a: Analysis, name: str) -> list[str]:
+    """The peaks (transient) or RMS values (random) of a variant without a steady state, per mass."""
     m = a.model
+    doc = a.load_cases[name].as_dict()
+    label = dict(zip(m.coordinates, m.mass_names))
+    if "peaks" in doc:
+        t_end = m.settings.t_end
+        window = f"0 .. {_g(t_end, 4)} s" if t_end is not None else "the default window (the report gives it)"
+        out = [f"  peaks over {window} (displacement relative to the base; acceleration absolute):"]
+        for p in doc["peaks"]:
+            out.append(f"    {p['coordinate']} ({label.get(p['coordinate'], p['coordinate'])}): "
+                       f"max |x - x0| = {_mm(p['relative_displacement'])} at {1e3 * p['time_relative_displacement']:.4g} ms, "
+                       f"max |x''| = {_acc(p['acceleration'])} at {1e3 * p['time_acceleration']:.4g} ms")
+        f = doc["transmitted_force"]
+        out.append(f"    transmitted force: peak {f['peak']:.4g} N at {1e3 * f['time']:.4g} ms")
+        return out
+    out = ["  RMS values (3-sigma in brackets):"]
+    for r in doc["rms"]:
+        out.append(f"    {r['coordinate']} ({label.get(r['coordinate'], r['coordinate'])}): "
+                   f"displacement {_mm(r['displacement'])} [{_mm(3 * r['displacement'])}], "
+                   f"relative {_mm(r['relative_displacement'])} [{_mm(3 * r['relative_displacement'])}], "
+                   f"acceleration {_acc(r['acceleration'])} [{_acc(3 * r['acceleration'])}]")
+    f = doc["transmitted_force"]["rms"]
+    out.append(f"    transmitted force: {f:.4g} N RMS [{3 * f:.4g} N]")
+    return out
+
+
+def summary(a: Analysis) -> str:
+    """A readable overview: coefficients, Q, roots, stability verdicts, steady states or load-case peaks and
+    RMS values, reduction. Frequencies in the file's unit (``[analysis] frequency_unit``)."""
+    m = a.model
+    hz = m.settings.frequency_unit == "Hz"
     out = [m.title, "=" * len(m.title), f"source: {m.source}", ""]
     out.append("Masses: " + ", ".join(f"{n} = {_g(v)} kg" for n, v in m.masses))
     if m.nodes:
@@ -36,7 +87,7 @@ def summary(a: Analysis) -> str:
     for md in a.spectrum.modes:
         r = md.root
         extra = (f"tau = {_g(md.time_constant, 6)} s" if md.kind == "real"
-                 else f"omega_n = {_g(md.natural_frequency, 6)} rad/s, zeta = {_g(md.damping_ratio, 4)}"
+                 else f"{'f_n' if hz else 'omega_n'} = {_freq(md.natural_frequency, hz)}, zeta = {_g(md.damping_ratio, 4)}"
                  if md.kind in ("complex", "imaginary") else "")
         mult = f" (x{md.multiplicity})" if md.multiplicity > 1 else ""
         out.append(f"  {r.real:+.10g} {r.imag:+.10g}i{mult}   {extra}")
@@ -46,6 +97,9 @@ def summary(a: Analysis) -> str:
         out.append(f"  [{'holds' if c.holds else 'FAILS'}] {plain(c.name)} ({c.logic} for {c.property}): {vals}")
     for v in m.variants:
         out += ["", f"Variant {v.name}: " + "; ".join(ld.describe() for ld in v.loads)]
+        if v.name in a.load_cases:
+            out += _load_case(a, v.name)
+            continue
         ss = a.steady[v.name]
         if ss is None:
             out.append("  " + a.resonance[v.name])
@@ -59,7 +113,7 @@ def summary(a: Analysis) -> str:
                 f"{1e3 * t.amplitude:.6g} mm sin({_g(t.omega, 6)} t {'+' if t.phase_deg >= 0 else '-'} "
                 f"{abs(t.phase_deg):.4g} deg)" for t in ss.for_coordinate(name)))
     r = a.reduction
-    out += ["", f"Single-mass reduction onto {r.output} at omega = {_g(r.omega)} rad/s:",
+    out += ["", f"Single-mass reduction onto {r.output} at {'f' if hz else 'omega'} = {_freq(r.omega, hz, 10)}:",
             f"  c = {_g(r.c)} N/m, b = {_g(r.b)} N s/m, |K*| = {_g(r.modulus)} N/m, "
             f"loss angle = {_g(r.loss_angle_deg, 6)} deg",
             f"  criterion b > 2 sqrt(c m): {_g(r.b)} > {_g(r.bound)}: {'holds' if r.holds else 'does not hold'}"]
