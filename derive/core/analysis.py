@@ -113,8 +113,9 @@ def analyze(model: Model, progress: Progress = NO_PROGRESS) -> Analysis:
             if v.case != "harmonic":  # no steady state: Analysis.load_cases has its peaks or RMS values
                 steady[v.name] = None
                 what = "peaks" if v.case == "transient" else "rms"
-                resonance[v.name] = (f"A {v.case} load case: no steady state; its results are in results.json "
-                                     f"(variants.{v.name}.{what}) and in the report's section on it")
+                resonance[v.name] = (f"A {v.case} load case: no steady state; its {'RMS values' if what == 'rms' else what} "
+                                     f"are in Analysis.load_cases (JSON: variants.{v.name}.{what}) and in the report's "
+                                     "section on it")
                 continue
             try:
                 steady[v.name] = sol.steady_state(model, num.network, num.char, v)

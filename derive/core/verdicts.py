@@ -122,6 +122,37 @@ def conclusions(a: Analysis) -> list[str]:
                    + (f"; $c \\le 0$ on {100 * float(np.mean(np.asarray(cur.c) <= 0)):.0f}% of it, where it has no "
                       "meaning." if np.any(np.asarray(cur.c) <= 0) else "."))
     for v in a.model.variants:
-        if a.resonance.get(v.name):
+        if v.name in a.load_cases:
+            out.append(_load_case(a, v.name))
+        elif a.resonance.get(v.name):
             out.append(f"Variant {quote(v.name)}: {quote(a.resonance[v.name])}.")
     return out
+
+
+_G = 9.80665  # standard gravity (m/s^2): accelerations also in g
+
+
+def _load_case(a: Analysis, name: str) -> str:
+    """The answer a shock or random load case is run for, for the impedance output (the isolated mass) and
+    the mass that moves most against the base: how far, how hard, what the base receives."""
+    m = a.model
+    doc = a.load_cases[name].as_dict()
+    label = dict(zip(m.coordinates, m.mass_names))
+    out_mass = a.reduction.output
+    if "peaks" in doc:
+        rows = {label.get(p["coordinate"], p["coordinate"]): p for p in doc["peaks"]}
+        iso = rows.get(out_mass, next(iter(rows.values())))
+        far_name, far = max(rows.items(), key=lambda kv: kv[1]["relative_displacement"])
+        text = (f"Variant {quote(name)}: {quote(out_mass)} (the impedance output) moves at most "
+                f"{_num(1e3 * iso['relative_displacement'])} mm against the base and is accelerated at most "
+                f"{_num(iso['acceleration'])} m/s$^2$ ({_num(iso['acceleration'] / _G, 3)} g)")
+        if far is not iso:
+            text += (f"; {quote(far_name)} moves most against the base, {_num(1e3 * far['relative_displacement'])} mm")
+        return text + f"; the base receives a peak force of {_num(doc['transmitted_force']['peak'])} N."
+    rows = {label.get(r["coordinate"], r["coordinate"]): r for r in doc["rms"]}
+    iso = rows.get(out_mass, next(iter(rows.values())))
+    acc, rel = iso["acceleration"], iso["relative_displacement"]
+    return (f"Variant {quote(name)}: {quote(out_mass)} (the impedance output) has an RMS acceleration of {_num(acc)} "
+            f"m/s$^2$ (3-sigma {_num(3 * acc)} m/s$^2$, {_num(3 * acc / _G, 3)} g) and an RMS displacement against the "
+            f"base of {_num(1e3 * rel)} mm (3-sigma {_num(3e3 * rel)} mm); the base receives "
+            f"{_num(doc['transmitted_force']['rms'])} N RMS.")
