@@ -209,7 +209,9 @@ def _sweep_with(args: argparse.Namespace, painter) -> int:
         return 130 if isinstance(exc, KeyboardInterrupt) else int(exc.code or 1)
     res, best = done.result, done.best
     more = f", {res.resumed} of {res.chunks} chunks kept from before" if res.resumed else ""
-    more += f", {res.recomputed} damaged or foreign parts recomputed" if res.recomputed else ""
+    n = res.recomputed
+    more += f", {n} damaged or foreign part{'s' * (n != 1)} recomputed" if n else ""
+    more += f", {res.removed} part{'s' * (res.removed != 1)} past the run's last chunk removed" if res.removed else ""
     print(f"derive: {res.designs} designs in {res.seconds:.1f} s ({res.designs / max(res.seconds, 1e-9):.3g}/s"
           f"{more}; {res.checked} checked against derive.analyze) -> {out}/", file=sys.stderr)
     if best is not None:

@@ -93,20 +93,38 @@ def deferred():
 
 @contextlib.contextmanager
 def children_ignore_stops():
-    """Processes started in the block ignore Ctrl-C and SIGHUP, which a terminal sends to the whole process
-    group: this process stops them itself (a dask cluster's workers each printed a traceback). Only an ignored
-    disposition survives exec, so the block runs with both ignored here too: one arriving meanwhile is lost
-    (SIGTERM still stops at once; a second Ctrl-C stops after the block)."""
+    """Start processes in the block that never receive Ctrl-C or SIGHUP, which a terminal sends to the whole
+    process group (a dask cluster's workers each printed a traceback): this process stops them itself. A stop
+    that arrives meanwhile is not lost: it is handled right after the block (:func:`deferred`), and SIGTERM
+    too, so that a cluster is never left half-started (its queues' semaphores were reported leaked).
+
+    The children must refuse the signals from their first instruction on, before they could install anything,
+    and an ignored disposition (the only one that survives exec) would have this process drop them too. So the
+    block runs with both *blocked* in the calling thread instead: the threads it starts (dask's event loop,
+    which spawns the workers) and every process they start inherit that mask, and a blocked signal stays
+    pending in them, never delivered. This process keeps its handlers: a signal that reaches another of its
+    threads, or the pending one when the mask is restored, goes to :func:`deferred`'s recorder.
+
+    Only the main thread can do this (and where there is no ``pthread_sigmask``, the block is only deferred).
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGHUP)}
-    for s, handler in before.items():
-        if handler is not None:
-            signal.signal(s, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        for s, handler in before.items():
-            if handler is not None:
-                signal.signal(s, handler)
+    with deferred():
+        if not hasattr(signal, "pthread_sigmask"):  # not POSIX
+            yield
+            return
+        from multiprocessing import resource_tracker
+
+        stops = {signal.SIGINT, signal.SIGHUP}
+        before = signal.pthread_sigmask(signal.SIG_BLOCK, stops)
+        try:
+            # multiprocessing's resource tracker, started by the first semaphore, unblocks SIGINT in the thread
+            # that starts it (dask's event loop: its workers got Ctrl-C again): started here, then both blocked
+            # again. It ignores SIGINT itself, and SIGHUP stays blocked in it (a hang-up killed it: "process
+            # died unexpectedly", then a traceback per semaphore)
+            resource_tracker.ensure_running()
+            signal.pthread_sigmask(signal.SIG_BLOCK, stops)
+            yield
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, before)  # a pending stop runs the recorder here

@@ -234,6 +234,7 @@ class RunResult:
     seconds: float
     checked: int
     recomputed: int = 0  # parts found damaged or of another run, and made again
+    removed: int = 0  # parts of the sweep's names past the run's last chunk (nothing to make again): removed
 
 
 def _describe(spec: SweepSpec, model: Model) -> dict:
@@ -327,7 +328,7 @@ def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None,
             folder.mkdir(exist_ok=True)
             for stale in folder.glob("part-*.parquet.tmp"):  # a part being written when a run was stopped
                 stale.unlink()
-            kept, recomputed = _kept(chunks, run_id)
+            kept, recomputed, removed = _kept(chunks, run_id)
         todo = (k for k in range(chunks.count) if k not in kept)
         units = column_units(model)
         done = sum(chunks.bounds(k)[1] - chunks.bounds(k)[0] for k in kept)
@@ -362,29 +363,47 @@ def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None,
     finally:
         if client is not None:
             _quietly(client.close)
-    return RunResult(Path(out), total, chunks.count, len(kept), time.perf_counter() - t0, checked, recomputed)
+    return RunResult(Path(out), total, chunks.count, len(kept), time.perf_counter() - t0, checked, recomputed,
+                     removed)
 
 
-def _kept(chunks: Chunks, run_id: str) -> tuple[set[int], int]:
-    """The chunks whose parts are kept, and how many parts were damaged or of another run (removed: made
-    again). A part is kept only when its binding names this run and its own designs, with every row: a part
-    of another model, swapped with another part, truncated or garbage can never enter the dataset. Reads the
-    folder once (the parts there, never the chunks' list)."""
-    kept, bad = set(), 0
+#: the name of a part the sweep writes: chunk k's is ``part-{k:06d}.parquet`` (:meth:`Chunks.path`)
+_PART_NAME = re.compile(r"part-(\d+)\.parquet")
+
+
+def _kept(chunks: Chunks, run_id: str) -> tuple[set[int], int, int]:
+    """The chunks whose parts are kept, how many parts were damaged or of another run (removed: their chunks
+    are made again), and how many parts past the run's last chunk were removed (nothing to make again). A part
+    is kept only when its binding names this run and its own designs, with every row: a part of another
+    model, swapped with another part, truncated or garbage can never enter the dataset. Only files of the
+    sweep's own names are removed: another ``part-*.parquet`` (``part-7.parquet``, ``part-a.parquet``) would
+    be read into the dataset, so it is refused in one line, before anything is removed. Reads the folder once
+    (the parts there, never the chunks' list)."""
+    ours: list[tuple[int, str]] = []
     for e in os.scandir(chunks.folder):
         name = e.name
         if not (name.startswith("part-") and name.endswith(".parquet")):
             continue
-        digits = name[5:-8]
-        k = int(digits) if digits.isdigit() else -1
-        b = part_binding(Path(e.path), whole=True) if 0 <= k < chunks.count and chunks.path(k).name == name else None
+        m = _PART_NAME.fullmatch(name)
+        k = int(m.group(1)) if m else -1
+        if m is None or name != f"part-{k:06d}.parquet":
+            raise OutputError(f"{Path(e.path)}: not a part derive sweep writes (part-NNNNNN.parquet, six digits "
+                              "or more), and a sweep's dataset reads every .parquet file here: move it away")
+        ours.append((k, e.path))
+    kept, bad, past = set(), 0, 0
+    for k, path in ours:
+        if k >= chunks.count:  # a chunk this run does not have: nothing to make again
+            os.unlink(path)
+            past += 1
+            continue
+        b = part_binding(Path(path), whole=True)
         lo, hi = chunks.bounds(k)
         if b is None or b["run"] != run_id or (b["lo"], b["hi"]) != (lo, hi) or b["rows"] != hi - lo:
-            os.unlink(e.path)
+            os.unlink(path)
             bad += 1
         else:
             kept.add(k)
-    return kept, bad
+    return kept, bad, past
 
 
 def _cores() -> int:
@@ -558,11 +577,15 @@ def _on_dask(cp: Compiled, spec: SweepSpec, chunks: Chunks, todo, finished, *, w
     own = client is None
     try:
         if own:
-            with children_ignore_stops():  # the terminal's Ctrl-C reaches them too: this process stops them
+            # the terminal's Ctrl-C reaches the workers too: they never get it, this process stops them; a stop
+            # meanwhile is handled once the cluster is whole (a half-started one leaked its semaphores)
+            with children_ignore_stops():
                 # any free port: without a dashboard the scheduler's HTTP server still took 8787, and a second
-                # sweep with --workers on the machine printed dask's 4-line "Port 8787 is already in use"
+                # sweep with --workers on the machine printed dask's 4-line "Port 8787 is already in use". Only
+                # critical logs: a chunk's error reaches the client; a stop while the workers compute had them
+                # log a 30-line "Failed to communicate with scheduler during heartbeat" as it closed
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=":0", silence_logs=logging.ERROR)
+                                       dashboard_address=":0", silence_logs=logging.CRITICAL)
             client = Client(cluster)
         model, omega = cp.model, cp.omega
         # a local cluster shares this file system: its workers write their parts themselves (the client
