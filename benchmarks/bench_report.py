@@ -8,8 +8,9 @@ rounds (goals: md,tex <= 2x, with the PDF <= 3.5x, notebook --execute <= 5x):
 - ``derive report paper --format md,tex``, first run: an empty result cache (:mod:`derive.core.cache`: the paper
   check's errata and the design map computed);
 - the same with the cache of an earlier run (every later run of the same code and parameter file);
-- ``derive report paper`` with the PDF (cache warm);
-- ``derive notebook paper --execute``.
+- ``derive report paper`` with the PDF, first run and cache warm (then LaTeX starts from the cross-references
+  of the earlier run: one engine run);
+- ``derive notebook paper --execute``, first run (the paper check computed beside the kernel) and cache warm.
 
 ``--against DIR`` also times the same commands of another checkout (``git archive REV | tar -x -C DIR``), run by
 ``PYTHONPATH=DIR`` in the same interleaved rounds: the ratio of this tree's time to that one's is what a change
@@ -64,8 +65,12 @@ def main() -> None:
                 "cold" + tag)
             rows[f"report md,tex{tag}"] = (
                 [py, "-m", "derive.cli", "report", "paper", "--format", "md,tex", "--out", f"{d}/w{k}", "--force"], env)
+            rows[f"report with the PDF, first run{tag}"] = (
+                [py, "-m", "derive.cli", "report", "paper", "--out", f"{d}/pc{k}", "--force"], "cold" + tag)
             rows[f"report with the PDF{tag}"] = (
                 [py, "-m", "derive.cli", "report", "paper", "--out", f"{d}/p{k}", "--force"], env)
+            rows[f"notebook --execute, first run{tag}"] = (
+                [py, "-m", "derive.cli", "notebook", "paper", "--out", f"{d}/nc{k}.ipynb", "--execute"], "cold" + tag)
             rows[f"notebook --execute{tag}"] = (
                 [py, "-m", "derive.cli", "notebook", "paper", "--out", f"{d}/n{k}.ipynb", "--execute"], env)
         for _, env in trees.values():  # fill each tree's cache once, untimed

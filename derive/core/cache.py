@@ -24,7 +24,7 @@ from typing import Any, Callable
 import numpy as np
 import sympy as sp
 
-__all__ = ["cached", "folder", "KEEP"]
+__all__ = ["cached", "lookup", "store", "folder", "KEEP"]
 
 KEEP = 32  # entries of one kind
 _PACKAGE = Path(__file__).resolve().parents[1]
@@ -64,23 +64,45 @@ def _trusted(d: Path) -> bool:
 
 def cached(kind: str, key: str, compute: Callable[[], Any]) -> Any:
     """``compute()``, or the value it returned for ``kind`` and ``key`` in an earlier run of the same code."""
+    hit = lookup(kind, key)
+    if hit is not MISSING:
+        return hit
+    value = compute()
+    store(kind, key, value)
+    return value
+
+
+#: what :func:`lookup` returns for an entry that is not there (None may be a cached value)
+MISSING = object()
+
+
+def _name(kind: str, key: str) -> str:
+    digest = hashlib.sha256(_code() + kind.encode() + b"\0" + key.encode()).hexdigest()[:40]
+    return f"{kind}-{digest}.pickle"
+
+
+def lookup(kind: str, key: str) -> Any:
+    """The value kept for ``kind`` and ``key`` by this code, or :data:`MISSING` (none, caching off, damaged)."""
+    d = folder()
+    if d is None or not _trusted(d):
+        return MISSING
+    try:
+        return pickle.loads((d / _name(kind, key)).read_bytes())
+    except Exception:  # not there, or damaged: computed again and replaced
+        return MISSING
+
+
+def store(kind: str, key: str, value: Any) -> None:
+    """Keep ``value`` for ``kind`` and ``key`` (whole or not at all); a folder that cannot be written is no
+    error."""
     d = folder()
     if d is None:
-        return compute()
-    digest = hashlib.sha256(_code() + kind.encode() + b"\0" + key.encode()).hexdigest()[:40]
-    name = f"{kind}-{digest}.pickle"
-    if _trusted(d):
-        try:
-            return pickle.loads((d / name).read_bytes())
-        except FileNotFoundError:
-            pass
-        except Exception:  # a damaged entry: computed again and replaced
-            pass
-    value = compute()
+        return
+    name = _name(kind, key)
     try:
         d.mkdir(mode=0o700, parents=True, exist_ok=True)
         if not _trusted(d):
-            return value
+            return
         fd, tmp = tempfile.mkstemp(dir=d, prefix=f".{kind}-", suffix=".tmp")
         try:
             with os.fdopen(fd, "wb") as fh:
@@ -94,4 +116,3 @@ def cached(kind: str, key: str, compute: Callable[[], Any]) -> Any:
             p.unlink(missing_ok=True)
     except OSError:
         pass
-    return value

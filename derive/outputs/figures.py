@@ -113,8 +113,9 @@ def shown_coordinates(a: Analysis, v) -> list[int]:
     return sorted(order[:MANY])
 
 
-def _plan(a: Analysis) -> list[tuple[str, str, str, tuple[int, ...] | None, int, int]]:
-    """Every figure: (name, description, source of its data twin, items of a part or None, part, parts)."""
+def _plan(a: Analysis, sweep: bool = True) -> list[tuple[str, str, str, tuple[int, ...] | None, int, int]]:
+    """Every figure: (name, description, source of its data twin, items of a part or None, part, parts);
+    without ``sweep`` not the design map (whether there is one is known once it is computed)."""
     m = a.model
     out: list[tuple[str, str, str, tuple[int, ...] | None, int, int]] = [
         ("schematic", "Schematic of the network", "schematic", None, 1, 1)]
@@ -135,7 +136,7 @@ def _plan(a: Analysis) -> list[tuple[str, str, str, tuple[int, ...] | None, int,
         out.append(("stiffness", "Dynamic stiffness and loss angle", "stiffness", None, 1, 1))
         if has_base_inerters(m):
             out.append(("schemes", "The network and its mass-only scheme", "schemes", None, 1, 1))
-    if _sweep_map(a) is not None:
+    if sweep and _sweep_map(a) is not None:
         out.append(("sweep_map", "Design map", "sweep_map", None, 1, 1))
     coords = list(m.coordinates)
     for k, v in enumerate(m.variants, 1):
@@ -172,9 +173,15 @@ def figure_names(a: Analysis, of: str | None = None) -> list[tuple[str, str]]:
             if of is None or name == of or (name.startswith(of + "_") and name[len(of) + 1:].isdigit())]
 
 
-def figure_data(a: Analysis) -> dict[str, object]:
+#: the data twins that take a cold process long to compute (a design map's sweep, a shock's integration): sent
+#: to the figure process after the others, which are drawn meanwhile
+_SLOW = ("sweep_map", "lc:")
+
+
+def figure_data(a: Analysis, which: str = "all") -> dict[str, object]:
     """The data twin of every figure, keyed by figure name (:func:`figure_names`); a figure of a set that
-    shares one data twin gets a :class:`~derive.outputs.plots.Part` of it."""
+    shares one data twin gets a :class:`~derive.outputs.plots.Part` of it. ``which`` is ``"quick"`` for
+    those whose twins are quick to compute, ``"slow"`` for the others (:data:`_SLOW`), ``"all"`` for both."""
     sources: dict[str, object] = {}
 
     def source(key: str):
@@ -198,7 +205,9 @@ def figure_data(a: Analysis) -> dict[str, object]:
         return sources[key]
 
     data: dict[str, object] = {}
-    for name, _, key, items, part, parts in _plan(a):
+    for name, _, key, items, part, parts in _plan(a, sweep=which != "quick"):
+        if which != "all" and (which == "slow") != key.startswith(_SLOW):
+            continue
         twin = source(key)
         data[name] = twin if items is None else Part(twin, items, part, parts)
     return data
@@ -213,10 +222,22 @@ def render_all(a: Analysis, folder: Path, formats: tuple[str, ...], data: dict |
     ``workers`` drawers where it can, and returns the names. The files are the same bytes either way; a
     failed figure is a RenderError.
     """
-    data = figure_data(a) if data is None else data
     if painter is not None:
-        painter.paint(data, frame(a), folder, formats)
-        return painter.wait
+        if data is not None:
+            painter.paint(data, frame(a), folder, formats)
+            return painter.wait
+        # the quick twins first: they are drawn while the slow ones (a design map) are computed here
+        fr = frame(a)
+        painter.paint(figure_data(a, "quick"), fr, folder, formats, more=True)
+        painter.paint(figure_data(a, "slow"), fr, folder, formats)
+        order = [name for name, *_ in _plan(a)]
+
+        def wait() -> list[str]:
+            drawn = set(painter.wait())
+            return [k for k in order if k in drawn]
+
+        return wait
+    data = figure_data(a) if data is None else data
     with Painter(workers).start() as p:
         p.paint(data, frame(a), folder, formats)
         return p.wait()

@@ -325,6 +325,52 @@ def _failed(exc: Exception, nb: nbformat.NotebookNode, CellExecutionError) -> No
     raise RenderError(f"notebook execution failed: {type(exc).__name__}: {exc}") from None
 
 
+def _prefetch(nb: nbformat.NotebookNode, where: Path) -> int | None:
+    """Fork a process that computes, into derive's disk cache (:mod:`derive.core.cache`), what the kernel will
+    look up there: the paper check of the paper's notebook (a second or more in a cold cache). It runs on a
+    core the kernel leaves idle while it starts and derives; the kernel finds the entry (or, if it gets there
+    first, computes it itself: the same value). Returns the pid, or None (nothing to compute, or no fork)."""
+    params = nb.metadata.get("derive", {}).get("params")
+    if params != "paper" or not hasattr(os, "fork"):  # the only cell whose result is kept (see build)
+        return None
+    from ..core.cache import folder
+
+    if folder() is None:
+        return None
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid:
+        return pid
+    try:  # the child: derive's handlers (and any stop) are the parent's; this one just ends
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, signal.SIG_DFL)
+        from ..audit.paper import report_data
+        from ..core.analysis import analyze
+
+        report_data(analyze(load_params(params, {}, here=where)))  # the kernel's own model and call
+    except BaseException:  # nothing to report: the kernel computes what is missing
+        pass
+    finally:
+        os._exit(0)
+
+
+def _reap(pid: int | None, kill: bool = False) -> None:
+    """Wait for the :func:`_prefetch` process (done long before the kernel is: waited, not killed, so that it
+    never leaves a half-written entry behind); with ``kill`` (an error or a stop) end it first."""
+    if pid is None:
+        return
+    if kill:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    try:
+        os.waitpid(pid, 0)
+    except ChildProcessError:
+        pass
+
+
 def write_notebook(model: Model, out: Path, *, run: bool = False) -> Path:
     """Build (and with ``run`` execute) the notebook and write it atomically.
 
@@ -334,7 +380,13 @@ def write_notebook(model: Model, out: Path, *, run: bool = False) -> Path:
     check_notebook_file(out, params=model.source)
     nb = build(model, out.parent)
     if run:
-        execute(nb, where=out.parent)
+        helper = _prefetch(nb, out.parent)  # before nbclient starts its threads: a fork copies only this one
+        try:
+            execute(nb, where=out.parent)
+        except BaseException:
+            _reap(helper, kill=True)
+            raise
+        _reap(helper)
     tmp = None
     with writing(out, "the notebook"):
         try:

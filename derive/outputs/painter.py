@@ -11,6 +11,7 @@ import io
 import multiprocessing as mp
 import os
 import pickle
+import queue
 import signal
 import sys
 import threading
@@ -124,8 +125,12 @@ def _stop_drawers() -> None:
         _DRAWERS.discard(pid)
 
 
-def _draw_all(job: tuple, workers: int) -> list[str]:
+def _draw_all(job: tuple, workers: int, more=None) -> list[str]:
     """Draw every figure of ``job``, by up to ``workers`` forked drawers; the names drawn, in ``job``'s order.
+
+    ``more`` (optional) returns the next part of the job once the drawers are started, ``None`` when there is
+    none: a figure whose data twin the caller computes later (a design map) gets its own drawer when it
+    arrives, so that the first drawers need not wait for it (see :meth:`Painter.paint`).
 
     The drawers are plain forks with a pipe each, not a multiprocessing pool: no task queue to deadlock, no
     worker that a pool replaces behind our back, no POSIX semaphores (containers without /dev/shm), and
@@ -133,21 +138,40 @@ def _draw_all(job: tuple, workers: int) -> list[str]:
     """
     data, frame, folder, formats = job
     Path(folder).mkdir(parents=True, exist_ok=True)
-    shares = _shares(data, min(workers, len(data)), data) if workers > 1 and len(data) > 2 and hasattr(os, "fork") else []
-    if len(shares) < 2:
+    forks = hasattr(os, "fork")
+    shares = _shares(data, min(workers, len(data)), data) if workers > 1 and len(data) > 2 and forks else []
+    if len(shares) < 2 and more is None:
         return [draw(k, data[k], frame, folder, formats) for k in data]
+    if not forks:  # each part here, as it comes
+        names = [draw(k, data[k], frame, folder, formats) for k in data]
+        while (part := more()) is not None:
+            names += _draw_all(part, 1)
+        return names
+    if len(shares) < 2:  # one drawer now, the later parts their own
+        shares = [list(data)] if data else []
+    order = list(data)
     started: list[tuple[int, int]] = []
     try:
-        for share in shares:
+        def launch(part: tuple, share: list[str]) -> None:
             r, w = os.pipe()
             with deferred():  # a SIGTERM between the fork and the record of the pid would miss the drawer
                 pid = os.fork()
                 if pid == 0:
                     os.close(r)
-                    _drawer(job, share, w)
+                    _drawer(part, share, w)
                 _DRAWERS.add(pid)
             os.close(w)  # now the drawer holds the only write end: its exit is our EOF
             started.append((pid, r))
+
+        for share in shares:
+            launch(job, share)
+        while more is not None:
+            part = more()
+            if part is None:
+                break
+            order += [k for k in part[0] if k not in order]
+            if part[0]:
+                launch(part, list(part[0]))
         results = []
         while started:
             results.append(_collect(*started.pop(0)))  # _collect closes the fd, whatever happens
@@ -159,7 +183,19 @@ def _draw_all(job: tuple, workers: int) -> list[str]:
     if failed:
         raise _failure(failed[0])
     drawn = {k for _, names in results for k in names}
-    return [k for k in data if k in drawn]
+    return [k for k in order if k in drawn]
+
+
+def _merged(first: tuple, conn) -> tuple[tuple, bool]:
+    """``first`` (a job part: data, frame, folder, formats, more) with the parts already waiting in ``conn``
+    merged into it (one set of drawers shares them best); and whether more parts are to come."""
+    data, frame, folder, formats, more = first
+    data = dict(data)
+    while more and conn.poll(0):
+        part = conn.recv()
+        data.update(part[0])
+        more = part[4]
+    return (data, frame, folder, formats), more
 
 
 def _end_now(*_) -> None:
@@ -205,7 +241,17 @@ def _serve(conn, other_end, workers: int) -> None:
         gc.freeze()  # matplotlib's modules: never garbage, and not to be scanned (or copied) by the drawers
         job = conn.recv()
         if job is not None:
-            conn.send(("ok", _draw_all(job, workers)))
+            job, more = _merged(job, conn)
+            state = {"more": more}
+
+            def later():  # the next part of the job, as the caller sends it (None: the job is complete)
+                if not state["more"]:
+                    return None
+                part = conn.recv()
+                state["more"] = part[4]
+                return part[:4]
+
+            conn.send(("ok", _draw_all(job, workers, later if more else None)))
     except EOFError:  # the parent went away (or closed without a job)
         pass
     except BaseException as exc:  # reported to the parent, which raises it
@@ -236,6 +282,7 @@ class Painter:
         self.workers = workers if workers is not None else min(4, os.cpu_count() or 1)
         self._conn = self._proc = self._sender = None
         self._done: list[str] | None = None
+        self._queue: queue.SimpleQueue | None = None
 
     def start(self) -> "Painter":
 
@@ -252,23 +299,38 @@ class Painter:
             self._conn = parent
         return self
 
-    def paint(self, data: dict[str, object], frame: Frame, folder: Path, formats: tuple[str, ...]) -> None:
-        """Draw ``data`` (figure name -> data twin) into ``folder``; in the child when started."""
-        job = (dict(data), frame, str(folder), tuple(formats))
+    def paint(self, data: dict[str, object], frame: Frame, folder: Path, formats: tuple[str, ...], *,
+              more: bool = False) -> None:
+        """Draw ``data`` (figure name -> data twin) into ``folder``; in the child when started.
+
+        With ``more`` this is a first part: the child starts drawing it at once, and the caller sends the rest
+        (the same ``frame``, ``folder`` and ``formats``) by further calls, the last one without ``more``
+        (a twin that takes long to compute, such as a design map, then does not hold up the others).
+        """
+        job = (dict(data), frame, str(folder), tuple(formats), bool(more))
         if self._conn is None:
-            self._done = _draw_all(job, 1)
-        else:
+            self._done = (self._done or []) + _draw_all(job[:4], 1)
+            return
+        if self._sender is None:
             # ~1 MB through a 64 kB pipe: sent from a thread, so that the caller need not wait for the child
-            # to finish importing matplotlib and read it
-
-            self._sender = threading.Thread(target=self._send, args=(job,), name="derive-painter-send", daemon=True)
+            # to finish importing matplotlib and read it; one thread for every part, in order
+            self._queue = queue.SimpleQueue()
+            self._sender = threading.Thread(target=self._send, args=(self._queue,), name="derive-painter-send",
+                                            daemon=True)
             self._sender.start()
+        self._queue.put(job)
+        if not more:
+            self._queue.put(None)  # the sender's end
 
-    def _send(self, job: tuple) -> None:
-        try:
-            self._conn.send(job)
-        except (OSError, AttributeError):  # closed meanwhile (an error in the caller): nothing to draw
-            pass
+    def _send(self, jobs: queue.SimpleQueue) -> None:
+        while True:
+            job = jobs.get()
+            if job is None:
+                return
+            try:
+                self._conn.send(job)
+            except (OSError, AttributeError):  # closed meanwhile (an error in the caller): nothing to draw
+                return
 
     def wait(self) -> list[str]:
         """The names drawn, once every file is written."""
@@ -289,6 +351,7 @@ class Painter:
         if kill and self._proc is not None:
             self._proc.terminate()  # first: a sender blocked on a full pipe is released by the child's end
         if self._sender is not None:
+            self._queue.put(None)  # a job left unfinished (an error before its last part): the sender ends
             self._sender.join()
             self._sender = None
         if self._conn is not None:

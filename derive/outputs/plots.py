@@ -311,6 +311,8 @@ def _mpl():
 
     matplotlib.rcdefaults()
     matplotlib.rcParams.update(_STYLE)
+    global _SCALED_PARSE
+    _SCALED_PARSE = True  # derive's own figures: one outline parse per label, scaled (see _share_mathtext)
     _share_mathtext()
     _share_font_subsets()
     # fontTools, subsetting matplotlib's cm fonts (dated 1970): "'created' timestamp seems very low"
@@ -321,6 +323,27 @@ def _mpl():
 
 
 _PARSE_SIZE = 100.0  # matplotlib's TextToPath.FONT_SCALE: the size at which SVG outlines are parsed
+#: set by :func:`_mpl` (derive's own figures, the figure process): outline parses at 100 pt, scaled; until then
+#: (a notebook's kernel, whose inline backend draws PNGs) every parse is kept exactly as matplotlib makes it
+_SCALED_PARSE = False
+
+
+def _shares_mathtext(plot: Callable) -> Callable:
+    """``plot`` (a ``plot_*`` function, called by a notebook with its own pyplot) with :func:`_share_mathtext`
+    installed first: the same figures as before, each label parsed once per process."""
+    @functools.wraps(plot)
+    def call(*args, **kwargs):
+        _share_mathtext()
+        return plot(*args, **kwargs)
+
+    return call
+
+
+def _mathtext_rc() -> tuple:
+    """The rcParams a mathtext parse reads besides its font properties (a custom fontset's fonts, the fallback)."""
+    import matplotlib as mpl
+
+    return tuple((k, str(mpl.rcParams[k])) for k in sorted(mpl.rcParams) if k.startswith("mathtext."))
 
 
 @functools.lru_cache(maxsize=None)
@@ -329,10 +352,13 @@ def _share_mathtext() -> None:
 
     matplotlib caches a parse per parser, and every renderer (each figure, each format) has its own parser: the
     same ``10^{-3}`` was parsed again for every figure, a few ms each, and twice (the SVG's outlines at 100 pt,
-    the PDF at 9 pt). Here an outline parse is kept per expression, dpi and font properties at 100 pt, and
-    scaled to the size asked for (outlines are linear in the size; both formats then place the glyphs alike).
-    It keeps the fonts' file names, not matplotlib's font objects: those cannot cross a fork (the figure process
-    parses before it forks its drawers), each process opens its own (``get_font``, as mathtext does).
+    the PDF at 9 pt). With :data:`_SCALED_PARSE` (derive's figure process) an outline parse is kept per
+    expression, dpi and font properties at 100 pt, and scaled to the size asked for (outlines are linear in the
+    size; both formats then place the glyphs alike). It keeps the fonts' file names, not matplotlib's font
+    objects: those cannot cross a fork (the figure process parses before it forks its drawers), each process
+    opens its own (``get_font``, as mathtext does). Without it (a notebook: the inline backend draws each figure
+    twice, for its tight box and its PNG, each time with a new renderer) each parse is kept as matplotlib made
+    it, for the same expression, size and settings: the same pictures, parsed once.
     """
     from matplotlib import mathtext
     from matplotlib.font_manager import get_font
@@ -342,10 +368,14 @@ def _share_mathtext() -> None:
     if inner is None:  # another matplotlib: its own cache only
         return
     store: dict[tuple, tuple] = {}
+    exact: dict[tuple, object] = {}
 
     def _parse_cached(self, s, dpi, prop, antialiased, load_glyph_flags):
-        if self._output_type != "vector" or prop is None:  # the raster (PNG) parse: matplotlib's own cache
-            return inner(self, s, dpi, prop, antialiased, load_glyph_flags)
+        if not _SCALED_PARSE or self._output_type != "vector" or prop is None:
+            key = (self._output_type, s, dpi, prop, antialiased, load_glyph_flags, _mathtext_rc())
+            if key not in exact:  # what matplotlib's cache would return (prop is parse()'s own copy)
+                exact[key] = inner(self, s, dpi, prop, antialiased, load_glyph_flags)
+            return exact[key]
         size = prop.get_size_in_points()
         at = prop
         if size != _PARSE_SIZE:
@@ -363,6 +393,7 @@ def _share_mathtext() -> None:
                     [(get_font(g[0]), g[1] * k, *g[2:-2], g[-2] * k, g[-1] * k) for g in glyphs],
                     [tuple(v * k for v in r) for r in rects])
 
+    _parse_cached.__wrapped__ = inner  # matplotlib's own parse, as functools would name it
     parser._parse_cached = _parse_cached
 
 
@@ -1431,3 +1462,9 @@ def plot_psd(d: ResponsePSD, f: Frame, plt):
 
 _PLOTS.update({"shock": plot_shock, "record": plot_shock, "srs": plot_srs, "psd": plot_psd})
 __all__ += ["plot_shock", "plot_srs", "plot_psd"]
+
+# the plot functions as a notebook calls them (figures.plot_afc(fr, frame, plt)): each label parsed once (the
+# figure process draws through _PLOTS, with _mpl's shared parse already in place)
+for _name in [n for n in __all__ if n.startswith("plot_")]:
+    globals()[_name] = _shares_mathtext(globals()[_name])
+del _name

@@ -189,8 +189,9 @@ def font_preamble(unicode: bool) -> str:
 
 def compile_pdf(folder: Path, name: str, *, timeout: float = LATEX_TIMEOUT) -> Path:
     """``folder/name.tex`` compiled to ``folder/name.pdf`` by pdfLaTeX (LuaLaTeX when the preamble loads
-    fontspec), run as latexmk runs it (the same bytes, a draft first run), without shell escape, reading and writing only inside ``folder`` (and TeX's own
-    files), dates fixed (the same bytes on every run). A failure is a
+    fontspec), run as latexmk runs it (the same bytes, a draft first run; none when an earlier run of the same
+    document kept its cross-references in derive's cache), without shell escape, reading and writing only
+    inside ``folder`` (and TeX's own files), dates fixed (the same bytes on every run). A failure is a
     :class:`RenderError` with the log's first ``!`` line, or, when the disk is full, an ``OSError`` ENOSPC (an
     output error, exit 5, through :func:`derive.errors.writing`); a run past ``timeout`` seconds is stopped (with its
     TeX processes). LaTeX's byproducts (aux, log, ...) are removed either way, and the PDF after a failure."""
@@ -213,22 +214,35 @@ def compile_pdf(folder: Path, name: str, *, timeout: float = LATEX_TIMEOUT) -> P
     # the engine run as latexmk runs it, until its cross-reference files (aux, out, toc) and the log stop asking
     # for another run; the first run in draft mode (no PDF written, no figure embedded: it only writes those
     # files), a third less work than latexmk's two full runs, the same bytes
+    # A run of the same document (its text, its figures, the same engine and derive) settled on cross-reference
+    # files that an earlier run kept (derive.core.cache): with them the first run is the last (it reads
+    # them, writes them unchanged and asks for no other run: the very run that made the earlier PDF)
     cmd = [engine, "-interaction=nonstopmode", "-halt-on-error", "-no-shell-escape", f"{name}.tex"]
     deadline = time.monotonic() + timeout
     done = False
+    from ..core.cache import MISSING, lookup, store
+
+    key = _inputs_key(folder, name, engine)
+    seeded = lookup("latex-refs", key)
+    seeded = seeded if isinstance(seeded, tuple) and len(seeded) == len(_REFS) else MISSING
     try:
+        if seeded is not MISSING:
+            _put_cross_refs(folder, name, seeded)
         state = _cross_refs(folder, name)
         for run in range(_MAX_RUNS):
-            out = _engine_run(cmd[:1] + (["-draftmode"] if run == 0 else []) + cmd[1:], folder, env, deadline,
+            draft = run == 0 and seeded is MISSING
+            out = _engine_run(cmd[:1] + (["-draftmode"] if draft else []) + cmd[1:], folder, env, deadline,
                               timeout, name)
             now = _cross_refs(folder, name)
-            if run > 0 and now == state and not _RERUN.search(out):
+            if not draft and now == state and not _RERUN.search(out):
                 break
             state = now
         else:
             raise RenderError(f"LaTeX did not settle on {name}.tex in {_MAX_RUNS} runs (cross-references keep "
                               "changing)")
         done = True
+        if now != seeded:
+            store("latex-refs", key, now)
     finally:
         for ext in _BYPRODUCTS if done else (*_BYPRODUCTS, "pdf"):  # no PDF but a whole one
             (folder / f"{name}.{ext}").unlink(missing_ok=True)
@@ -242,13 +256,48 @@ _RERUN = re.compile(r"(Rerun to get|Rerun LaTeX|Label\(s\) may have changed|Plea
                     r"Table widths have changed)")
 
 
+#: the files a LaTeX run reads back in the next one
+_REFS = ("aux", "out", "toc", "lof", "lot")
+
+
 def _cross_refs(folder: Path, name: str) -> tuple:
     """The files a LaTeX run reads back in the next one, as they are now."""
     out = []
-    for ext in ("aux", "out", "toc", "lof", "lot"):
+    for ext in _REFS:
         f = folder / f"{name}.{ext}"
         out.append(f.read_bytes() if f.is_file() else None)
     return tuple(out)
+
+
+def _put_cross_refs(folder: Path, name: str, refs: tuple) -> None:
+    """Write the cross-reference files ``refs`` (as :func:`_cross_refs` returns them) into ``folder``."""
+    for ext, data in zip(_REFS, refs):
+        if data is not None:
+            (folder / f"{name}.{ext}").write_bytes(data)
+
+
+#: what a document may include beside it (its figures, TeX sources): the files :func:`_inputs_key` digests
+_INCLUDABLE = ("pdf", "png", "jpg", "jpeg", "eps", "tex", "sty", "cls", "bbl", "bib", "ltx")
+
+
+def _inputs_key(folder: Path, name: str, engine: str) -> str:
+    """Everything a LaTeX run of ``folder/name.tex`` reads that can change its cross-references, as a digest:
+    the document, every file beside it that it may include (figures, TeX sources), the engine's file."""
+    import hashlib
+
+    h = hashlib.sha256()
+    st = os.stat(engine)
+    h.update(f"{os.path.realpath(engine)}|{st.st_size}|{st.st_mtime_ns}\0".encode())
+    h.update((folder / f"{name}.tex").read_bytes() + b"\0")
+    for root, dirs, files in os.walk(folder):
+        dirs.sort()
+        for f in sorted(files):
+            path = Path(root, f)
+            rel = path.relative_to(folder).as_posix()
+            if path.suffix.lower()[1:] not in _INCLUDABLE or (path.parent == folder and path.stem == name):
+                continue  # not for \includegraphics or \input; the document itself, its (earlier) PDF
+            h.update(rel.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
 
 
 def _engine_run(cmd: list[str], folder: Path, env: dict, deadline: float, timeout: float, name: str) -> str:
