@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 import derive
 from derive.core.formatting import Latexer
 from derive.core.names import coordinate_sub, mass_tex, tex_name
-from derive.outputs import sections
+from derive.outputs import formulas, sections
 from derive.outputs.mathbreak import break_sum, width
 from derive.outputs.report import render
 
@@ -120,9 +120,9 @@ def test_masses_and_nodes_get_their_letters():
 def test_numbers_as_a_journal_prints_them():
     L = Latexer(["eta"])
     eta = sp.Symbol("eta", positive=True)
-    assert sections.num_terms(L, sp.Float(-10.0) * eta**2 + 62000.0) == [r"- 10\, \eta^{2}", "+ 62000"] or \
-        sections.num_terms(L, sp.Float(-10.0) * eta**2 + 62000.0) == ["62000", r"- 10\, \eta^{2}"]
-    assert sections.num_terms(L, eta**2 - sp.Rational(1, 4)) == [r"\eta^{2}", "- 0.25"]
+    assert formulas.num_terms(L, sp.Float(-10.0) * eta**2 + 62000.0) == [r"- 10\, \eta^{2}", "+ 62000"] or \
+        formulas.num_terms(L, sp.Float(-10.0) * eta**2 + 62000.0) == ["62000", r"- 10\, \eta^{2}"]
+    assert formulas.num_terms(L, eta**2 - sp.Rational(1, 4)) == [r"\eta^{2}", "- 0.25"]
 
 
 @settings(max_examples=150, deadline=None)

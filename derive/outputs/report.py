@@ -23,7 +23,8 @@ from . import figures, sections
 from .painter import Painter
 from .render import DOCUMENT_FORMATS, compile_pdf, needs_unicode, one_line, parse_formats, render_template, \
     templates_dir
-from .sections import MATRIX_BUDGET, TERM_BUDGET, Report
+from .formulas import MATRIX_BUDGET, TERM_BUDGET
+from .sections import Report
 
 __all__ = ["context", "render", "write_report", "Written", "templates_dir", "FORMATS", "MARKER", "TERM_BUDGET",
            "MATRIX_BUDGET"]

@@ -36,23 +36,18 @@ from ..sweep.report import report_section
 from . import load_cases
 from .blocks import Code, Display, Figure, Heading, Items, Para, Section, Table
 from .figures import MANY, figure_names, shown_channels, shown_coordinates
-from .mathbreak import LINE, break_sum, fits, width
+from .formulas import (MATRIX_BUDGET, SIG, TERM_BUDGET, coefficient_sub, deriv, in_maths, inline_ratio, key_sub,
+                       matrix_rows, num_terms, operator_terms, pack, printable, sym_terms)
+from .mathbreak import break_sum, fits
 from .render import one_line
 
 __all__ = ["Para", "Display", "Table", "Figure", "Items", "Heading", "Code", "Section", "Report", "build",
            "TERM_BUDGET", "MATRIX_BUDGET"]
 
-SIG = 7
 #: What the paper's equation numbers refer to (said once, in the model section of a plain network).
 PAPER_NOTE = ("The method and the equation numbers quoted below, (1) to (11), are those of the paper \u201cNonnatural "
               "vibrations of hydraulic shock-absorbers\u201d, which analyses a two-mass network of this kind by hand; "
               "derive carries its steps out exactly, for any number of masses.")
-#: Q(lambda) is printed in the physical symbols (with the decoupled equations) up to this many terms in all.
-TERM_BUDGET = 600
-#: The matrices M, B, C are derived for the report up to this many coordinates.
-MATRIX_BUDGET = 6
-#: A printed formula (a decoupled equation, a closed form) has at most this many terms.
-FORMULA_TERMS = 48
 
 UNIT_TEX = {"N/m": r"\mathrm{N/m}", "N s/m": r"\mathrm{N\,s/m}", "kg": r"\mathrm{kg}", "rad/s": r"\mathrm{rad/s}",
             "Hz": r"\mathrm{Hz}", "s": r"\mathrm{s}", "m/N": r"\mathrm{m/N}", "m/(m/s^2)": r"\mathrm{m/(m/s^2)}",
@@ -75,17 +70,12 @@ class Report:
 
 # --------------------------------------------------------------------------- maths helpers
 
-def _m(tex: str) -> str:
-    """Maths inside a notation string."""
-    return f"${tex}$"
-
-
 def _num(x, digits: int = 6) -> str:
     return r"\text{--}" if x is None else num_tex(x, digits)
 
 
 def _numcell(x, digits: int = 6) -> str:
-    return "--" if x is None else _m(num_tex(x, digits))
+    return "--" if x is None else in_maths(num_tex(x, digits))
 
 
 def _unit(u: str) -> str:
@@ -100,100 +90,6 @@ def _fixed(x: float, decimals: int) -> str:
 def _phase_deg(z: complex) -> float:
     """The phase (deg) of ``Re(z e^{i w t}) = |z| sin(w t + phase)``."""
     return float(np.degrees(np.arctan2(z.real, -z.imag)))
-
-
-def _deriv(sym: str, k: int) -> str:
-    """The k-th time derivative of the coordinate ``sym`` (LaTeX, e.g. ``x_{1}``)."""
-    head, _, sub = sym.partition("_")
-    sub = f"_{sub}" if sub else ""
-    return {0: sym, 1: rf"\dot{{{head}}}{sub}", 2: rf"\ddot{{{head}}}{sub}", 3: rf"\dddot{{{head}}}{sub}",
-            4: rf"\ddddot{{{head}}}{sub}"}.get(k, rf"{head}{sub}^{{({k})}}")
-
-
-def num_terms(L: Latexer, expr: sp.Expr, digits: int = SIG) -> list[str]:
-    """The terms of a sum with numeric coefficients, each ``- 3.2\\, \\eta^{2}``: numbers as a journal prints
-    them (no ``.0``, a coefficient 1 dropped), in SymPy's order of terms."""
-    expr = sp.expand(sp.nsimplify(expr, rational=True)) if expr.atoms(sp.Float) else sp.expand(expr)
-    parts = expr.as_ordered_terms() if isinstance(expr, sp.Add) else [expr]
-    out = []
-    for t in parts:
-        c, rest = t.as_coeff_Mul()
-        if c == 0:
-            continue
-        mag = num_tex(abs(c), digits)
-        top, bottom = sp.fraction(rest)
-        if bottom != 1:  # 8214286/omega^2, not 8214286 (1/omega^2)
-            head = mag if top == 1 else (L(top) if abs(c) == 1 else rf"{mag}\, {L(top)}")
-            body = rf"\frac{{{head}}}{{{L(bottom)}}}"
-        else:
-            body = mag if rest == 1 else (L(rest) if abs(c) == 1 else rf"{mag}\, {L(rest)}")
-        out.append(("- " if c < 0 else "+ ") + body)
-    if out and out[0].startswith("+ "):
-        out[0] = out[0][2:]
-    return out or ["0"]
-
-
-def sym_terms(L: Latexer, expr: sp.Expr) -> list[str]:
-    """The terms of a symbolic sum, one LaTeX string each (signs kept in front)."""
-    expr = sp.sympify(expr)
-    parts = expr.as_ordered_terms() if isinstance(expr, sp.Add) else [expr]
-    out = []
-    for t in parts:
-        s = L(t)
-        out.append(s if s.startswith("-") or not out else "+ " + s)
-    return out or ["0"]
-
-
-def _printable(lines_terms: list[str], limit: int = FORMULA_TERMS) -> bool:
-    return len(lines_terms) <= limit and all(fits(t) for t in lines_terms)
-
-
-def _pack(mats: list[tuple[list[str], float | None]]) -> list[str]:
-    """Matrices printed whole (their width known) side by side, as many to a display row as fit; entry lists
-    on rows of their own."""
-    out: list[str] = []
-    used = LINE + 1
-    for r, w in mats:
-        if w is not None and out and used + w + 2 <= LINE:
-            out[-1] += r",\qquad " + r[0].replace("&=", "=", 1)
-            used += w + 2
-        else:
-            out += r
-            used = w if w is not None else LINE + 1
-    return out
-
-
-def _matrix(L: Latexer, name: str, M: sp.Matrix) -> tuple[list[str], float | None] | None:
-    """A matrix as one display row when it fits (with its estimated width), else its nonzero entries (upper
-    triangle of a symmetric matrix) as rows broken by width (width None); None when an entry is wider than a
-    line."""
-    if M.cols == 1 and M.rows > 1:  # a column vector: printed as a transposed row
-        if all(v == 0 for v in M):
-            return [f"{name} &= 0"], None
-        got = _matrix(L, name, M.T)
-        if got is not None and got[1] is not None:
-            return [got[0][0] + r"^{\mathsf{T}}"], got[1] + 1
-        return got
-    cells = [[L(M[i, j]) for j in range(M.cols)] for i in range(M.rows)]
-    cw = [max(width(cells[i][j]) for i in range(M.rows)) for j in range(M.cols)]
-    wide = sum(cw) + 1.5 * M.cols + width(name) + 3
-    if wide <= LINE:
-        body = r" \\ ".join(" & ".join(r) for r in cells)
-        return [rf"{name} &= \begin{{bmatrix}} {body} \end{{bmatrix}}"], wide
-    sym = M.rows == M.cols and M.is_symmetric()
-    rows: list[str] = [rf"{name} &= {name}^{{\mathsf{{T}}}}:\ \text{{its entries on and above the diagonal}}"] if sym else []
-    base, _, sub = name.partition("_")
-    for i in range(M.rows):
-        for j in range(i if sym else 0, M.cols):
-            if M[i, j] == 0:
-                continue
-            idx = f"{i + 1}{j + 1}" if M.rows > 1 else f"{j + 1}"
-            lhs = f"{base}_{{{sub.strip('{}')}{',' if sub else ''}{idx}}}" if sub else f"{base}_{{{idx}}}"
-            terms = sym_terms(L, M[i, j])
-            if not _printable(terms):
-                return None
-            rows += break_sum(lhs, terms)
-    return (rows or [f"{name} &= 0"]), None
 
 
 # --------------------------------------------------------------------------- the builder
@@ -258,7 +154,7 @@ class _Builder:
         return f"unit force on ${sym}$"
 
     def cx(self, c: str, k: int = 0) -> str:
-        return _deriv(self.coord[c], k)
+        return deriv(self.coord[c], k)
 
     # ------------------------------------------------------------------ derivation needed
     def prepare(self) -> None:
@@ -289,7 +185,7 @@ class _Builder:
             if m.nodes:
                 k = len(m.nodes)
                 extra = (f" and {k} massless node{'s' if k > 1 else ''} ("
-                         + ", ".join(_m(self.cx(x)) for x in m.nodes) + ")")
+                         + ", ".join(in_maths(self.cx(x)) for x in m.nodes) + ")")
             kinds = sorted({e.kind for e in m.elements})
             what = ", ".join({"spring": "springs", "damper": "viscous dampers", "inerter": "inerters"}[k] for k in kinds)
             text = (f"{masses}{extra} on a moving base (displacement $x_0$), connected by {what}"
@@ -306,21 +202,21 @@ class _Builder:
                                if m.nodes else "") + ", the base at the bottom, each element between the two "
                                "junctions it joins."))
         blocks.append(Table(("mass", "name", "coordinate", "value (kg)"),
-                            tuple((_m(L.mass(nm)), quote(nm), _m(self.cx(m.coordinates[i])), _numcell(v))
+                            tuple((in_maths(L.mass(nm)), quote(nm), in_maths(self.cx(m.coordinates[i])), _numcell(v))
                                   for i, (nm, v) in enumerate(m.masses)), "lllr"))
         ratio = any(e.ratio != 1 for e in m.elements)
         head = ("element", "name", "kind", "between") + (("ratio",) if ratio else ()) + ("value", "unit")
         rows = []
         for e in m.elements:
-            r = ((_m(num_tex(e.ratio)) if e.ratio != 1 else "1"),) if ratio else ()
-            rows.append((_m(L.name(e.name)), quote(e.name), e.kind, f"{quote(e.nodes[0])} -- {quote(e.nodes[1])}")
-                        + r + (_numcell(e.value), _m(_unit(UNITS[e.kind]))))
+            r = ((in_maths(num_tex(e.ratio)) if e.ratio != 1 else "1"),) if ratio else ()
+            rows.append((in_maths(L.name(e.name)), quote(e.name), e.kind, f"{quote(e.nodes[0])} -- {quote(e.nodes[1])}")
+                        + r + (_numcell(e.value), in_maths(_unit(UNITS[e.kind]))))
         blocks.append(Table(head, tuple(rows), "llll" + ("r" if ratio else "") + "rl"))
         starts = []
         for v in m.variants:
             if any(v.x_init) or any(v.v_init):
                 xs = ", ".join(f"{self.cx(c)}(0) = {num_tex(x)}" for c, x in zip(m.coordinates, v.x_init) if x)
-                vs = ", ".join(f"{_deriv(self.coord[c], 1)}(0) = {num_tex(x)}" for c, x in zip(m.coordinates, v.v_init)
+                vs = ", ".join(f"{deriv(self.coord[c], 1)}(0) = {num_tex(x)}" for c, x in zip(m.coordinates, v.v_init)
                                if x)
                 starts.append(f"variant {quote(v.name)}: " + "; ".join(f"${t}$" for t in (xs, vs) if t))
         blocks.append(Para("The general solution of each variant starts from rest." if not starts else
@@ -353,13 +249,13 @@ class _Builder:
             for k in keys:
                 M = d.network.base_inertance if k == "m0" else getattr(d.network, k)
                 name = {"m0": "m_0", "b0": "b_0", "c0": "c_0"}.get(k, k)
-                tex = _matrix(L, name, sp.Matrix(M))
+                tex = matrix_rows(L, name, sp.Matrix(M))
                 if tex is None:
                     missing.append(k)
                 else:
                     mats.append(tex)
             if mats:
-                blocks.append(Display(tuple(_pack(mats))))
+                blocks.append(Display(tuple(pack(mats))))
             if missing:
                 blocks.append(Para("Not printed, an entry being wider than the page: " + ", ".join(f"${k}$" for k in missing)
                                    + " (exact in the API: `derive.analyze(derive.load(FILE)).derivation.network`)."))
@@ -374,13 +270,13 @@ class _Builder:
         coords = m.coordinates
         eom, eom_num = [], []
         for i in range(n):
-            terms = [rf"b_{{{_ij(i + 1, 0, n)}}} \dot{{x}}_{{0}}", rf"+ c_{{{_ij(i + 1, 0, n)}}} x_{{0}}"]
+            terms = [rf"b_{{{coefficient_sub(i + 1, 0, n)}}} \dot{{x}}_{{0}}", rf"+ c_{{{coefficient_sub(i + 1, 0, n)}}} x_{{0}}"]
             nterms = []
             for p, dk in (("b", 1), ("c", 0)):
                 for j in range(n):
                     sgn = "-" if i == j else "+"
                     if d.coefficients[coefficient_key(p, i + 1, j + 1, n)] != 0:
-                        terms.append(rf"{sgn} {p}_{{{_ij(i + 1, j + 1, n)}}} {self.cx(coords[j], dk)}")
+                        terms.append(rf"{sgn} {p}_{{{coefficient_sub(i + 1, j + 1, n)}}} {self.cx(coords[j], dk)}")
                     val = num.coefficients[coefficient_key(p, i + 1, j + 1, n)] * (-1 if i == j else 1)
                     if val != 0:
                         nterms.append(rf"{'-' if val < 0 else '+'} {num_tex(abs(val), SIG)}\, {self.cx(coords[j], dk)}")
@@ -403,7 +299,7 @@ class _Builder:
                 if v is None or (v == 0 and n > 2):
                     cells += ("", "", "")
                 else:
-                    cells += (_m(f"{p}_{{{_key_sub(ij)}}}"), _inline_ratio(L, v),
+                    cells += (in_maths(f"{p}_{{{key_sub(ij)}}}"), inline_ratio(L, v),
                               _numcell(num.coefficients[p + ij], 7))
             if any(cells):
                 rows.append(cells)
@@ -450,7 +346,7 @@ class _Builder:
             for k in range(deg + 1):
                 expr = sp.expand(fr[k][0] * kappa / fr[k][1]) if kappa != 1 else sp.expand(self.d.char.delta[k])
                 terms = sym_terms(L, expr)
-                if not _printable(terms):
+                if not printable(terms):
                     delta_rows = []
                     break
                 delta_rows += break_sum(rf"\kappa\,\Delta_{{{k}}}" if kappa != 1 else rf"\Delta_{{{k}}}", terms)
@@ -519,10 +415,10 @@ class _Builder:
                     op = sp.expand(sp.cancel(self.d.char.adj_entry(i, j, D) * self.kappa))
                     if op == 0:
                         continue
-                    rhs += _operator_terms(L, op, D, f"{g}_{{{j + 1}}}")
+                    rhs += operator_terms(L, op, D, f"{g}_{{{j + 1}}}")
                 if rhs and rhs[0].startswith("+ "):
                     rhs[0] = rhs[0][2:]
-                if not _printable(rhs):
+                if not printable(rhs):
                     rows = []
                     break
                 lhs = (r"\kappa\, " if self.kappa != 1 else "") + rf"Q(D)\, {self.cx(m.coordinates[i])}"
@@ -550,7 +446,7 @@ class _Builder:
                             for s in num_terms(L, coef, SIG):
                                 terms.append(rf"{s} {fn}({w} t)")
                     terms = [t if t.startswith(("-", "+")) or k == 0 else "+ " + t for k, t in enumerate(terms)]
-                    if not _printable(terms):
+                    if not printable(terms):
                         vrows = []
                         break
                     vrows += break_sum(rf"Q(D)\, {self.cx(c)}", terms or ["0"])
@@ -572,7 +468,7 @@ class _Builder:
             if r.imag:
                 z += rf" {'+' if r.imag > 0 else '-'} {num_tex(abs(r.imag), 10)}\,i"
             fn = None if md.natural_frequency is None else self.freq(md.natural_frequency)
-            rows.append((_m(z), md.kind, str(md.multiplicity), _numcell(fn, 4 if self.hz else 6),
+            rows.append((in_maths(z), md.kind, str(md.multiplicity), _numcell(fn, 4 if self.hz else 6),
                          _numcell(md.damping_ratio, 4), _numcell(md.time_constant)))
         blocks.append(Table(("root", "kind", "mult.", "$f_n$ (Hz)" if self.hz else "$\\omega_n$ (rad/s)", "$\\zeta$",
                              "$\\tau$ (s)"), tuple(rows), "llrrrr", small=True))
@@ -582,11 +478,11 @@ class _Builder:
                            "it proves (necessary, sufficient, both, or a heuristic)."))
         crit = []
         for c in a.stability.criteria:
-            vals = ", ".join(_m(_num(v)) for v in c.values) if c.values else "--"
+            vals = ", ".join(in_maths(_num(v)) for v in c.values) if c.values else "--"
             if len(c.values) > 8:  # a 12-mass network's Hurwitz minors: say the range, results.json has them all
                 known = [v for v in c.values if v is not None]
                 lo, hi = min(known, key=abs), max(known, key=abs)
-                vals = (f"{len(c.values)} values, from {_m(_num(lo))} to {_m(_num(hi))} in magnitude "
+                vals = (f"{len(c.values)} values, from {in_maths(_num(lo))} to {in_maths(_num(hi))} in magnitude "
                         "(all in `results.json`)")
             crit.append((c.name, f"{c.logic} for {quote(c.property)}", vals, c.threshold,
                          "holds" if c.holds else "fails"))
@@ -663,7 +559,7 @@ class _Builder:
             freq = rf"{w} = 2\pi \cdot {num_tex(hz, SIG)}\ \mathrm{{Hz}}"
         else:
             freq = rf"{w} = {num_tex(ld.omega, SIG)}\ \mathrm{{rad/s}}"
-        return _m(rf"{where} = {amp}{fn}({w} t{ph}){tail},\ {freq}")
+        return in_maths(rf"{where} = {amp}{fn}({w} t{ph}){tail},\ {freq}")
 
     def engineering(self, v) -> list[Any]:
         """A variant's steady state as an engineer reads it: amplitude (m, mm or um), phase in degrees, the
@@ -679,13 +575,13 @@ class _Builder:
         base = any(h.base_only for h in hs)
         rows = []
         for h in hs:
-            f = _m(num_tex(self.freq(h.omega), 5))
+            f = in_maths(num_tex(self.freq(h.omega), 5))
             for i, c in enumerate(m.coordinates):
-                row = ([f] if many else []) + [_m(self.cx(c)), _m(num_tex(abs(h.x[i]) * scale, 5)),
-                                               _m(_fixed(_phase_deg(h.x[i]), 1))]
+                row = ([f] if many else []) + [in_maths(self.cx(c)), in_maths(num_tex(abs(h.x[i]) * scale, 5)),
+                                               in_maths(_fixed(_phase_deg(h.x[i]), 1))]
                 if base:
                     tr = h.transmissibility(i)
-                    row += ["--", "--"] if tr is None else [_m(num_tex(tr, 5)), _m(_fixed(20 * np.log10(tr), 2))
+                    row += ["--", "--"] if tr is None else [in_maths(num_tex(tr, 5)), in_maths(_fixed(20 * np.log10(tr), 2))
                                                             if tr > 0 else "--"]
                 rows.append(tuple(row))
         head = ((f"frequency ({self.funit})",) if many else ()) + ("coord.", f"amplitude ({unit})", "phase (deg)")
@@ -695,9 +591,9 @@ class _Builder:
                                + (", and the motion transmissibility $|X/X_0|$ to the base motion"
                                   if base else "") + ":"),
                           Table(head, tuple(rows), "l" * many + "l" + "r" * (len(head) - 1 - many))]
-        forces = "; ".join(_m(rf"|F_{{\mathrm{{T}}}}| = {num_tex(abs(h.force), 5)}\ \mathrm{{N}}") + " at "
-                           + _m(rf"\varphi = {_fixed(_phase_deg(h.force), 1)}^{{\circ}}")
-                           + (f" ({_m(num_tex(self.freq(h.omega), 5))} {self.funit})" if many else "")
+        forces = "; ".join(in_maths(rf"|F_{{\mathrm{{T}}}}| = {num_tex(abs(h.force), 5)}\ \mathrm{{N}}") + " at "
+                           + in_maths(rf"\varphi = {_fixed(_phase_deg(h.force), 1)}^{{\circ}}")
+                           + (f" ({in_maths(num_tex(self.freq(h.omega), 5))} {self.funit})" if many else "")
                            for h in hs)
         out.append(Para(r"Force transmitted to the base, $F_{\mathrm{T}} = |F_{\mathrm{T}}| \sin(\omega t + "
                         r"\varphi)$: " + forces + "."))
@@ -737,11 +633,11 @@ class _Builder:
         edge = {"low": " (band's lower edge)", "high": " (band's upper edge)"}
         if len(pk_all) <= 12:  # one row per curve; beyond, one row per load channel
             for p in pk_all:
-                pk = ", ".join(_m(num_tex(self.freq(w), 4)) for w in p["peaks"]) or "none"
-                nt = ", ".join(_m(num_tex(self.freq(w), 4)) for w in p["notches"]) or "none"
-                rows.append((self.channel(p), _m(self.cx(p["coordinate"])), pk, nt,
-                             _m(num_tex(p["max"], 4) + r"\ " + _unit(p["unit"])),
-                             _m(num_tex(self.freq(p["at"]), 4)) + edge.get(p["where"], "")))
+                pk = ", ".join(in_maths(num_tex(self.freq(w), 4)) for w in p["peaks"]) or "none"
+                nt = ", ".join(in_maths(num_tex(self.freq(w), 4)) for w in p["notches"]) or "none"
+                rows.append((self.channel(p), in_maths(self.cx(p["coordinate"])), pk, nt,
+                             in_maths(num_tex(p["max"], 4) + r"\ " + _unit(p["unit"])),
+                             in_maths(num_tex(self.freq(p["at"]), 4)) + edge.get(p["where"], "")))
             u = self.funit
             blocks.append(Table(("load channel", "coord.", f"peaks ({u})", f"notches ({u})", "largest amplitude",
                                  f"at ({u})"), tuple(rows), "plpprp", (2.7, 0, 2.5, 2.5, 0, 3.3), small=True))
@@ -751,10 +647,10 @@ class _Builder:
                 ch = self.channel(group[0])
                 ws = sorted({round(float(w), 9) for p in group for w in p["peaks"]})
                 top = max(group, key=lambda p: p["max"])
-                pk = ", ".join(_m(num_tex(self.freq(w), 4)) for w in ws) or "none"
-                rows.append((ch, pk, _m(self.cx(top["coordinate"])),
-                             _m(num_tex(top["max"], 4) + r"\ " + _unit(top["unit"])),
-                             _m(num_tex(self.freq(top["at"]), 4)) + edge.get(top["where"], "")))
+                pk = ", ".join(in_maths(num_tex(self.freq(w), 4)) for w in ws) or "none"
+                rows.append((ch, pk, in_maths(self.cx(top["coordinate"])),
+                             in_maths(num_tex(top["max"], 4) + r"\ " + _unit(top["unit"])),
+                             in_maths(num_tex(self.freq(top["at"]), 4)) + edge.get(top["where"], "")))
             blocks.append(Para("With this many curves the table gives, for each load channel, the frequencies at "
                                "which any coordinate peaks and the coordinate that moves most; every coordinate's "
                                "peaks and notches are `derive.core.verdicts.peaks(a)` in the API."))
@@ -776,7 +672,7 @@ class _Builder:
             for name, e in (("c", cs), ("b", bs)):
                 num_, den = sp.fraction(sp.together(e))
                 nt, dt = sym_terms(L, sp.expand(num_)), sym_terms(L, sp.expand(den))
-                if not (_printable(nt) and _printable(dt)):
+                if not (printable(nt) and printable(dt)):
                     rows = []
                     break
                 whole = rf"\frac{{{' '.join(nt)}}}{{{' '.join(dt)}}}"
@@ -787,7 +683,7 @@ class _Builder:
                     rows += break_sum(f"N_{name}", nt) + break_sum(f"D_{name}", dt)
             if rows:
                 blocks.append(Display(tuple(rows), small=True))
-        ratio = "--" if r.damping_ratio is None else _m(num_tex(r.damping_ratio, 4))
+        ratio = "--" if r.damping_ratio is None else in_maths(num_tex(r.damping_ratio, 4))
         blocks.append(Table(("quantity", "value", "unit"), (
             (("$f$", _numcell(self.freq(float(r.omega))), "$\\mathrm{Hz}$") if self.hz else
              ("$\\omega$", _numcell(r.omega), "$\\mathrm{rad/s}$")),
@@ -815,19 +711,19 @@ class _Builder:
         out = self.cx(m.coordinates[m.dofs.index(r.output)]) if r.output in m.dofs else quote(r.output)
         sc = stiffness_curve(a)
         text = (f"The driving-point dynamic stiffness $K^*(\\omega)$ at ${out}$, the base fixed (the whole path to "
-                f"the base, not one element), from {_m(num_tex(self.fhz(sc.f_hz[0]), 3))} to "
-                f"{_m(num_tex(self.fhz(sc.f_hz[-1]), 3))} {self.funit}")
+                f"the base, not one element), from {in_maths(num_tex(self.fhz(sc.f_hz[0]), 3))} to "
+                f"{in_maths(num_tex(self.fhz(sc.f_hz[-1]), 3))} {self.funit}")
         if sc.notches_hz:
-            text += (": notch (smallest $|K^*|$) at " + ", ".join(_m(num_tex(self.fhz(x), 4)) for x in sc.notches_hz)
+            text += (": notch (smallest $|K^*|$) at " + ", ".join(in_maths(num_tex(self.fhz(x), 4)) for x in sc.notches_hz)
                      + f" {self.funit}")
         if sc.peaks_hz:
-            text += ", peak at " + ", ".join(_m(num_tex(self.fhz(x), 4)) for x in sc.peaks_hz) + f" {self.funit}"
+            text += ", peak at " + ", ".join(in_maths(num_tex(self.fhz(x), 4)) for x in sc.peaks_hz) + f" {self.funit}"
         if sc.loss_peak:
             deg = num_tex(sc.loss_peak[1], 3) + r"^{\circ}"
-            text += (f"; the loss angle is largest, {_m(deg)}, at "
-                     f"{_m(num_tex(self.fhz(sc.loss_peak[0]), 4))} {self.funit}")
-        text += (f". $|K^*|$ is {_m(num_tex(sc.modulus[0], 4))} N/m at the low end and "
-                 f"{_m(num_tex(sc.modulus[-1], 4))} N/m at the high end ({self.refs()}).")
+            text += (f"; the loss angle is largest, {in_maths(deg)}, at "
+                     f"{in_maths(num_tex(self.fhz(sc.loss_peak[0]), 4))} {self.funit}")
+        text += (f". $|K^*|$ is {in_maths(num_tex(sc.modulus[0], 4))} N/m at the low end and "
+                 f"{in_maths(num_tex(sc.modulus[-1], 4))} N/m at the high end ({self.refs()}).")
         if sc.loss_peak and sc.loss_peak[1] > 90:
             text += (" A loss angle above $90^{\\circ}$ means $\\mathrm{Re}\\, K^* < 0$: there the path is "
                      "mass-controlled (inertia outweighs stiffness).")
@@ -841,16 +737,16 @@ class _Builder:
                 kd = float(np.max(np.where(c.k_network == c.k_mass_only, 0.0,
                                            np.abs(c.k_network - c.k_mass_only) / c.k_mass_only)))
             i = int(np.argmax(rel))
-            agree = "exactly on the grid" if kd == 0 else f"to {_m(num_tex(kd, 2))} (largest relative difference)"
+            agree = "exactly on the grid" if kd == 0 else f"to {in_maths(num_tex(kd, 2))} (largest relative difference)"
             if float(rel[i]) == 0:  # e.g. every inerter to the base of value 0: the schemes are one network
                 moving = (f"With the base moving they agree too: the motion transmissibility $|X/X_0|$ at ${out}$ "
                           f"is the same on the grid ({self.refs()}).")
             else:
                 moving = (f"With the base moving it does not: the motion transmissibility $|X/X_0|$ at ${out}$ "
-                          f"differs by up to {_m(num_tex(100 * float(rel[i]), 3))} % (at "
-                          f"{_m(num_tex(self.fhz(float(c.f_hz[i])), 3))} {self.funit}: "
-                          f"{_m(num_tex(float(c.t_network[i]), 4))} against "
-                          f"{_m(num_tex(float(c.t_mass_only[i]), 4))}; {self.refs()}).")
+                          f"differs by up to {in_maths(num_tex(100 * float(rel[i]), 3))} % (at "
+                          f"{in_maths(num_tex(self.fhz(float(c.f_hz[i])), 3))} {self.funit}: "
+                          f"{in_maths(num_tex(float(c.t_network[i]), 4))} against "
+                          f"{in_maths(num_tex(float(c.t_mass_only[i]), 4))}; {self.refs()}).")
             blocks.append(Heading("The same mount as the paper's mass-only scheme"))
             blocks.append(Para("Taking each inerter to the base as a mass on its node (the paper's scheme: the fluid's "
                                "inertia against the inertial frame) gives the same $K(\\lambda)$ with the base fixed: "
@@ -865,7 +761,7 @@ class _Builder:
         if not m.sweep:
             return None
         sec = report_section(m)
-        axes = ", ".join(f"`{quote(ax['name'])}` from {_m(num_tex(ax['lo']))} to {_m(num_tex(ax['hi']))} "
+        axes = ", ".join(f"`{quote(ax['name'])}` from {in_maths(num_tex(ax['lo']))} to {in_maths(num_tex(ax['hi']))} "
                          f"({ax['n']} points{', log' if ax['log'] else ''})" for ax in sec["axes"])
         shares = "; ".join(f"{quote(s['label'])}: " + f"{100 * s['share']:.1f}".removesuffix(".0") + " %"
                            for s in sec["summary"])
@@ -899,12 +795,12 @@ class _Builder:
         rows = []
         for it in data["items"]:
             rows.append((quote(it["where"]), it["label"], _printed(it["printed"]),
-                         _m(num_tex(it["derived"], 10)), f"{it['digits']:.1f}".removesuffix(".0"), quote(it["verdict"]),
+                         in_maths(num_tex(it["derived"], 10)), f"{it['digits']:.1f}".removesuffix(".0"), quote(it["verdict"]),
                          it["explanation"] or ""))
         blocks.append(Table(("where", "quantity", "printed", "derived", "digits", "verdict", "explanation"),
                             tuple(rows), "pprrrlp", (1.2, 2.7, 0, 0, 0, 0, 3.4), small=True))
         cf = data["closed_form"]
-        w = _m(num_tex(a.reduction.omega))
+        w = in_maths(num_tex(a.reduction.omega))
         text = "The closed forms for $c$ and $b$ printed under (11) "
         code = None
         if cf["same_c"] and cf["same_b"]:
@@ -922,9 +818,9 @@ class _Builder:
             else:
                 text += (", and no arrangement of the elements on the node pairs, in parallel or in series, "
                          "reproduces them (unexplained)")
-            text += (f". At $\\omega =$ {w} rad/s they give $c =$ {_m(num_tex(cf['printed']['c']))} N/m and "
-                     f"$b =$ {_m(num_tex(cf['printed']['b']))} N s/m (the condensation: $c =$ "
-                     f"{_m(num_tex(cf['derived']['c']))}, $b =$ {_m(num_tex(cf['derived']['b']))}).")
+            text += (f". At $\\omega =$ {w} rad/s they give $c =$ {in_maths(num_tex(cf['printed']['c']))} N/m and "
+                     f"$b =$ {in_maths(num_tex(cf['printed']['b']))} N s/m (the condensation: $c =$ "
+                     f"{in_maths(num_tex(cf['derived']['c']))}, $b =$ {in_maths(num_tex(cf['derived']['b']))}).")
         blocks.append(Para(text))
         if code:
             blocks.append(Code(code))
@@ -952,49 +848,6 @@ class _Builder:
         subject = (f"Vibration analysis of a {m.n}-mass isolator network on a moving base: equations of motion, "
                    "characteristic polynomial, stability, steady state, impedance reduction")
         return Report(self.title, Path(m.source).name, __version__, subject, tuple(secs), self.L)
-
-
-def _ij(i: int, j: int, n: int) -> str:
-    """The subscript of a coefficient b_ij, from its key (:func:`coefficient_key`): ``12``, or ``10,11`` from
-    ten masses on (b_1011 would be ambiguous)."""
-    return _key_sub(coefficient_key("", i, j, n))
-
-
-def _key_sub(ij: str) -> str:
-    """The subscript of a coefficient key without its letter: ``12`` of ``b12``, ``1,10`` of ``b1_10``."""
-    return ij.replace("_", ",")
-
-
-def _inline_ratio(L: Latexer, expr: sp.Expr) -> str:
-    """A ratio for a table cell, as a notation string: ``$(b + b_1)/m_1$`` with plain parentheses (inline maths
-    breaks after a + inside a wrapping column; ``\\left(...\\right)`` would not), or its size past
-    :data:`FORMULA_TERMS` terms."""
-    top, bottom = sp.fraction(sp.together(expr))
-    terms = sym_terms(L, sp.expand(top))
-    if len(terms) > FORMULA_TERMS:
-        return f"a sum of {len(terms)} terms over ${L(bottom)}$"
-    body = " ".join(terms)
-    if bottom == 1:
-        return _m(body)
-    den = L(bottom)
-    den = f"({den})" if isinstance(bottom, (sp.Mul, sp.Add)) and not isinstance(bottom, sp.Pow) else den
-    return _m((f"({body})" if len(terms) > 1 else body) + "/" + den)
-
-
-def _operator_terms(L: Latexer, op: sp.Expr, D: sp.Symbol, g: str) -> list[str]:
-    """The terms of ``op(D) g`` as an engineer writes them: the coefficient, then the power of D, then g
-    (``+ \\frac{b_1}{m_2} D g_1``), highest power first."""
-    poly = sp.Poly(op, D)
-    out = []
-    for (k,), c in sorted(poly.terms(), reverse=True):
-        dk = "" if k == 0 else ("D " if k == 1 else f"D^{{{k}}} ")
-        for t in (c.as_ordered_terms() if isinstance(c, sp.Add) else [c]):
-            coef, rest = t.as_coeff_Mul()
-            neg = coef < 0
-            t = -t if neg else t
-            head = "" if t == 1 else L(t) + r"\, "
-            out.append(("- " if neg else "+ ") + head + dk + g)
-    return out
 
 
 def _printed(printed: str) -> str:
