@@ -14,6 +14,7 @@ import contextlib
 import os
 import signal
 import threading
+from multiprocessing import resource_tracker
 
 __all__ = ["ask_to_stop", "note_stop", "stop_asked", "checkpoint", "deferred", "children_ignore_stops"]
 
@@ -114,8 +115,6 @@ def children_ignore_stops():
         if not hasattr(signal, "pthread_sigmask"):  # not POSIX
             yield
             return
-        from multiprocessing import resource_tracker
-
         stops = {signal.SIGINT, signal.SIGHUP}
         before = signal.pthread_sigmask(signal.SIG_BLOCK, stops)
         try:

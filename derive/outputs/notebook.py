@@ -20,6 +20,9 @@ import nbformat
 from nbformat import v4
 
 from .. import __version__
+from ..audit.paper import report_data
+from ..core.analysis import analyze
+from ..core.cache import folder as cache_folder
 from ..errors import ParameterError, RenderError, writing
 from ..core.formatting import md_escape
 from ..guard import check_notebook_file, umask
@@ -333,9 +336,7 @@ def _prefetch(nb: nbformat.NotebookNode, where: Path) -> int | None:
     params = nb.metadata.get("derive", {}).get("params")
     if params != "paper" or not hasattr(os, "fork"):  # the only cell whose result is kept (see build)
         return None
-    from ..core.cache import folder
-
-    if folder() is None:
+    if cache_folder() is None:
         return None
     sys.stdout.flush()
     sys.stderr.flush()
@@ -345,9 +346,6 @@ def _prefetch(nb: nbformat.NotebookNode, where: Path) -> int | None:
     try:  # the child: derive's handlers (and any stop) are the parent's; this one just ends
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             signal.signal(sig, signal.SIG_DFL)
-        from ..audit.paper import report_data
-        from ..core.analysis import analyze
-
         report_data(analyze(load_params(params, {}, here=where)))  # the kernel's own model and call
     except BaseException:  # nothing to report: the kernel computes what is missing
         pass

@@ -21,6 +21,7 @@ derive.errors.RenderError: template sweep.md.j2 (line 1): 'title' is undefined
 from __future__ import annotations
 
 import errno
+import hashlib
 import math
 import os
 import re
@@ -37,6 +38,7 @@ from typing import Any, Iterable
 import jinja2
 
 from ..core import notation
+from ..core.cache import MISSING, lookup, store
 from ..core.formatting import md_escape, num_tex, tex_escape
 from ..errors import ParameterError, RenderError
 
@@ -220,8 +222,6 @@ def compile_pdf(folder: Path, name: str, *, timeout: float = LATEX_TIMEOUT) -> P
     cmd = [engine, "-interaction=nonstopmode", "-halt-on-error", "-no-shell-escape", f"{name}.tex"]
     deadline = time.monotonic() + timeout
     done = False
-    from ..core.cache import MISSING, lookup, store
-
     key = _inputs_key(folder, name, engine)
     seeded = lookup("latex-refs", key)
     seeded = seeded if isinstance(seeded, tuple) and len(seeded) == len(_REFS) else MISSING
@@ -283,8 +283,6 @@ _INCLUDABLE = ("pdf", "png", "jpg", "jpeg", "eps", "tex", "sty", "cls", "bbl", "
 def _inputs_key(folder: Path, name: str, engine: str) -> str:
     """Everything a LaTeX run of ``folder/name.tex`` reads that can change its cross-references, as a digest:
     the document, every file beside it that it may include (figures, TeX sources), the engine's file."""
-    import hashlib
-
     h = hashlib.sha256()
     st = os.stat(engine)
     h.update(f"{os.path.realpath(engine)}|{st.st_size}|{st.st_mtime_ns}\0".encode())
