@@ -6,6 +6,8 @@ For each network, derive's ``frequency_response`` (all channels: every receptanc
 transmitted forces) against the baseline a numpy user writes, measured in the same run: K(i w) built and
 inverted by numpy's batched ``np.linalg.inv`` on the same grid. Medians of at least 3 repeats; the ratio is
 derive's rate over numpy's. Floors: >= 3x at N = 2, >= 5x at N = 4, >= 3x at N = 8, >= 1x up to N = 40.
+derive is warmed by one call on the full grid (2e5 frequencies take its compiled loops: numba's import and
+the cached loops' load, ~0.8 s once per process, are not in the rate).
 """
 from __future__ import annotations
 
@@ -51,7 +53,7 @@ def main() -> None:
         net = a.numeric.network
         M, B, C = (np.array(x.tolist(), dtype=float) for x in (net.M, net.B, net.C))
         w = np.logspace(-1, 4, args.frequencies)
-        a.frequency_response(w[:1000])  # warm: the polynomial table, caches
+        a.frequency_response(w)  # warm: the polynomial table, caches, the compiled loops' load (numba)
         numpy_inv(M, B, C, w[:1000])
         td = median_time(lambda: a.frequency_response(w), args.repeat)
         tn = median_time(lambda: numpy_inv(M, B, C, w), args.repeat)

@@ -39,6 +39,8 @@ LAZY_LIBRARIES = {
     "pyarrow": "Parquet (~0.2 s): only where a sweep's dataset is written or read",
     "numba": "the compiled loops (its import and the cached loops' load ~0.7 s): only from 200,000 designs",
     "derive.sweep.kernels": "the numba loops (the module compiles them at import): only from 200,000 designs",
+    "derive.core.kernels_response": "the frequency response's numba loops (numba's import and their load ~0.8 s): "
+                                    "only for large batches (response.COMPILED_MIN, COMPILED_WORK)",
     "scipy": "scipy.optimize (~0.3 s): only for `derive sweep --minimize/--maximize`",
     "nbclient": "the Jupyter kernel client (zmq, tornado; ~0.3 s): only `derive notebook --execute`",
     "derive.core.transient": "pulses, records and PSDs (scipy.signal and scipy.linalg, ~0.9 s to import): only "

@@ -21,6 +21,18 @@ Two routes, chosen by size, the same results:
   frequency is solved exactly over QQ(i) at that float frequency; only at an exact pole do the exact
   polynomials decide which outputs are infinite.
 
+**Large batches** (the lazy boundary): from ``COMPILED_MIN`` frequencies, or for the solves from
+``COMPILED_WORK`` frequencies times N^3 (where numpy's LU alone takes about a second), both routes run as
+compiled loops (:mod:`derive.core.kernels_response`, numba, imported there and only there: its import and
+the cached loops' load cost about 0.8 s, which a report's grid of 801 frequencies would never earn back).
+The polynomial loop evaluates the same table by Horner's rule, block by block, without complex temporaries;
+the solve loop is Gaussian elimination with partial pivoting inside the band of K(i w) in a reverse
+Cuthill-McKee ordering of the network's graph (O(N^2 b) per frequency for bandwidth b: a chain has b = 1);
+even a dense network is faster so than by LAPACK (measured: 22 coordinates all coupled, 0.06 s against
+numpy's batched inverse alone 0.11 s for 5000 frequencies), since K^-1 is symmetric and computed by halves.
+Each loop flags what it cannot decide (a cancelling denominator; a zero pivot or kappa_1 > 1e8) and those
+frequencies go through the safeguards above, so the results are those of the numpy routes to rounding.
+
 The transmitted force of the base channel is never the difference z0 . X - z00 of near-equal terms: the
 base motion is split into an exact trial motion ``v`` (the motion of the network as a lever system that
 moves with the base without deforming any element, when there is one) and the relative motion ``U``
@@ -40,9 +52,14 @@ from .curves import Channel, FrequencyResponse
 from .derivation import Characteristic, Network
 from .exact import fmpq
 
-__all__ = ["Channel", "FrequencyResponse", "frequency_response", "polynomial_table", "POLY_MAX_N"]
+__all__ = ["Channel", "FrequencyResponse", "frequency_response", "polynomial_table", "POLY_MAX_N",
+           "COMPILED_MIN", "COMPILED_WORK"]
 
 POLY_MAX_N = 4
+# The compiled loops from this many frequencies (any N), or for the solves from frequencies * N^3 this large
+# (numpy's batched LU then takes about a second): below, numba's import (~0.8 s) would not pay for itself.
+COMPILED_MIN = 100_000
+COMPILED_WORK = 1e8
 _GEMM_SINGLE_THREAD = 262144  # OpenBLAS runs a GEMM with m n k at most this on the calling thread
 # A denominator evaluated in floats loses about deg * u * (sum |c_k| w^k) / |p(i w)|: beyond this ratio
 # (2e-13 relative at degree 8) the frequency is evaluated in double-double arithmetic (coefficients too),
@@ -420,6 +437,14 @@ def _by_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.n
             out[n, :n, lo: lo + w.size] *= scale.T
             out[:, n, lo: lo + w.size] = ft.T
             out[n, n, lo: lo + w.size] *= scale[:, 0]
+    _redo(net, w_all, redo, out, motion, exact)
+    return out.reshape((n + 1) * (n + 1), w_all.size), motion
+
+
+def _redo(net: Network, w_all: np.ndarray, redo, out: np.ndarray, motion: np.ndarray, exact) -> None:
+    """The frequencies ``redo`` of a solve route, singular or nearly so in doubles: exact at that float
+    frequency, and at an exact pole from ``exact(w)`` (the reduced polynomials decide what is infinite)."""
+    n = net.n
     poles = []
     for k in redo:  # the exact solution at this float frequency
         got = _exact_solve(net, float(w_all[k]))
@@ -431,7 +456,97 @@ def _by_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.n
         o, mo = exact(w_all[poles])
         out[:, :, poles] = o.reshape(n + 1, n + 1, -1)
         motion[:, poles] = mo
-    return out.reshape((n + 1) * (n + 1), w_all.size), motion
+
+
+def _matrices(net: Network) -> tuple[np.ndarray, ...]:
+    """M, B, C, c0, b0, m0 in floats."""
+    M, B, C = (np.array(x.tolist(), dtype=float) for x in (net.M, net.B, net.C))
+    return (M, B, C) + tuple(np.array([float(x) for x in v]) for v in (net.c0, net.b0, net.base_inertance))
+
+
+def _bandwidth(pattern: np.ndarray, order: np.ndarray) -> int:
+    i, j = np.nonzero(pattern[np.ix_(order, order)])
+    return int(np.abs(i - j).max()) if i.size else 0
+
+
+def _rcm(pattern: np.ndarray) -> np.ndarray:
+    """A reverse Cuthill-McKee ordering of the symmetric pattern's graph: breadth first from a node of least
+    degree in each component, neighbours by increasing degree, then reversed."""
+    n = pattern.shape[0]
+    adj = [np.flatnonzero(pattern[i] & (np.arange(n) != i)) for i in range(n)]
+    deg = np.array([a.size for a in adj])
+    seen = np.zeros(n, dtype=bool)
+    order: list[int] = []
+    for start in np.argsort(deg, kind="stable"):
+        if seen[start]:
+            continue
+        seen[start] = True
+        queue = [int(start)]
+        while queue:
+            i = queue.pop(0)
+            order.append(i)
+            for j in sorted((int(j) for j in adj[i] if not seen[j]), key=lambda j: (deg[j], j)):
+                seen[j] = True
+                queue.append(j)
+    return np.array(order[::-1])
+
+
+@lru_cache(maxsize=16)
+def _band(net: Network) -> tuple[np.ndarray, int]:
+    """An ordering of the coordinates that makes K(i w) narrow-banded, and its bandwidth: the network's own
+    order or a reverse Cuthill-McKee one, whichever is narrower. The compiled loop relies on K being
+    symmetric (reciprocity: every element adds z g g^T): were it not, the bandwidth returned is N (numpy)."""
+    M, B, C = _matrices(net)[:3]
+    if not all(np.array_equal(x, x.T) for x in (M, B, C)):
+        return np.arange(net.n), net.n
+    pattern = (M != 0) | (B != 0) | (C != 0)
+    pattern |= pattern.T
+    own = np.arange(net.n)
+    rcm = _rcm(pattern)
+    kl, kr = _bandwidth(pattern, own), _bandwidth(pattern, rcm)
+    return (own, kl) if kl <= kr else (rcm, kr)
+
+
+def _compiled_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_by_solves` by the compiled banded LU (see :func:`derive.core.kernels_response.solves`)."""
+    from . import kernels_response as kr  # the lazy boundary: numba only for large batches (module docstring)
+
+    n = net.n
+    M, B, C, c0, b0, m0 = _matrices(net)
+    perm, kl = _band(net)
+    rel = _relative(net)
+    P = np.ix_(perm, perm)
+    norms = np.array([np.abs(x).sum(axis=0).max() for x in (C, M, B)])
+    out = np.empty(((n + 1) * (n + 1), w_all.size), dtype=complex)
+    motion = np.empty((n, w_all.size), dtype=complex)
+    flag = np.zeros(w_all.size, dtype=bool)
+    rc, rb, rm = (np.ascontiguousarray(x[perm]) for x in rel.r)
+    kr.solves(np.ascontiguousarray(C[P]), np.ascontiguousarray(M[P]), np.ascontiguousarray(B[P]), kl,
+              perm.astype(np.int64), c0[perm], b0[perm], m0[perm], rc, rb, rm, rel.r0, norms, _KAPPA_EXACT,
+              w_all, out, motion, flag, kr.lanes(n))
+    _redo(net, w_all, np.flatnonzero(flag), out.reshape(n + 1, n + 1, -1), motion, exact)
+    return out, motion
+
+
+def _compiled_polynomials(tab: _Table, w_all: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_by_polynomials` by the compiled Horner loop; the frequencies it flags by the numpy route."""
+    from . import kernels_response as kr  # the lazy boundary: numba only for large batches (module docstring)
+
+    keyed = np.hstack([tab.num, tab.den_of[:, None].astype(float)])  # as in _by_polynomials
+    _, first, where = np.unique(keyed, axis=0, return_index=True, return_inverse=True)
+    uniq = tab.num[first]
+    c = lambda x: np.ascontiguousarray(x)  # noqa: E731
+    rows = tab.num.shape[0]
+    out = np.empty((rows, w_all.size), dtype=complex)
+    motion = np.empty((n, w_all.size), dtype=complex)
+    ill = np.empty(w_all.size, dtype=bool)
+    kr.polynomials(c(uniq[:, 0::2]), c(uniq[:, 1::2]), c(tab.den[:, 0::2]), c(tab.den[:, 1::2]), np.abs(tab.den),
+                   tab.den_of[first].astype(np.int64), where.reshape(-1).astype(np.int64), n, _COND_DD, w_all,
+                   out, motion, ill)
+    k = np.flatnonzero(ill)
+    if k.size:  # near a pole: the numpy route's double-double and exact evaluations
+        out[:, k], motion[:, k] = _by_polynomials(tab, w_all[k], n)
+    return out, motion
 
 
 @lru_cache(maxsize=16)
@@ -446,9 +561,14 @@ def frequency_response(char: Characteristic, net: Network, names: tuple[str, ...
     n = net.n
     chans = _channels(tuple(names))
     table = lambda: _cached_table(char, net, tuple(names))  # noqa: E731
+    big = w_all.size >= COMPILED_MIN
     if n <= POLY_MAX_N:
-        out, motion = _by_polynomials(table(), w_all, n)
+        out, motion = (_compiled_polynomials if big else _by_polynomials)(table(), w_all, n)
     else:
-        out, motion = _by_solves(net, w_all, lambda w: _by_polynomials(table(), w, n))
+        exact = lambda w: _by_polynomials(table(), w, n)  # noqa: E731
+        if (big or w_all.size * n**3 >= COMPILED_WORK) and _band(net)[1] < n:  # (n: not symmetric)
+            out, motion = _compiled_solves(net, w_all, exact)
+        else:
+            out, motion = _by_solves(net, w_all, exact)
     out = out.reshape(n + 1, n + 1, w_all.size)
     return FrequencyResponse(w_all, tuple(names), chans, out[:, :n], out[:, n], motion)
