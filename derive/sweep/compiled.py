@@ -60,8 +60,8 @@ class Compiled:
         ``roots=False`` leaves out what needs the roots (aperiodicity, decay, damping and the transmissibility
         peak, whose sharp maxima the roots locate), ``amplitudes=False`` the steady-state amplitudes (for the
         benchmark's groups). Evaluated ``block`` designs at a time, so that the arrays of every step stay in
-        the processor's cache. ``loops``: the roots and peaks by the compiled loops (default: from
-        ``LOOPS_FROM`` designs on; a run decides by its total)."""
+        the processor's cache. ``loops``: the coefficient tests, roots and peaks by the compiled loops,
+        one pass per design (default: from ``LOOPS_FROM`` designs on; a run decides by its total)."""
         size = len(next(iter(params.values()))) if params else 1
         loops = size >= LOOPS_FROM if loops is None else loops
         if size <= block:
@@ -103,13 +103,51 @@ class Compiled:
                 poles[int(k)] = w
         return stable, poles
 
+    def _staged(self, a: np.ndarray, num: np.ndarray, out: dict, which: np.ndarray, loops: bool) -> np.ndarray:
+        """The root metrics and the peak of the designs ``which`` into ``out``, stage by stage: LAPACK's roots,
+        the peak search of numpy or (``loops``) the compiled one; returns their ``near``."""
+        whole = bool(np.all(which))
+        sub = a if whole else a[:, which]
+        lam = all_roots(sub, False)
+        for key, v in _root_metrics(lam, out["stable"][which]).items():
+            if whole:
+                out[key] = v
+            else:
+                out[key][which] = v
+        pk = _peak(num if whole else num[:, which], sub, self.omega, lam, loops)
+        for key, v in zip(("peak_transmissibility", "peak_omega"), pk):
+            if whole:
+                out[key] = v
+            else:
+                out[key][which] = v
+        rel = np.abs(lam.real) <= UNSURE * np.abs(lam)
+        return np.any(rel & (np.abs(lam.imag) >= self.omega[0]) & (np.abs(lam.imag) <= self.omega[-1]), axis=1)
+
+    def _fused(self, a: np.ndarray, aT: np.ndarray, num: np.ndarray, out: dict) -> np.ndarray:
+        """The root metrics and the peak into ``out`` by one compiled pass per design
+        (:func:`.kernels.metrics`); the designs it leaves (LAPACK's) by :meth:`_staged`. Returns ``near``."""
+        from . import kernels
+
+        size = a.shape[1]
+        ok, real, near = (np.empty(size, dtype=bool) for _ in range(3))
+        decay, zmin, value, where = (np.empty(size) for _ in range(4))
+        kernels.metrics(aT, np.ascontiguousarray(num.T), self.omega ** 2, self.omega[0], self.omega[-1], UNSURE,
+                        ok, real, decay, zmin, value, where, near)
+        out.update({"aperiodic": out["stable"] & real, "decay_rate": decay, "damping_ratio_min": zmin,
+                    "peak_transmissibility": value, "peak_omega": where})
+        if not np.all(ok):
+            left = ~ok
+            near[left] = self._staged(a, num, out, left, True)
+        return near
+
     def _evaluate(self, params: dict[str, np.ndarray], *, roots: bool, amplitudes: bool, loops: bool
                   ) -> dict[str, np.ndarray]:
         size = len(next(iter(params.values()))) if params else 1
         args = self._args(params, size)
         with np.errstate(all="ignore"):
             a = self._delta(args, size)
-            out = _coefficient_tests(a)
+            aT = np.ascontiguousarray(a.T) if loops else None  # one row per design, for the compiled loops
+            out = _coefficient_tests(a) if not loops else _coefficient_loops(aT)
             unsure = out.pop("unsure")
             poles: dict[int, float] = {}
             if np.any(unsure):
@@ -121,16 +159,15 @@ class Compiled:
             out["criterion_ratio"] = b / bound
             out["criterion_11"] = np.nan_to_num(b - bound, nan=-1.0) > 0
             if roots:
-                lam = all_roots(a, loops)
-                out.update(_root_metrics(lam, out["stable"]))
                 num = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.tr_num])
-                out["peak_transmissibility"], out["peak_omega"] = _peak(num, a, self.omega, lam, loops)
-                # a computed root on the imaginary axis in the band: is it exactly there (an undamped mode)?
-                rel = np.abs(lam.real) <= UNSURE * np.abs(lam)
-                near = np.any(rel & (np.abs(lam.imag) >= self.omega[0]) & (np.abs(lam.imag) <= self.omega[-1]), axis=1)
+                # near: a computed root on the imaginary axis in the band: is it exactly there (an undamped mode)?
+                if loops:
+                    near = self._fused(a, aT, num, out)
+                else:
+                    near = self._staged(a, num, out, np.ones(size, dtype=bool), False)
                 for k in np.nonzero(near & ~unsure)[0]:
                     poles.update(self._exact_stable(params, out["stable"], np.arange(size) == k)[1])
-                parts = (*_even_odd(num), *_even_odd(a))
+                parts = (*_even_odd(num), *_even_odd(a)) if poles else ()
                 for k, w in poles.items():  # an undamped mode in the band that the output sees: unbounded
                     near, nearer = (_ratio_numpy([c[:, k] for c in parts], np.array([w * w * (1 + d)]))[0]
                                     for d in (2e-6, 2e-9))
@@ -354,6 +391,19 @@ def _coefficient_tests(a: np.ndarray) -> dict[str, np.ndarray]:
     return {"stable": ok, "unsure": unsure, "W_min": low(W), "Omega_min": low(Om),
             "paper_W_necessary": positive & every(W, 1.0), "paper_W_margin": positive & every(W, 3.0),
             "hutchinson_kurtz": positive & every(Om, 4.0)}
+
+
+def _coefficient_loops(aT: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`_coefficient_tests` by the compiled loop (:func:`.kernels.coefficient_tests`, one row of ``aT``
+    per design): the same numbers, no arrays between the steps."""
+    from . import kernels
+
+    size = aT.shape[0]
+    stable, unsure, nec, mar, hk = (np.empty(size, dtype=bool) for _ in range(5))
+    W, Om = np.empty(size), np.empty(size)
+    kernels.coefficient_tests(aT, UNSURE, stable, unsure, W, Om, nec, mar, hk)
+    return {"stable": stable, "unsure": unsure, "W_min": W, "Omega_min": Om, "paper_W_necessary": nec,
+            "paper_W_margin": mar, "hutchinson_kurtz": hk}
 
 
 def _root_metrics(lam: np.ndarray, stable: np.ndarray) -> dict[str, np.ndarray]:

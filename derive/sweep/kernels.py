@@ -12,6 +12,10 @@ generic in the degree and compiled once per machine (numba's cache beside this f
   converge is flagged; the caller gives it to LAPACK instead.
 * :func:`peak` -- the largest P(u)/R(u), u = w^2, on a grid, then Newton's method on the stationarity
   condition between the grid point's neighbours.
+* :func:`metrics` -- both, and the metrics of the roots, in one pass per design (a sweep's large runs: no
+  array between the stages); :func:`coefficient_tests` -- the Routh-Hurwitz, W and Omega tests likewise.
+  Each does the operations of its numpy twin in :mod:`.compiled` in the same order: the same numbers, but
+  for a root's modulus (numba's and numpy's complex abs may differ in the last bit, and so a damping ratio).
 """
 from __future__ import annotations
 
@@ -20,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["roots", "peak"]
+__all__ = ["roots", "peak", "metrics", "coefficient_tests"]
 
 _EPS = 2.220446049250313e-16
 
@@ -181,14 +185,6 @@ def _horner(c, u):
     return acc
 
 
-@njit(cache=CACHE, nogil=True, error_model="numpy")
-def _derivative(c, out):
-    for k in range(1, c.size):
-        out[k - 1] = k * c[k]
-    if c.size == 1:
-        out[0] = 0.0
-
-
 @njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
 def _ratio(EP, OP, ER, OR, u):
     """|p(i w)|^2 / |q(i w)|^2 at u = w^2 from the even and odd parts (p(i w) = E(u) + i w O(u)): the expanded
@@ -198,14 +194,35 @@ def _ratio(EP, OP, ER, OR, u):
     return (e * e + u * o * o) / (f * f + u * g * g)
 
 
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
+def _horner_d1(c, x):
+    """c'(x): Horner's scheme on the coefficients k c_k, formed on the way (as a derivative array would hold
+    them: the same numbers, no array to fill per design)."""
+    acc = 0.0
+    for k in range(c.size - 1, 0, -1):
+        acc = acc * x + k * c[k]
+    return acc
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
+def _horner_d2(c, x):
+    """c''(x) likewise, on the coefficients (k - 1) (k c_k)."""
+    acc = 0.0
+    for k in range(c.size - 1, 1, -1):
+        acc = acc * x + (k - 1) * (k * c[k])
+    return acc
+
+
 @njit(cache=CACHE, nogil=True, error_model="numpy")
-def _refine(Pd, Rd, d1P, d2P, d1R, d2R, x, lo, hi):
+def _refine(Pd, Rd, x, lo, hi):
     """Newton's method on h = P'R - PR' (h' = P''R - PR'') from x, kept in [lo, hi]; returns x (its value is
-    :func:`_ratio`'s: the expanded P and R only locate the maximum)."""
-    for _ in range(12):
+    :func:`_ratio`'s: the expanded P and R only locate the maximum). At most 12 steps; the iteration often
+    ends in rounding's noise alternating between two numbers: then its 12th x is known without the rest."""
+    before = math.nan  # the x before the current one
+    for it in range(12):
         pv, rv = _horner(Pd, x), _horner(Rd, x)
-        h = _horner(d1P, x) * rv - pv * _horner(d1R, x)
-        dh = _horner(d2P, x) * rv - pv * _horner(d2R, x)
+        h = _horner_d1(Pd, x) * rv - pv * _horner_d1(Rd, x)
+        dh = _horner_d2(Pd, x) * rv - pv * _horner_d2(Rd, x)
         if dh == 0.0:
             break
         step = h / dh
@@ -215,7 +232,9 @@ def _refine(Pd, Rd, d1P, d2P, d1R, d2R, x, lo, hi):
         if abs(nx - x) <= 1e-15 * x:
             x = nx
             break
-        x = nx
+        if nx == before:  # x_{it+1} == x_{it-1}: the steps alternate for ever (a function of x alone)
+            return nx if (11 - it) % 2 == 0 else x
+        before, x = x, nx
     return x
 
 
@@ -238,6 +257,59 @@ def _parts_on_grid(E, O, u, out, accE, accO):
 
 
 @njit(cache=CACHE, nogil=True, error_model="numpy")
+def _grid_best(EPd, OPd, ERd, ORd, u, accP, accR, accE, accO):
+    """The grid's best point of one design: (value, index), (-1, -1) without a finite one."""
+    F = u.size
+    # coefficients outside, frequencies inside (loops the compiler vectorises); the values from the even and
+    # odd parts, |E|^2 + u |O|^2 (see _ratio)
+    _parts_on_grid(EPd, OPd, u, accP, accE, accO)
+    _parts_on_grid(ERd, ORd, u, accR, accE, accO)
+    for f in range(F):  # the divisions apart from the search (no branch in their loop)
+        accE[f] = accP[f] / accR[f]
+    best, kbest = -1.0, -1
+    for f in range(F):
+        t = accE[f]
+        if t > best and t < math.inf:  # NaN and inf never win
+            best, kbest = t, f
+    return best, kbest
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy")
+def _peak_one(Pd, Rd, EPd, OPd, ERd, ORd, u, z, accP, accR, accE, accO):
+    """:func:`peak` of one design (``z`` its roots; the rest scratch arrays): (value, u) or (NaN, NaN)."""
+    best, kbest = _grid_best(EPd, OPd, ERd, ORd, u, accP, accR, accE, accO)
+    return _peak_from(Pd, Rd, EPd, OPd, ERd, ORd, u, z, best, kbest)
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy")
+def _peak_from(Pd, Rd, EPd, OPd, ERd, ORd, u, z, best, kbest):
+    """:func:`peak` of one design from its grid's best point (``best``, index ``kbest``)."""
+    F = u.size
+    if kbest < 0:
+        return math.nan, math.nan
+    top, at = best, u[kbest]
+    x = _refine(Pd, Rd, u[kbest], u[max(kbest - 1, 0)], u[min(kbest + 1, F - 1)])
+    t = _ratio(EPd, OPd, ERd, ORd, x)
+    if math.isfinite(t) and t > top:
+        top, at = t, x
+    for k in range(z.size):
+        zk = z[k]
+        if not zk.imag > 0.0:
+            continue
+        wd = zk.imag
+        us = wd * wd
+        if not u[0] < us < u[-1]:
+            continue
+        half = max(abs(zk.real), 1e-9 * wd)  # the resonance's half-power half-width (rad/s)
+        lo, hi = max(wd - 2.0 * half, 0.5 * wd), wd + 2.0 * half
+        x = _refine(Pd, Rd, us, max(lo * lo, u[0]), min(hi * hi, u[-1]))
+        t = _ratio(EPd, OPd, ERd, ORd, x)
+        if math.isfinite(t) and t > top:
+            top, at = t, x
+    return top, at
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy")
 def peak(P, R, EP, OP, ER, OR, u, lam, value, where):
     """For each design the largest P(u)/R(u), u = w^2, on [u[0], u[-1]] (rows of P and R: coefficients in u,
     lowest first; ``u`` ascending; EP, OP, ER, OR the even and odd parts of the polynomials in lambda whose
@@ -248,47 +320,146 @@ def peak(P, R, EP, OP, ER, OR, u, lam, value, where):
     ``value[d]`` = the largest value found, ``where[d]`` = its u."""
     size = P.shape[0]
     F = u.size
-    p, r = P.shape[1], R.shape[1]
     accP, accR, accE, accO = np.empty(F), np.empty(F), np.empty(F), np.empty(F)
-    d1P, d2P = np.zeros(max(p - 1, 1)), np.zeros(max(p - 2, 1))
-    d1R, d2R = np.zeros(max(r - 1, 1)), np.zeros(max(r - 2, 1))
     for d in range(size):
-        Pd, Rd = P[d], R[d]
-        # the grid: coefficients outside, frequencies inside (loops the compiler vectorises); the values from
-        # the even and odd parts, |E|^2 + u |O|^2 (see _ratio)
-        EPd, OPd, ERd, ORd = EP[d], OP[d], ER[d], OR[d]
-        _parts_on_grid(EPd, OPd, u, accP, accE, accO)
-        _parts_on_grid(ERd, ORd, u, accR, accE, accO)
-        best, kbest = -1.0, -1
-        for f in range(F):
-            t = accP[f] / accR[f]
-            if t > best and math.isfinite(t):  # NaN and inf never win
-                best, kbest = t, f
-        if kbest < 0:
-            value[d] = math.nan
-            where[d] = math.nan
+        value[d], where[d] = _peak_one(P[d], R[d], EP[d], OP[d], ER[d], OR[d], u, lam[d], accP, accR, accE, accO)
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy")
+def _abs2(c, out):
+    """out[j]: the coefficient of u^j, u = w^2, in |p(i w)|^2 for the real polynomial c (lowest power first),
+    summed in the order of ``compiled._abs2``."""
+    m = c.size
+    out[:] = 0.0
+    for k in range(m):
+        for l in range(m):
+            if (k + l) % 2:
+                continue
+            sign = 1.0 if ((k - l) // 2) % 2 == 0 else -1.0
+            out[(k + l) // 2] += sign * c[k] * c[l]
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy")
+def _even_odd(c, E, O):
+    """E, O with p(i w) = E(w^2) + i w O(w^2) (``compiled._even_odd``; O = [0] for a constant)."""
+    for i in range(E.size):
+        E[i] = c[2 * i] if i % 2 == 0 else -c[2 * i]
+    if c.size < 2:
+        O[0] = 0.0
+    for i in range(c.size // 2):
+        O[i] = c[2 * i + 1] if i % 2 == 0 else -c[2 * i + 1]
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy")
+def metrics(A, NUM, u, w_lo, w_hi, unsure, ok, real, decay, zmin, value, where, near):
+    """Every root-based metric of each design in one pass (no arrays between the stages): the roots of Q
+    (row of ``A``, as :func:`roots`), from them ``real`` (all roots real, to 1e-7 of their modulus), ``decay``
+    (-max Re), ``zmin`` (the smallest damping ratio of a complex root, NaN without one), ``near`` (a root on the
+    imaginary axis to ``unsure`` of its modulus with |Im| in [w_lo, w_hi]), and the transmissibility peak of
+    NUM/Q as :func:`peak`, ``value`` its |.| and ``where`` its w (square roots taken). ``ok[d]`` False: a
+    design the iteration leaves to LAPACK (not converged, a zero or non-finite coefficient, Q(0) = 0); its
+    other outputs are not set."""
+    size, m = A.shape
+    n = m - 1
+    p = NUM.shape[1]
+    z = np.empty(n, dtype=np.complex128)
+    logs = np.empty(n + 1)
+    hull = np.empty(n + 1, dtype=np.int64)
+    live = np.empty(n, dtype=np.bool_)
+    F = u.size
+    EP, OP = np.empty((p + 1) // 2), np.empty(max(p // 2, 1))
+    ER, OR = np.empty((m + 1) // 2), np.empty(max(m // 2, 1))
+    Pd, Rd = np.empty(p), np.empty(m)
+    accP, accR, accE, accO = np.empty(F), np.empty(F), np.empty(F), np.empty(F)
+    for d in range(size):
+        c = A[d]
+        good = c[n] != 0.0 and c[0] != 0.0  # Q(0) = 0: the iteration leaves a tiny complex root for the zero
+        for k in range(m):
+            if not math.isfinite(c[k]):
+                good = False
+        if good:
+            _starts(c, z, logs, hull)
+            good = _aberth(c, z, live, 80)
+        if good:
+            for k in range(n):
+                if not (math.isfinite(z[k].real) and math.isfinite(z[k].imag)):
+                    good = False
+        ok[d] = good
+        if not good:
             continue
-        _derivative(Pd, d1P)
-        _derivative(d1P, d2P)
-        _derivative(Rd, d1R)
-        _derivative(d1R, d2R)
-        top, at = best, u[kbest]
-        x = _refine(Pd, Rd, d1P, d2P, d1R, d2R, u[kbest], u[max(kbest - 1, 0)], u[min(kbest + 1, F - 1)])
-        t = _ratio(EPd, OPd, ERd, ORd, x)
-        if math.isfinite(t) and t > top:
-            top, at = t, x
-        for k in range(lam.shape[1]):
-            z = lam[d, k]
-            if not z.imag > 0.0:
-                continue
-            wd = z.imag
-            us = wd * wd
-            if not u[0] < us < u[-1]:
-                continue
-            half = max(abs(z.real), 1e-9 * wd)  # the resonance's half-power half-width (rad/s)
-            lo, hi = max(wd - 2.0 * half, 0.5 * wd), wd + 2.0 * half
-            x = _refine(Pd, Rd, d1P, d2P, d1R, d2R, us, max(lo * lo, u[0]), min(hi * hi, u[-1]))
-            t = _ratio(EPd, OPd, ERd, ORd, x)
-            if math.isfinite(t) and t > top:
-                top, at = t, x
-        value[d], where[d] = top, at
+        every, hi, zm, close = True, -math.inf, math.inf, False
+        for k in range(n):
+            re, im = z[k].real, z[k].imag
+            wn = math.hypot(re, im)
+            if not abs(im) <= 1e-7 * max(wn, 1e-300):  # complex (as compiled._root_metrics decides)
+                every = False
+                zm = min(zm, -re / (wn if wn > 0 else 1.0))
+            hi = max(hi, re)
+            if abs(re) <= unsure * wn and w_lo <= abs(im) <= w_hi:
+                close = True
+        real[d], decay[d], near[d] = every, -hi, close
+        zmin[d] = zm if zm < math.inf else math.nan
+        num = NUM[d]
+        _abs2(num, Pd)
+        _abs2(c, Rd)
+        _even_odd(num, EP, OP)
+        _even_odd(c, ER, OR)
+        t, x = _peak_one(Pd, Rd, EP, OP, ER, OR, u, z, accP, accR, accE, accO)
+        value[d], where[d] = math.sqrt(t), math.sqrt(x)
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy")
+def coefficient_tests(A, tol, stable, unsure, W_min, Omega_min, W_necessary, W_margin, hurwitz):
+    """``compiled._coefficient_tests`` per design (row of ``A``, lowest power first), the same operations in
+    the same order: the Routh array's first column (``stable``; ``unsure`` where an entry cancels to ``tol``
+    of its terms), the paper's W_i and Omega_i (their minima, NaN where none is defined) and the verdicts on
+    them (an undefined index fails)."""
+    size, m = A.shape
+    n = m - 1
+    width = max((n + 2) // 2, (n + 1) // 2)
+    t, c, nxt = np.zeros(width), np.zeros(width), np.zeros(width)
+    s = np.empty(max(n - 1, 1))
+    for d in range(size):
+        a = A[d]
+        positive = True
+        for k in range(m):
+            if not a[k] > 0:
+                positive = False
+        t[:] = 0.0
+        c[:] = 0.0
+        for j in range(width):
+            if 2 * j <= n:
+                t[j] = a[n - 2 * j]
+            if 2 * j + 1 <= n:
+                c[j] = a[n - 2 * j - 1]
+        ok = positive
+        doubt = False
+        for _ in range(n):
+            ok = ok and c[0] > 0
+            safe = c[0] if c[0] != 0 else 1.0
+            for j in range(width - 1):
+                nxt[j] = (c[0] * t[j + 1] - t[0] * c[j + 1]) / safe
+            nxt[width - 1] = 0.0
+            scale = (abs(c[0] * t[1]) + abs(t[0] * c[1])) / abs(safe) if width > 1 else 0.0
+            if positive and nxt[0] != 0 and abs(nxt[0]) <= tol * scale:
+                doubt = True
+            t, c, nxt = c, nxt, t
+        stable[d], unsure[d] = ok, doubt
+        for i in range(1, n):
+            s[i - 1] = a[i - 1] / a[i + 1] if a[i + 1] != 0 else math.nan
+        wmin, nec, mar = math.nan, positive, positive
+        for i in range(1, n - 1):
+            w = s[i] / s[i - 1] if s[i - 1] != 0 else math.nan
+            if not math.isnan(w) and not w >= wmin:  # the smallest defined one (NaN: none yet)
+                wmin = w
+            nec = nec and w > 1.0
+            mar = mar and w > 3.0
+        omin, hk = math.nan, positive
+        for i in range(1, n):
+            den = a[i - 1] * a[i + 1]
+            o = a[i] * a[i] / den if den != 0 else math.nan
+            if not math.isnan(o) and not o >= omin:
+                omin = o
+            hk = hk and o > 4.0
+        W_min[d], Omega_min[d] = wmin, omin
+        W_necessary[d], W_margin[d], hurwitz[d] = nec, mar, hk
