@@ -1,6 +1,6 @@
 """Speed and accuracy of derive's exact first-order-hold response to a measured record (issue 21).
 
-Run: python benchmarks/bench_transient.py [--samples 1000000] [--check 3000]
+Run: python benchmarks/bench_transient.py [--samples 1000000] [--check 3000] [--only record|file]
 
 An 8-mass chain driven by a 1e6-sample base-acceleration record: derive's response at every sample (the Schur
 recurrence, one lfilter per state) against ``scipy.signal.lsim`` (interp=True, the same first-order hold) on
@@ -30,12 +30,19 @@ from derive.core.transient.signals import Record
 from bench_core import chain  # the damped chain every benchmark uses
 
 
+#: CPU seconds (this process, all threads) of the last median_time call's median run: on a shared machine
+#: the wall time counts the other processes too
+CPU = [0.0]
+
+
 def median_time(fn, repeat=3):
-    times, out = [], None
+    times, cpus, out = [], [], None
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = fn()
         times.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
+    CPU[0] = statistics.median(cpus)
     return statistics.median(times), out
 
 
@@ -93,7 +100,10 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=1_000_000)
     ap.add_argument("--check", type=int, default=3000)
     ap.add_argument("--masses", type=int, default=8)
+    ap.add_argument("--only", choices=("record", "file"), help="the 1e6-sample record alone, or the file alone")
     args = ap.parse_args()
+    if args.only == "file":
+        return whole_file(n=args.masses)
     n, N = args.masses, args.samples
     model = loads(chain(n))
     num = dv.numeric(model)
@@ -116,9 +126,11 @@ def main() -> None:
         return lsim((A, B, Cout, np.zeros((n, 1))), u, t, interp=True)[1]
 
     td, (tt, xd) = median_time(run_derive)
+    cd = CPU[0]
     tl, xl = median_time(run_lsim)
+    cl = CPU[0]
     print(f"{n}-mass chain, {N} samples: derive {td:.3f} s, lsim {tl:.3f} s, lsim / derive = {tl / td:.1f}x "
-          "(medians of 3)")
+          f"(medians of 3; CPU {cd:.3f} s against {cl:.3f} s: {cl / cd:.1f}x)")
     # derive's grid is the record's samples (a breakpoint at the end appears twice: drop repeats)
     keep = np.concatenate([[True], np.diff(tt) > 0])
     xd = xd[:, keep].T
@@ -131,6 +143,8 @@ def main() -> None:
         print(f"error against mpmath (30 digits), first {args.check} samples ({what}), relative to max |x|: "
               f"derive {ed:.2e}, lsim {el:.2e}")
     print(f"derive vs lsim over all {N} samples: {np.max(np.abs(xd - xl)) / np.max(np.abs(xl)):.2e}")
+    if args.only is None:
+        whole_file(n)
 
 
 def whole_file(n: int) -> None:
@@ -163,22 +177,38 @@ t_end = 2.0
 """
         (Path(d) / "f.toml").write_text(text)
 
-        def run_derive():
-            a = derive.analyze(derive.load(Path(d) / "f.toml"))
-            return derive.to_json(a)
+        stages: dict[str, list[float]] = {"load": [], "analyze": [], "to_json": []}
 
+        def run_derive():
+            t0 = time.perf_counter()
+            m = derive.load(Path(d) / "f.toml")
+            t1 = time.perf_counter()
+            a = derive.analyze(m)
+            t2 = time.perf_counter()
+            out = derive.to_json(a)  # the variants' responses are computed here, on first use
+            t3 = time.perf_counter()
+            for k, v in zip(stages, (t1 - t0, t2 - t1, t3 - t2)):
+                stages[k].append(v)
+            return out
+
+        run_derive()  # warm: imports, SymPy caches
+        for v in stages.values():
+            v.clear()
         td, _ = median_time(run_derive)
+        cd = CPU[0]
     A, B = state_space(n)
     Cout = np.hstack([np.eye(n), np.zeros((n, n + 2))])
     tl, _ = median_time(lambda: lsim((A, B, Cout, np.zeros((n, 1))), u, t, interp=True))
+    cl = CPU[0]
     print(f"derive analyze + JSON of a pulse, a {N}-sample record and a PSD variant: {td:.3f} s; lsim on the "
-          f"record alone {tl:.3f} s; ratio lsim / derive = {tl / td:.2f} (medians of 3)")
+          f"record alone {tl:.3f} s; ratio lsim / derive = {tl / td:.2f} (medians of 3; CPU {cd:.3f} s against "
+          f"{cl:.3f} s: {cl / cd:.2f}; stages: "
+          + ", ".join(f"{k} {statistics.median(v):.3f} s" for k, v in stages.items()) + ")")
     t5 = dt * np.arange(100_000)
     a5 = np.random.default_rng(3).standard_normal(t5.size)
     ts, _ = median_time(lambda: srs(t5, a5, np.geomspace(5.0, 2000.0, 100), residual=False))
-    print(f"SRS of 100 natural frequencies over a 1e5-sample record: {ts:.3f} s (median of 3)")
+    print(f"SRS of 100 natural frequencies over a 1e5-sample record: {ts:.3f} s (median of 3; CPU {CPU[0]:.3f} s)")
 
 
 if __name__ == "__main__":
     main()
-    whole_file(8)

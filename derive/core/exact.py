@@ -11,14 +11,19 @@ cost milliseconds where SymPy's generic objects cost minutes at N = 8 and never 
 """
 from __future__ import annotations
 
+import threading
 from fractions import Fraction
 from typing import Sequence
 
 import flint
 import sympy as sp
 
-__all__ = ["fmpq", "frac", "rational", "stiffness_parts", "charpoly_coeffs", "poly_det", "leading_minors", "parts_at_i_omega",
-           "complex_solve", "integer_poly", "rank_mod", "poly_eval_i"]
+__all__ = ["FLINT_CONTEXT", "fmpq", "frac", "rational", "stiffness_parts", "charpoly_coeffs", "poly_det", "leading_minors",
+           "parts_at_i_omega", "complex_solve", "integer_poly", "rank_mod", "poly_eval_i"]
+
+#: held while flint's global working precision (ctx.prec, ctx.dps) is changed and used: threads (a sweep's
+#: chunks) share it, and one restoring its own value must not lower another's mid-computation
+FLINT_CONTEXT = threading.RLock()
 
 
 def fmpq(x) -> flint.fmpq:

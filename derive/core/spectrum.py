@@ -20,7 +20,7 @@ from typing import Sequence
 import flint
 import sympy as sp
 
-from .exact import integer_poly, rank_mod
+from .exact import FLINT_CONTEXT, integer_poly, rank_mod
 
 __all__ = ["Mode", "Spectrum", "spectrum"]
 
@@ -168,18 +168,19 @@ def _factor_roots(p: flint.fmpz_poly) -> list[tuple[complex, bool]]:
     if p.degree() == 1 and int(p.coeffs()[0]) == 0:
         return [(0j, True)]
     on_axis = _axis_count(p)
-    old = flint.ctx.dps
     digits = _DIGITS
-    try:
-        while True:
-            flint.ctx.dps = digits
-            found = [r for r, _ in p.complex_roots()]
-            unknown = [k for k, r in enumerate(found) if not _is_real(r) and 0 in r.real]
-            if len(unknown) == on_axis or digits >= _MAX_DIGITS:
-                break
-            digits *= 2
-    finally:
-        flint.ctx.dps = old
+    with FLINT_CONTEXT:
+        old = flint.ctx.dps
+        try:
+            while True:
+                flint.ctx.dps = digits
+                found = [r for r, _ in p.complex_roots()]
+                unknown = [k for k, r in enumerate(found) if not _is_real(r) and 0 in r.real]
+                if len(unknown) == on_axis or digits >= _MAX_DIGITS:
+                    break
+                digits *= 2
+        finally:
+            flint.ctx.dps = old
     axis = set(sorted(unknown, key=lambda k: abs(float(found[k].real.mid())))[:on_axis])
     out = []
     for k, r in enumerate(found):

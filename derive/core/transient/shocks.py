@@ -8,8 +8,11 @@ interval ``Z(t + h) = expm(A_aug h) Z(t)`` (exact up to rounding, stable for any
 time constant next to its 0.35 s modes), and at an interval's end the loads' exosystems restart with the next
 interval's coefficients. A uniform run of intervals (a record's samples, a pulse's dense grid) is one linear
 recurrence ``Y_{k+1} = Phi Y_k + Gamma w_k`` (first-order hold for a record), solved in blocks of about
-sqrt(N) steps by matrix products over all blocks at once, in the original coordinates (so as accurate as a
-sample-by-sample loop: ``benchmarks/bench_transient.py``).
+sqrt(N) steps by matrix products over all blocks at once, in the original coordinates, then refined once
+(the residual to far below double rounding, ``[Phi, Gamma]`` exact to ~1e-19 from long double or arb): a
+million-sample record's states carry the exact step's solution to about one rounding, where a
+sample-by-sample loop in double (``scipy.signal.lsim``) accumulates a rounding per step
+(``benchmarks/bench_transient.py``, ``tests/transient_accuracy_test.py``).
 
 Every output (positions, velocities, accelerations, the base motion, the transmitted force) is a fixed row
 vector times ``Z``, so the peaks are found on a dense grid and refined on the exact solution between samples.
@@ -31,9 +34,11 @@ from typing import Any, Sequence
 
 import numpy as np
 import scipy.linalg as sla
+from flint import arb, arb_mat, ctx
 from scipy.signal import lfilter
 
 from ..derivation import Network
+from ..exact import FLINT_CONTEXT
 from ...errors import ModelError
 from ..model import Model, Variant
 from ..solution import realisation
@@ -76,19 +81,34 @@ class Excitation:
             return 2 * math.pi / float(self.duration)
         return 0.0
 
-    def coefficients(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+    def coefficients(self, t0: np.ndarray, t1: np.ndarray, h: float | None = None) -> np.ndarray:
         """Exosystem states ``[a, b, e, c]`` at the start of each interval ``[t0, t1)`` (u = a + b tau +
-        c sin(W tau) + e cos(W tau)); the intervals lie inside one of the load's pieces."""
+        c sin(W tau) + e cos(W tau)); the intervals lie inside one of the load's pieces. ``h``: the length
+        every interval is stepped over (a uniform run's step, which the samples' times match to rounding):
+        a record's slope is then its change across the interval over ``h``, so the input reaches the
+        sample's value where the step ends (continuous, as the mpmath check and lsim take it)."""
         A = self.amplitude
         t0 = np.asarray(t0, dtype=float)
+        t1 = np.asarray(t1, dtype=float)
         out = np.zeros((t0.size, 4))
-        mid = 0.5 * (t0 + np.asarray(t1, dtype=float))  # which piece: by the interval's midpoint
+        mid = 0.5 * (t0 + t1)  # which piece: by the interval's midpoint
         if self.shape == "signal":
             r = self.record
+            k0 = int(np.searchsorted(r.t, t0[0])) if t0.size else 0
+            if k0 + t0.size < r.t.size and np.array_equal(r.t[k0:k0 + t0.size], t0) and np.array_equal(
+                    r.t[k0 + 1:k0 + t0.size + 1], t1):  # the intervals are the record's own (a uniform run)
+                y0, y1 = r.y[k0:k0 + t0.size], r.y[k0 + 1:k0 + t0.size + 1]
+                out[:, 0] = A * y0
+                out[:, 1] = A * ((y1 - y0) / (t1 - t0 if h is None else h))
+                return out
             inside = (mid > r.t[0]) & (mid < r.t[-1])
             k = np.clip(np.searchsorted(r.t, mid) - 1, 0, r.t.size - 2)
             slope = (r.y[k + 1] - r.y[k]) / (r.t[k + 1] - r.t[k])
-            out[:, 0] = np.where(inside, A * (r.y[k] + slope * (t0 - r.t[k])), 0.0)
+            u0 = r.y[k] + slope * (t0 - r.t[k])  # the sample's own value where t0 is one
+            if h is not None:
+                u1 = np.where(t1 == r.t[k + 1], r.y[k + 1], r.y[k] + slope * (t1 - r.t[k]))
+                slope = (u1 - u0) / h
+            out[:, 0] = np.where(inside, A * u0, 0.0)
             out[:, 1] = np.where(inside, A * slope, 0.0)
             return out
         if self.shape == "step":
@@ -140,6 +160,14 @@ class System:
     Dv: np.ndarray
     from_x: np.ndarray
     from_v: np.ndarray
+    masses: np.ndarray | None = None  # M's diagonal where M is diagonal: Bs f is then [0; f / masses]
+
+    def input(self, f: np.ndarray) -> np.ndarray:
+        """``Bs @ f``, divided by the masses where M is diagonal (one rounding per entry, as k / m)."""
+        if self.masses is None:
+            return self.Bs @ f
+        n = self.masses.size
+        return np.vstack([np.zeros((self.Bs.shape[0] - n, f.shape[1])), f / self.masses[:, None]])
 
 
 def system(net: Network, degree: int) -> System:
@@ -152,13 +180,18 @@ def system(net: Network, degree: int) -> System:
     n = M.shape[0]
     w = np.linalg.eigvalsh(M)
     if np.all(w > 1e-12 * max(1.0, float(np.max(np.abs(w))))):  # M invertible: s = [x, v]
-        Minv = np.linalg.inv(M)
+        diagonal = not np.any(M - np.diag(np.diagonal(M)))
+        m = np.diagonal(M).copy() if diagonal else None
+        Minv = np.diag(1.0 / m) if diagonal else np.linalg.inv(M)
+        # M^-1 C and M^-1 B: divided by the masses where M is diagonal (k / m rounds once; (1 / m) k twice,
+        # and a frequency off by one rounding shifts a long record's phase by that times omega t)
+        inv = (lambda X: X / m[:, None]) if diagonal else (lambda X: Minv @ X)  # noqa: E731
         Z, I = np.zeros((n, n)), np.eye(n)
-        A = np.block([[Z, I], [-Minv @ C, -Minv @ B]])
+        A = np.block([[Z, I], [-inv(C), -inv(B)]])
         if 2 * n != degree:
             raise ModelError(f"the realisation has {2 * n} states but Q has degree {degree}")
         return System(A, np.vstack([Z, Minv]), np.hstack([I, Z]), np.hstack([Z, I]), Z, Z, np.vstack([I, Z]),
-                      np.vstack([Z, I]))
+                      np.vstack([Z, I]), m)
     R = realisation(net, degree)  # massless nodes: the general solution's decomposition, its input maps too
     return System(R.A, R.Bs, R.to_x, R.to_v, R.Dx, R.Dv, R.from_x, R.from_v)
 
@@ -257,7 +290,7 @@ def _augment(model: Model, net: Network, S: System, loads: Sequence[Excitation])
             f[i] += U[j] * (1.0 if ex.kind == "force" else float(net.mass(i)))
     A = np.zeros((D, D))
     A[:d, :d] = S.A
-    A[:d] += S.Bs @ f
+    A[:d] += S.input(f)
     A[d] = e1 + vel @ U
     A[d + 1] = acc @ U
     for (o, size), ex in zip(blocks, loads):
@@ -321,55 +354,199 @@ def expm(A: np.ndarray) -> np.ndarray:
     return flat.reshape(E.shape)
 
 
+# --------------------------------------------------------------------------- the accurate step
+
+#: long double carries at least 63 mantissa bits here (x86's 80-bit format); else the step goes through arb
+_LONG = np.finfo(np.longdouble).nmant >= 63
+
+
+def _taylor_expm(M: np.ndarray) -> np.ndarray:
+    """exp(M) in M's own precision (long double): scaling to norm 1/2, the 18-term Taylor polynomial
+    (truncation below 0.5^19 / 19! ~ 2e-23) by Paterson and Stockmeyer (7 products, not 18), squaring back."""
+    norm = float(np.max(np.sum(np.abs(M), axis=0)))
+    s = max(0, math.ceil(math.log2(max(norm, 1e-300) / 0.5)))
+    X = M / M.dtype.type(2.0**s)
+    one = M.dtype.type(1)
+    c = [one]
+    for k in range(1, 19):
+        c.append(c[-1] / k)
+    P = [np.eye(M.shape[0], dtype=M.dtype), X, X @ X]
+    P.append(P[2] @ X)
+    X4 = P[3] @ X
+    E = c[16] * P[0] + c[17] * P[1] + c[18] * P[2]
+    for j in (3, 2, 1, 0):  # E = B_j + X^4 E, B_j = sum_i c_{4j+i} X^i
+        E = X4 @ E + (c[4 * j] * P[0] + c[4 * j + 1] * P[1] + c[4 * j + 2] * P[2] + c[4 * j + 3] * P[3])
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def _arb_expm(A: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """exp(A h) as hi + lo doubles through python-flint's arb at 128 bits (where long double is double)."""
+    with FLINT_CONTEXT:  # flint's precision is global: a sweep's chunk threads must not lower it meanwhile
+        return _arb_expm_locked(A, h)
+
+
+def _arb_expm_locked(A: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    prec, ctx.prec = ctx.prec, 128
+    try:
+        E = (arb_mat(A.tolist()) * arb(h)).exp()
+        mids = [[E[i, j].mid() for j in range(A.shape[1])] for i in range(A.shape[0])]
+        hi = np.array([[float(m) for m in row] for row in mids])
+        lo = np.array([[float(m - arb(x)) for m, x in zip(row, hrow)] for row, hrow in zip(mids, hi)])
+    finally:
+        ctx.prec = prec
+    return hi, lo
+
+
+def expm_pair(A: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """exp(A h) to about 1e-19 relative, as ``hi + lo`` (hi the double nearest, lo the rest): the product
+    ``A h`` and the exponential in long double, so no entry is rounded to double on the way; through arb
+    where ``A h`` is large (each squaring doubles the relative error: a stiff mode's 13 squarings would leave
+    1e-15, which a long run's thousands of steps accumulate)."""
+    # balanced by powers of two (exact): exp(A h) = D exp(B h) D^-1, B's norm that of the modes, not of a
+    # displacement's column ten thousand times its velocity's (fewer squarings, less error)
+    B, (d, _) = sla.matrix_balance(A, permute=False, separate=True)
+    norm = float(np.max(np.sum(np.abs(B), axis=0))) * abs(h)
+    if _LONG and norm <= 0.5 * 2**6:
+        E = _taylor_expm(B.astype(np.longdouble) * np.longdouble(h))
+        E *= (d[:, None] / d[None, :]).astype(np.longdouble)
+        hi = E.astype(float)
+        return hi, (E - hi.astype(np.longdouble)).astype(float)
+    return _arb_expm(A, h)
+
+
+def _split(X: np.ndarray, axis: int, bits: int) -> tuple[np.ndarray, np.ndarray]:
+    """``X = X1 + X2`` exactly, X1 holding the leading ``bits`` bits of each row (axis 1) or column (axis 0)
+    relative to its largest entry: every X1 entry is an integer of at most ``bits - 1`` bits times one power of
+    two per row (column)."""
+    top = np.max(np.abs(X), axis=axis, keepdims=True)
+    _, e = np.frexp(top)  # top < 2^e
+    sigma = np.where(top > 0, np.ldexp(1.0, e + 53 - bits), 0.0)
+    X1 = (X + sigma) - sigma  # rounded to a multiple of 2^(e + 1 - bits)
+    return X1, X - X1
+
+
 # --------------------------------------------------------------------------- the recurrence
 
-#: OpenBLAS runs a product with m n k at most this on the calling thread; its threads stall on a busy machine
-_GEMM_SINGLE_THREAD = 32768
+#: OpenBLAS runs a GEMM with m n k at most this on the calling thread (interface/gemm.c: 65536 times
+#: GEMM_MULTITHREAD_THRESHOLD, 4); its threads stall on a busy machine
+_GEMM_SINGLE_THREAD = 262144
 
 
-def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _mm(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """``a @ b`` for a tall ``a``, in row blocks that OpenBLAS multiplies on the calling thread."""
     m, k = a.shape
     n = b.shape[1]
     dt = np.result_type(a, b)  # one type: a mixed real-complex product skips BLAS
     a, b = a.astype(dt, copy=False), np.ascontiguousarray(b, dtype=dt)
     rows = max(1, _GEMM_SINGLE_THREAD // max(1, k * n))
-    if m <= rows:
+    if m <= rows and out is None:
         return a @ b
-    out = np.empty((m, n), dtype=dt)
+    out = np.empty((m, n), dtype=dt) if out is None else out
     for lo in range(0, m, rows):
         np.matmul(a[lo:lo + rows], b, out=out[lo:lo + rows])
     return out
 
 
-def _recurrence(Phi: np.ndarray, y0: np.ndarray, g: np.ndarray | None, N: int) -> np.ndarray:
+def _workspace(N: int, D: int, dtype: Any = float) -> np.ndarray:
+    """The zeroed (blocks L, D) store :func:`_recurrence` works in, for N steps: rows 1..N take the inputs."""
+    L = max(1, int(math.ceil(math.sqrt(N + 1))))
+    return np.zeros((-(-(N + 1) // L) * L, D), dtype=dtype)
+
+
+def _recurrence(Phi: np.ndarray, y0: np.ndarray, g: np.ndarray | None, N: int, *,
+                work: np.ndarray | None = None) -> np.ndarray:
     """``Y_{k+1} = Phi Y_k + g_k`` for k < N from ``Y_0 = y0``: the (N + 1, D) states, in blocks of L ~ sqrt(N).
 
     Within every block at once the recurrence runs from zero (L matrix products over all blocks); the block
     starts follow sequentially (N / L small products); each state is then ``Phi^j start + zero-state part``.
     All in the original coordinates, as a sample-by-sample loop would compute it: no eigenvector basis, so
     nothing is lost where a state is small next to the others (a displacement next to its velocity at rest).
+    ``work``: a :func:`_workspace` already holding ``g`` in rows 1..N (then ``g`` is None), in the precision
+    the recurrence is to run in (the refinement's correction runs in single).
     """
     D = y0.size
     L = max(1, int(math.ceil(math.sqrt(N + 1))))
     nb = -(-(N + 1) // L)
-    Z = np.zeros((nb, L, D))
-    if g is not None:
-        Z.reshape(nb * L, D)[1:N + 1] = g  # Z[b, j] collects g up to step b L + j - 1 within the block
-    PT = np.ascontiguousarray(Phi.T)
+    if work is None:
+        work = _workspace(N, D)
+        if g is not None:
+            work[1:N + 1] = g
+    Z = work.reshape(nb, L, D)  # Z[b, j] collects g up to step b L + j - 1 within the block
+    dt = work.dtype
+    PT = np.ascontiguousarray(Phi.T, dtype=dt)
     for j in range(1, L):
         Z[:, j] += _mm(Z[:, j - 1], PT)
-    PL = np.linalg.matrix_power(Phi, L)
-    starts = np.empty((nb, D))
+    PL = np.linalg.matrix_power(Phi, L).astype(dt)
+    P = Phi.astype(dt)
+    starts = np.empty((nb, D), dtype=dt)
     starts[0] = y0
     for b in range(nb - 1):
         # starts[b] is Y at the block's first step less that step's own input (which Z[b, 0] holds)
-        starts[b + 1] = PL @ starts[b] + Phi @ Z[b, L - 1]
+        starts[b + 1] = PL @ starts[b] + P @ Z[b, L - 1]
     cur = starts
     for j in range(L):
         Z[:, j] += cur
-        cur = _mm(cur, PT)
-    return Z.reshape(nb * L, D)[: N + 1]
+        if j + 1 < L:
+            cur = _mm(cur, PT)
+    return work[: N + 1]
+
+
+#: the refinement's correction in single precision is scaled by this (a power of two, exact) into its range
+_LIFT = 2.0**64
+
+
+def _refined(E: np.ndarray, E_lo: np.ndarray, Y: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``Y`` of :func:`_recurrence` after one step of iterative refinement, in place: the residual
+    ``r_k = E [Y_k, w_k] - Y_{k+1}`` (``E = [Phi, Gamma]`` as hi + lo) to far below double rounding, the
+    correction ``e_{k+1} = Phi e_k + r_k`` by the same recurrence, then ``Y + e``. A million steps in double
+    round each state a million times and the step's matrix once per step; the refined states carry the
+    exact step's solution to about one rounding (``tests/transient_accuracy_test.py``). The correction is
+    ~1e-14 of Y, so single precision (balanced, lifted by :data:`_LIFT`) computes it to ~1e-20 of Y.
+
+    The residual by Ozaki's error-free splitting: the columns of ``Z = [Y, w]`` balanced by powers of two
+    (exact, from a subsample of the rows), each block of rows split ``Z = Z1 + Z2`` with Z1 on ``bits`` bits of the block's largest entry
+    and the matrix ``M = E^T = M1 + M2`` likewise by columns, so ``Z1 M1`` is exact whatever order BLAS sums
+    in (each entry a sum of k products of (bits - 1)-bit integers on one power of two: at most 53 bits);
+    ``Z (M2 + M_lo) + Z2 M1`` carries the rest, its rounding relative to the small parts only."""
+    N, ny = Y.shape[0] - 1, Y.shape[1]
+    k = ny + w.shape[1]
+    # columns balanced by their size on a subsample (the split below adapts to each block's largest entry;
+    # the balance only keeps a small column from riding on a large one's bits)
+    every = max(1, N // 4096)
+    top = np.concatenate([np.max(np.abs(Y[::every]), axis=0), np.max(np.abs(w[::every]), axis=0) if w.size
+                          else np.zeros(w.shape[1])])
+    scale = np.where(top > 0, np.ldexp(1.0, -np.frexp(top)[1]), 1.0)  # balanced columns: about |Z_j| < 1
+    M = np.ascontiguousarray(E.T) / scale[:, None]
+    bits = (55 - math.ceil(math.log2(max(k, 2)))) // 2
+    M1, M2 = _split(M, 0, bits)
+    M2 += np.ascontiguousarray(E_lo.T) / scale[:, None]
+    lift = scale[:ny] * _LIFT  # r balanced as Y is, and lifted
+    rows = max(1, _GEMM_SINGLE_THREAD // (k * ny))  # products on the calling thread (see _mm)
+    buf = np.empty((min(rows, N), k))
+    R = _workspace(N, ny, np.float32)
+    for lo in range(0, N, rows):
+        hi = min(N, lo + rows)
+        Z = buf[:hi - lo]
+        np.multiply(Y[lo:hi], scale[:ny], out=Z[:, :ny])
+        np.multiply(w[lo:hi], scale[ny:], out=Z[:, ny:])
+        big = max(float(Z.max()), -float(Z.min()))
+        sigma = math.ldexp(1.0, math.frexp(big)[1] + 53 - bits) if big > 0 else 0.0
+        Z1 = (Z + sigma) - sigma
+        P = Z1 @ M1
+        P -= Y[lo + 1:hi + 1]  # the exact leading product less the next state: no cancellation lost
+        Q = Z @ M2
+        Q += (Z - Z1) @ M1
+        P += Q
+        P *= lift
+        R[lo + 1:hi + 1] = P
+    # in the balanced, lifted variables e~ = e S lift the step is S Phi S^-1 (S = diag(scale))
+    Phi_b = E[:, :ny] * scale[:ny, None] / scale[None, :ny]
+    e = _recurrence(Phi_b, np.zeros(ny), None, N, work=R)
+    for lo in range(0, N + 1, 65536):
+        Y[lo:lo + 65536] += e[lo:lo + 65536] / lift
+    return Y
 
 
 # --------------------------------------------------------------------------- the solution on a grid
@@ -385,11 +562,12 @@ class _Run:
     w_end: np.ndarray  # (N, nw)
 
 
-def _exo_coefficients(aug: _Aug, loads: Sequence[Excitation], t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+def _exo_coefficients(aug: _Aug, loads: Sequence[Excitation], t0: np.ndarray, t1: np.ndarray,
+                      h: float | None = None) -> np.ndarray:
     nw = aug.A.shape[0] - aug.ny
     w = np.zeros((t0.size, nw))
     for (o, size), ex in zip(aug.blocks, loads):
-        c = ex.coefficients(t0, t1)
+        c = ex.coefficients(t0, t1, h)
         w[:, o - aug.ny:o - aug.ny + size] = c[:, :size]
     return w
 
@@ -413,14 +591,25 @@ class _Solver:
             self._cache[h] = E
         return E
 
-    def step(self, h: float) -> np.ndarray:
-        """expm(A_aug h) for a uniform run's many steps: scipy's (its error per step is half of the Taylor
-        polynomial's, and a run of a million steps accumulates it), the base block exact as in stacked."""
-        E = sla.expm(self.aug.A * h)
-        d = self.aug.ny - 2
-        E[d:, :d] = 0.0
-        E[d:, d:] = sla.expm(self.aug.A[d:, d:] * h)
-        return E
+    def balanced(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(D^-1 A_aug D, diag D)``: A_aug balanced by powers of two (LAPACK's gebal, no permutation)."""
+        if "balanced" not in self._cache:
+            B, (d, _) = sla.matrix_balance(self.aug.A, permute=False, separate=True)
+            self._cache["balanced"] = (B, d)
+        return self._cache["balanced"]
+
+    def step(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """expm(A_aug h) for a uniform run's many steps, as hi + lo (:func:`expm_pair`: a run of a million
+        steps would accumulate a double-rounded step's error), the base block alone as in stacked."""
+        key = ("step", h)
+        pair = self._cache.get(key)
+        if pair is None:
+            A, d = self.aug.A, self.aug.ny - 2
+            hi, lo = expm_pair(A, h)
+            hi[d:, :d] = lo[d:, :d] = 0.0
+            hi[d:, d:], lo[d:, d:] = expm_pair(A[d:, d:], h)
+            pair = self._cache[key] = (hi, lo)
+        return pair
 
     def stacked(self, tau: np.ndarray) -> np.ndarray:
         """expm(A_aug tau) for each tau. A_aug is block triangular, [[network, input], [0, base and loads]]:
@@ -435,13 +624,15 @@ class _Solver:
     def run(self, t: np.ndarray, y0: np.ndarray, uniform: bool) -> _Run:
         aug, ny = self.aug, self.aug.ny
         N = t.size - 1
-        w = _exo_coefficients(aug, self.loads, t[:-1], t[1:])
+        h = (t[-1] - t[0]) / N if uniform else None
+        w = _exo_coefficients(aug, self.loads, t[:-1], t[1:], h)
         if uniform:
-            h = (t[-1] - t[0]) / N
-            E = self.step(h)
+            E, E_lo = self.step(h)
             Phi, Gam = E[:ny, :ny], E[:ny, ny:]
-            g = _mm(w, Gam.T) if w.shape[1] and np.any(w) else None
-            Y = _recurrence(Phi, y0, g, N)
+            work = _workspace(N, ny)
+            if w.shape[1] and np.any(w):
+                _mm(w, Gam.T, out=work[1:N + 1])
+            Y = _refined(E[:ny], E_lo[:ny], _recurrence(Phi, y0, None, N, work=work), w)
             w_end = _mm(w, E[ny:, ny:].T)
         else:
             Y = np.empty((N + 1, ny))
@@ -484,7 +675,8 @@ def _runs(solver: _Solver, loads: Sequence[Excitation], t_end: float, h_target: 
         pieces: list[tuple[np.ndarray, bool]] = []
         recs = [ex.record for ex in loads if ex.shape == "signal" and ex.record.t[0] <= a and b <= ex.record.t[-1]]
         if recs:
-            inner = np.unique(np.concatenate([r.t[(r.t > a) & (r.t < b)] for r in recs]))
+            inner = [r.t[(r.t > a) & (r.t < b)] for r in recs]  # each strictly increasing
+            inner = inner[0] if len(inner) == 1 else np.unique(np.concatenate(inner))
             ts = np.concatenate([[a], inner, [b]])
             # the samples' uniform run, with the partial intervals at its ends (a breakpoint, t_end) apart
             lo = 0 if inner.size and np.isclose(inner[0] - a, inner[1] - inner[0] if inner.size > 1 else -1,
@@ -527,14 +719,28 @@ def _outputs(aug: _Aug, rows: np.ndarray, run: _Run) -> np.ndarray:
     ny = aug.ny
     Ry, Rw = rows[:, :ny], rows[:, ny:]
     out = _mm(run.Y, Ry.T)
-    out[:-1] += _mm(run.w_start, Rw.T)
-    out[-1] += run.w_end[-1] @ Rw.T
+    if np.any(Rw):  # a mass's position or velocity holds no load state: nothing to add
+        out[:-1] += _mm(run.w_start, Rw.T)
+        out[-1] += run.w_end[-1] @ Rw.T
     return out.T
 
 
-def _peak(solver: _Solver, runs: list[_Run], row: np.ndarray, values: list[np.ndarray]) -> tuple[float, float]:
+#: a maximum between samples is located on the output's Taylor series in the offset where ||B h||_1 (B the
+#: balanced A_aug) is at most this: its terms cancel by at most e^4, which moves the located time, not the
+#: value at a maximum; the value is the series' where its terms do not cancel, else the exponential's from
+#: the interval's start. Beyond this reach, Newton's steps each take an exponential
+_SERIES_REACH = 4.0
+_SERIES_TERMS = 40  # truncation below 4^41 / 41! ~ 1e-25 of the terms
+
+
+def _peak(solver: _Solver, runs: list[_Run], row: np.ndarray, values: list[np.ndarray],
+          series: Any = None) -> tuple[float, float]:
     """max |row . Z(t)| over [0, t_end] and its time: the best samples, each refined on the exact solution
-    in the interval towards its larger neighbour (where a smooth maximum between samples lies)."""
+    in the interval towards its larger neighbour (where a smooth maximum between samples lies). ``series``:
+    ``h -> `` the row's :func:`_series` (shared by the rows of one response)."""
+    if series is None:
+        table = _SeriesTable(solver, row[None])
+        series = lambda h: table(h, 0)  # noqa: E731
     cands = []
     for r, val in enumerate(values):
         av = np.abs(val)
@@ -553,23 +759,84 @@ def _peak(solver: _Solver, runs: list[_Run], row: np.ndarray, values: list[np.nd
         if not 0 <= j < run.t.size - 1 or (r, j) in seen:
             continue
         seen.add((r, j))
-        val, tau = _refine(solver, run, j, row, j == k - 1)
+        val, tau = _refine(solver, run, j, row, j == k - 1, series)
         if val > best:
             best, best_t = val, float(run.t[j] + tau)
     return best, best_t
 
 
-def _refine(solver: _Solver, run: _Run, j: int, row: np.ndarray, start_at_end: bool) -> tuple[float, float]:
+def _series(solver: _Solver, rows: np.ndarray, h: float) -> np.ndarray | None:
+    """``S_k = (rows D) (B h)^k / k!`` (k = 0.._SERIES_TERMS; shape (k, rows, states)), ``B = D^-1 A D`` the
+    balanced A_aug (D diagonal, powers of two: a displacement's column is not ten thousand times its
+    velocity's), so ``row . Z(t + x h) = sum_k (S_k . D^-1 Z(t)) x^k``; None where ||B h||_1 is beyond
+    :data:`_SERIES_REACH`."""
+    B, d = solver.balanced()
+    Bh = B * h
+    if not np.max(np.sum(np.abs(Bh), axis=0)) <= _SERIES_REACH:
+        return None
+    S = np.empty((_SERIES_TERMS + 1, *rows.shape))
+    S[0] = rows * d
+    for k in range(1, _SERIES_TERMS + 1):
+        S[k] = (S[k - 1] @ Bh) / k
+    return S
+
+
+class _SeriesTable:
+    """:func:`_series` of several output rows, by step, computed once for all of them."""
+
+    def __init__(self, solver: _Solver, rows: np.ndarray):
+        self.solver, self.rows, self.by_h = solver, rows, {}
+
+    def __call__(self, h: float, i: int) -> np.ndarray | None:
+        if h not in self.by_h:
+            self.by_h[h] = _series(self.solver, self.rows, h)
+        S = self.by_h[h]
+        return None if S is None else S[:, i]
+
+
+def _refine(solver: _Solver, run: _Run, j: int, row: np.ndarray, start_at_end: bool,
+            series: Any = None) -> tuple[float, float]:
     """The largest |row . Z| inside interval j of ``run`` (value, offset): Newton's steps on the exact
-    derivative ``row A Z`` from the best sample (the interval's start or end; each point from the interval's
-    start, so no exponential runs backwards through a stiff mode). The grid resolves every mode, so a smooth
-    maximum is within the quadratic reach of its nearest sample."""
+    derivative ``row A Z`` from the best sample (the interval's start or end), on the output's Taylor series
+    about that sample where it converges fast (``series``: ``h ->`` the row's :func:`_series`), and the value
+    at the point found from the interval's start, so no exponential runs backwards through a stiff mode. The
+    grid resolves every mode, so a smooth maximum is within the quadratic reach of its nearest sample."""
     h = float(run.t[j + 1] - run.t[j])
     z0 = np.concatenate([run.Y[j], run.w_start[j]])
     tau = h if start_at_end else 0.0
-    z = solver.expm(h) @ z0 if start_at_end else z0
+    if start_at_end:  # the interval's end: the run's own state there (its left limit)
+        z = np.concatenate([run.Y[j + 1], run.w_end[j]]) if series is not None else solver.expm(h) @ z0
+    else:
+        z = z0
     best, at = abs(float(row @ z)), tau
     A = solver.aug.A
+    if series is not None:
+        S = series(h)
+        if S is not None:
+            c = S @ (z / solver.balanced()[1])  # row . Z(tau + x h) = sum c_k x^k
+            k = np.arange(c.size, dtype=float)
+            c1, c2 = (k * c)[1:], (k * (k - 1) * c)[2:]  # the derivatives' coefficients
+            lo, hi = (-1.0, 0.0) if start_at_end else (0.0, 1.0)
+            x = 0.0
+            for _ in range(8):
+                xk = x ** k[:-1]
+                b = float(c2 @ xk[:-1])
+                if b == 0.0:
+                    break
+                new = min(max(x - float(c1 @ xk) / b, lo), hi)
+                done = abs(new - x) <= 1e-15
+                x = new
+                if done:
+                    break
+            terms = c * x**k
+            v = abs(float(np.sum(terms)))
+            if x != 0.0 and v > best:
+                new = min(max(tau + x * h, 0.0), h)
+                if float(np.sum(np.abs(terms))) > 2.0 * v:  # the terms cancel: the value from the start
+                    v = abs(float(row @ (solver.expm(new) @ z0)))
+                if v > best:
+                    best, at = v, new
+            return best, at
     r1 = row @ A
     r2 = r1 @ A
     for _ in range(6):
@@ -620,7 +887,9 @@ def respond(model: Model, net: Network, degree: int, loads: Sequence[Excitation]
     aug = solver.aug
     rows = np.vstack([aug.X[: model.n] - aug.base[0], aug.Acc[: model.n], aug.force[None]])
     vals = [_outputs(aug, rows, run) for run in runs]
-    found = [_peak(solver, runs, rows[i], [vv[i] for vv in vals]) for i in range(rows.shape[0])]
+    table = _SeriesTable(solver, rows)
+    found = [_peak(solver, runs, rows[i], [vv[i] for vv in vals], lambda h, i=i: table(h, i))
+             for i in range(rows.shape[0])]
     peaks = tuple(Peak(model.coordinates[i], *found[i], *found[model.n + i]) for i in range(model.n))
     fpk, ftime = found[-1]
     tg = np.linspace(0.0, T_end, samples) if samples else np.zeros(0)
