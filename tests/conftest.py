@@ -1,5 +1,8 @@
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -7,6 +10,31 @@ import pytest
 import derive
 
 DATA = Path(__file__).parent / "data"
+
+
+def pytest_configure(config):
+    """One disk cache of derive's (:mod:`derive.core.cache`) for the whole session, never the user's: a new
+    folder made by the controlling process, so that the xdist workers (which inherit its environment) and the
+    ``derive`` processes the tests start share what one of them computed (the paper check, a design map).
+    ``DERIVE_CACHE=off`` is kept: the suite without a cache. The tests of the cache itself use their own."""
+    if hasattr(config, "workerinput"):  # an xdist worker: the controller's folder is in its environment
+        return
+    if os.environ.get("DERIVE_CACHE", "x").strip().lower() in ("0", "off", "no", "false", ""):
+        return
+    config._derive_cache = (os.environ.get("DERIVE_CACHE"), tempfile.mkdtemp(prefix="derive-test-cache-"))
+    os.environ["DERIVE_CACHE"] = config._derive_cache[1]
+
+
+def pytest_unconfigure(config):
+    saved = getattr(config, "_derive_cache", None)
+    if saved is None:
+        return
+    before, made = saved
+    if before is None:
+        os.environ.pop("DERIVE_CACHE", None)
+    else:
+        os.environ["DERIVE_CACHE"] = before
+    shutil.rmtree(made, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

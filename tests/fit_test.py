@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +22,7 @@ from derive.fit import Measurement, fit, parse_csv, read_csv
 from derive.fit import data as fit_data
 from derive.fit import solve as fit_solve
 from derive.fit.result import KELVIN_VOIGT, curves, fitted_toml, to_json
-from derive.fit.solve import data_scatter
+from derive.fit.solve import CondensedStiffness, compiled, data_scatter
 from derive.outputs.fit_report import FIT_MARKER, check_fit_folder, write_fit
 
 DATA = Path(__file__).parent / "data" / "fit"
@@ -154,9 +153,9 @@ def test_a_five_mass_chain_is_fitted_by_batched_condensation():
     data = measured(w, noisy(kstar(model, true, w), 0.005, np.random.default_rng(6)))
     free = ("c1", "c3", "b2", "m3")
     start = with_values(model, {n: 2 * true[n] for n in free})
-    t0 = time.perf_counter()
+    # the route, not a stopwatch: the symbolic one took 12 s to compile at 5 coordinates (never derived here)
+    assert isinstance(compiled(start, free), CondensedStiffness)
     r = fit(start, data, free)
-    assert time.perf_counter() - t0 < 2.0  # the symbolic route took 12 s to compile at 5 coordinates
     for p in r.parameters:
         assert abs(p.value - true[p.name]) < 3 * p.stderr, p
     np.testing.assert_allclose(r.k_fit, kstar(model, {**true, **{p.name: p.value for p in r.parameters}}, w),
@@ -317,7 +316,7 @@ def test_fit_folder_rules(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_command_writes_every_file_and_derive_reads_the_fitted_model(tmp_path):
+def test_the_command_writes_every_file_and_derive_reads_the_fitted_model(tmp_path, monkeypatch, capsys):
     out = tmp_path / "fits" / "rig"
     cmd = [sys.executable, "-m", "derive.cli", "fit", "hydromount", str(DATA / "hydromount_rig.csv"),
            "--free", ",".join(FREE5), "--out", str(out)]
@@ -333,19 +332,22 @@ def test_the_command_writes_every_file_and_derive_reads_the_fitted_model(tmp_pat
         assert words in md
     doc = json.loads((out / "fit.json").read_text())
     assert list(doc["parameters"]) == list(FREE5)
-    # derive analyze reads the fitted model; its values are the fit's
-    res2 = subprocess.run([sys.executable, "-m", "derive.cli", "analyze", str(out / "fitted.toml"), "--json"],
-                          capture_output=True, text=True, timeout=300)
-    assert res2.returncode == 0, res2.stderr
-    model = json.loads(res2.stdout)["model"]
+    # the rest in this process (the command as a user meets it is the run above): derive analyze reads the
+    # fitted model, and its values are the fit's
+    from derive.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    capsys.readouterr()
+    assert main(["analyze", str(out / "fitted.toml"), "--json"]) == 0
+    model = json.loads(capsys.readouterr().out)["model"]
     vals = {e["name"]: e["value"] for e in model["elements"]}
     assert all(vals[n] == doc["parameters"][n]["value"] for n in FREE5 if n in vals)
     # the same command replaces its own fit; a foreign file there is never replaced
-    res3 = subprocess.run(cmd + ["--format", "md"], capture_output=True, text=True, timeout=600, cwd=tmp_path)
-    assert res3.returncode == 0, res3.stderr
+    assert main(cmd[3:] + ["--format", "md"]) == 0, capsys.readouterr().err
     (out / "mine.txt").write_text("x")
-    res4 = subprocess.run(cmd + ["--format", "md"], capture_output=True, text=True, timeout=600, cwd=tmp_path)
-    assert res4.returncode == 5 and "mine.txt" in res4.stderr and (out / "mine.txt").exists()
+    capsys.readouterr()
+    assert main(cmd[3:] + ["--format", "md"]) == 5
+    assert "mine.txt" in capsys.readouterr().err and (out / "mine.txt").exists()
 
 
 # --------------------------------------------------------------------------- bad input (one line, exit 2)
@@ -413,7 +415,6 @@ def test_a_parameter_file_without_an_output_mass_is_refused(tmp_path):
         fit(derive.load(p), measured(W45, np.ones(45) + 0j), "k")
 
 
-@pytest.mark.slow  # a derive process each (SymPy's import): 1.5-4.5 s on the shared machine
 @pytest.mark.parametrize("args, message", [
     (["--free", "k_r,b_rr"], "derive: error: --free: b_rr: unknown parameter (did you mean 'b_r'?)"),
     (["--free", "k_r", "DATA:hz,stiffness,loss_angle_deg\n1,2e5,3\n2,2e5,NaN\n"],
@@ -421,15 +422,19 @@ def test_a_parameter_file_without_an_output_mass_is_refused(tmp_path):
     (["--free", "k_r", "DATA:hz,stifness,loss_angle_deg\n1,2e5,3\n"],
      "bad.csv: row 1: unknown column 'stifness' (did you mean 'stiffness'?)"),
 ])
-def test_the_command_says_bad_input_in_one_line_with_exit_2(tmp_path, args, message):
+def test_the_command_says_bad_input_in_one_line_with_exit_2(tmp_path, monkeypatch, capsys, args, message):
+    """In this process (before: a derive process each, SymPy's import, 1.5-4.5 s): what the command prints and
+    returns is all that is checked; an exception would leave main() as a test error."""
+    from derive.cli import main
+
     csv = tmp_path / "bad.csv"
     csv.write_text(next((a[5:] for a in args if a.startswith("DATA:")), HEADER + "1,2e5,3\n2,2e5,4\n"))
     args = [a for a in args if not a.startswith("DATA:")]
-    res = subprocess.run([sys.executable, "-m", "derive.cli", "fit", "hydromount", str(csv), *args,
-                          "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=300,
-                         cwd=tmp_path)
-    assert res.returncode == 2, res.stderr
-    assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
+    monkeypatch.chdir(tmp_path)
+    capsys.readouterr()
+    assert main(["fit", "hydromount", str(csv), *args, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert not (tmp_path / "out").exists()
 
 

@@ -302,7 +302,8 @@ def test_general_solution_with_inerters_agrees_with_an_ode_solver():
         F = np.array([0.0, 4.0 * math.sin(6.0 * tt)])
         return np.concatenate([y[2:], np.linalg.solve(M, F - B @ y[2:] - C @ y[:2])])
 
-    ref = solve_ivp(f, (0, 2.0), [0.01, -0.02, 0.0, 0.1], method="Radau", t_eval=t, rtol=1e-10, atol=1e-13)
+    # the oracle at rtol 1e-9: its own error ~1e-10 of the peak, four orders below the 1e-6 asked
+    ref = solve_ivp(f, (0, 2.0), [0.01, -0.02, 0.0, 0.1], method="Radau", t_eval=t, rtol=1e-9, atol=1e-13)
     _close(gs.x, ref.y[:2], rtol=1e-6)
 
 
@@ -476,7 +477,9 @@ def test_general_solution_with_massless_nodes_agrees_with_radau():
         return np.concatenate([v[:3], acc])
 
     y0 = [0.01, -0.02, 0.004, 0.0, 0.1]
-    ref = solve_ivp(rhs, (0, 1.5), y0, method="Radau", t_eval=t, rtol=1e-11, atol=1e-14)
+    # the oracle at rtol 1e-9: its own error ~1e-10 of the peak, four orders below the 1e-6 asked (1e-11: over
+    # twice the time for nothing the check can see)
+    ref = solve_ivp(rhs, (0, 1.5), y0, method="Radau", t_eval=t, rtol=1e-9, atol=1e-14)
     _close(gs.x[:3], ref.y[:3], rtol=1e-6)
     # q follows statically
     f_all = np.array([forcing(tt) for tt in t]).T

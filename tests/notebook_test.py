@@ -40,26 +40,18 @@ def test_paper_notebook_executes_and_matches_results(paper, paper_analysis):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("how", ["api-dict", "cli-text"])
-def test_papermill_overrides_as_a_dict_or_as_json_text(three_mass, tmp_path, how):
-    """papermill itself (issue 13): ``-p overrides '{...}'`` arrives as a string, the API's dict as a dict;
-    both must give the analysis of the overridden file (before: AttributeError: 'str' object has no 'items')."""
-    import subprocess
-    import sys
-
+def test_papermill_overrides_as_a_dict(three_mass, tmp_path):
+    """papermill itself (issue 13), through its API: ``overrides`` arrives as a dict and must give the
+    analysis of the overridden file. The text form (papermill's ``-p overrides '{...}'``) is checked by
+    :func:`test_papermill_takes_a_preset_name_and_overrides_as_json_text`."""
     papermill = pytest.importorskip("papermill")
     src, out = tmp_path / "in.ipynb", tmp_path / "out.ipynb"
     nbformat.write(build(three_mass), str(src))
-    if how == "api-dict":
-        papermill.execute_notebook(str(src), str(out), parameters={"overrides": {"k0": 150000.0}},
-                                   cwd=str(tmp_path), progress_bar=False, kernel_name="python3")
-    else:
-        subprocess.run([sys.executable, "-m", "papermill", str(src), str(out), "-p", "overrides",
-                        '{"k0": 150000.0}', "--cwd", str(tmp_path), "-k", "python3", "--no-progress-bar"],
-                       check=True, capture_output=True, timeout=300)
+    papermill.execute_notebook(str(src), str(out), parameters={"overrides": {"k0": 150000.0}},
+                               cwd=str(tmp_path), progress_bar=False, kernel_name="python3")
     nb = nbformat.read(str(out), as_version=4)
     injected = next(c for c in nb.cells if "injected-parameters" in c.metadata.get("tags", []))
-    assert ('overrides = "' in injected.source) == (how == "cli-text")  # the text form really was text
+    assert 'overrides = "' not in injected.source  # a dict, not text
     want = derive.analyze(with_values(three_mass, {"k0": 150000.0}))
     assert _results(nb) == json.loads(derive.to_json(want))
     assert _results(nb)["characteristic"]["Delta"] != json.loads(derive.to_json(derive.analyze(three_mass)))[
@@ -84,8 +76,8 @@ def test_committed_paper_notebook_is_current(paper, paper_analysis):
 
 @pytest.mark.slow
 def test_executed_notebooks_are_the_same_bytes_whatever_the_environment(tmp_path):
-    """Issue 13: run to run, across PYTHONHASHSEED, umask, a fresh matplotlib config, time zone and locale
-    (before: the kernel's stdout arrived split into a varying number of stream outputs)."""
+    """Issue 13: run to run, across PYTHONHASHSEED, umask, a fresh matplotlib config against a warm one, time
+    zone and locale (before: the kernel's stdout arrived split into a varying number of stream outputs)."""
     import subprocess
     import sys
 
@@ -94,8 +86,9 @@ def test_executed_notebooks_are_the_same_bytes_whatever_the_environment(tmp_path
             {"PYTHONHASHSEED": "4242", "TZ": "Asia/Tokyo", "LC_ALL": "C", "umask": 0o077}]
     made = []
     for k, run in enumerate(runs):
-        env = {**os.environ, **{key: v for key, v in run.items() if key != "umask"},
-               "MPLCONFIGDIR": str(tmp_path / f"mpl{k}")}  # a new, empty config: the font cache is built anew
+        env = {**os.environ, **{key: v for key, v in run.items() if key != "umask"}}
+        if k:  # a new, empty config: the font cache is built anew (against the first run's warm one)
+            env["MPLCONFIGDIR"] = str(tmp_path / "mpl")
         out = tmp_path / f"n{k}.ipynb"
         subprocess.run([sys.executable, "-m", "derive.cli", "notebook", str(params), "--execute", "--out", str(out)],
                        env=env, cwd=tmp_path, check=True, capture_output=True, timeout=300,
@@ -158,7 +151,12 @@ PAPER_TOML = (ROOT / "derive" / "presets" / "paper.toml").read_text(encoding="ut
 
 
 @pytest.mark.slow
-def test_papermill_takes_a_preset_name(tmp_path):
+def test_papermill_takes_a_preset_name_and_overrides_as_json_text(tmp_path):
+    """papermill's command line: ``-p params hydromount`` is a preset's name (before: "file not found", the
+    name was read as a path) and ``-p overrides '{...}'`` arrives as a string (issue 13; before:
+    AttributeError: 'str' object has no 'items'). One papermill run checks both: the notebook is the paper's,
+    so only the preset named gives the hydromount analysis, and only the overrides applied change its
+    Delta."""
     import subprocess
     import sys
 
@@ -166,11 +164,18 @@ def test_papermill_takes_a_preset_name(tmp_path):
     src, out = tmp_path / "in.ipynb", tmp_path / "out.ipynb"
     nbformat.write(build(derive.preset("paper"), tmp_path), str(src))
     res = subprocess.run([sys.executable, "-m", "papermill", str(src), str(out), "-p", "params", "hydromount",
-                          "-k", "python3", "--no-progress-bar"], cwd=tmp_path, capture_output=True, text=True,
-                         timeout=300)
+                          "-p", "overrides", '{"k_r": 250000.0}', "-k", "python3", "--no-progress-bar"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
-    got = _results(nbformat.read(str(out), as_version=4))
-    assert got == json.loads(derive.to_json(derive.analyze(derive.preset("hydromount"))))
+    nb = nbformat.read(str(out), as_version=4)
+    injected = next(c for c in nb.cells if "injected-parameters" in c.metadata.get("tags", []))
+    assert 'overrides = "' in injected.source  # the text form really was text
+    hydro = derive.preset("hydromount")
+    assert dict(hydro.values())["k_r"] != 250000.0
+    got = _results(nb)
+    assert got == json.loads(derive.to_json(derive.analyze(with_values(hydro, {"k_r": 250000.0}))))
+    assert got["characteristic"]["Delta"] != json.loads(derive.to_json(derive.analyze(hydro)))[
+        "characteristic"]["Delta"]
 
 
 def test_a_relative_parameter_file_is_found_from_a_notebook_folder_not_made_yet(tmp_path):

@@ -117,8 +117,17 @@ def test_three_mass_report(three_report):
     assert "x_{3}" in md and "Variant road" in md
 
 
+@pytest.fixture(scope="module")
+def paper_md(paper_analysis, tmp_path_factory):
+    """The paper's Markdown report, written once by ``write_report``; tests copy it (a report folder as derive
+    leaves it) instead of waiting for its figures again, and never write into it."""
+    out = tmp_path_factory.mktemp("paper_md") / "r"
+    write_report(paper_analysis, out, ("md",))
+    return out
+
+
 @pytest.mark.slow
-def test_report_refuses_a_foreign_folder_and_is_atomic(paper_analysis, tmp_path):
+def test_report_refuses_a_foreign_folder_and_is_atomic(paper_analysis, paper_md, tmp_path):
     foreign = tmp_path / "mine"
     foreign.mkdir()
     (foreign / "thesis.docx").write_text("precious")
@@ -126,7 +135,7 @@ def test_report_refuses_a_foreign_folder_and_is_atomic(paper_analysis, tmp_path)
         write_report(paper_analysis, foreign, ("md",))
     assert (foreign / "thesis.docx").read_text() == "precious"
     out = tmp_path / "r"
-    write_report(paper_analysis, out, ("md",))
+    shutil.copytree(paper_md, out)  # the report write_report(paper_analysis, out, ("md",)) leaves
     before = (out / "report.md").read_bytes()
     import derive.outputs.report as rep
 
@@ -145,9 +154,9 @@ def test_report_refuses_a_foreign_folder_and_is_atomic(paper_analysis, tmp_path)
 
 
 @pytest.mark.slow
-def test_a_failed_move_puts_the_previous_report_back(paper_analysis, tmp_path, monkeypatch):
+def test_a_failed_move_puts_the_previous_report_back(paper_analysis, paper_md, tmp_path, monkeypatch):
     out = tmp_path / "r"
-    write_report(paper_analysis, out, ("md",))
+    shutil.copytree(paper_md, out)  # the report write_report(paper_analysis, out, ("md",)) leaves
     before = {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file()}
     real = Path.rename
 
@@ -164,12 +173,12 @@ def test_a_failed_move_puts_the_previous_report_back(paper_analysis, tmp_path, m
 
 
 @pytest.mark.slow
-def test_a_stop_during_the_move_takes_effect_after_it(paper_analysis, tmp_path, monkeypatch):
+def test_a_stop_during_the_move_takes_effect_after_it(paper_analysis, paper_md, tmp_path, monkeypatch):
     """SIGTERM between moving the old report aside and the new one in: held back, so one report is in place."""
     import signal
 
     out = tmp_path / "r"
-    write_report(paper_analysis, out, ("md",))
+    shutil.copytree(paper_md, out)  # the report write_report(paper_analysis, out, ("md",)) leaves
     real = Path.rename
     moves = []
 

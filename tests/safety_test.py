@@ -462,6 +462,7 @@ def test_an_unusable_home_leaves_no_matplotlib_folder(tmp_path):
     env = {**os.environ, "HOME": "/dev/null/home", "TMPDIR": str(tmpdir)}
     env.pop("MPLCONFIGDIR", None)
     env.pop("XDG_CONFIG_HOME", None)
+    env.pop("DERIVE_CACHE", None)  # derive's own cache under that HOME too, as a user meets it (see conftest)
     for run in range(2):
         res = subprocess.run([sys.executable, "-m", "derive.cli", "report", "--out", str(tmp_path / "r"),
                               "--format", "md"], capture_output=True, text=True, env=env)

@@ -1,5 +1,6 @@
 """Shocks and measured signals (issue 21) against independent oracles: textbook closed forms of the SDOF,
-``scipy.integrate.solve_ivp`` (Radau, rtol 1e-12) on equations written here by hand, ``scipy.signal.lsim``."""
+``scipy.integrate.solve_ivp`` (Radau, rtol 1e-10 or 1e-11) on equations written here by hand,
+``scipy.signal.lsim``."""
 from __future__ import annotations
 
 import math
@@ -171,7 +172,9 @@ def _network_oracle(force, base_acc, y0, pieces, t_eval):
     sols = []
     y = np.array(y0, dtype=float)
     for a, b in zip(pieces[:-1], pieces[1:]):
-        s = solve_ivp(rhs, (a, b), y, method="Radau", rtol=1e-12, atol=1e-16, dense_output=True)
+        # rtol 1e-11: the oracle's own error ~5e-12 of the peak, far below the 1e-8 the tests ask (1e-12:
+        # twice the time for nothing the checks can see)
+        s = solve_ivp(rhs, (a, b), y, method="Radau", rtol=1e-11, atol=1e-16, dense_output=True)
         assert s.success
         sols.append(s)
         y = s.y[:, -1]
@@ -179,9 +182,9 @@ def _network_oracle(force, base_acc, y0, pieces, t_eval):
     def at(t):
         t = np.atleast_1d(t)
         out = np.empty((7, t.size))
-        for i, ti in enumerate(t):
-            k = min(np.searchsorted(pieces, ti, side="right") - 1, len(sols) - 1)
-            out[:, i] = sols[k].sol(ti)
+        piece = np.minimum(np.searchsorted(pieces, t, side="right") - 1, len(sols) - 1)
+        for k in np.unique(piece):  # each piece's dense output on all its times at once
+            out[:, piece == k] = sols[k].sol(t[piece == k])
         return out
 
     def derived(Y, t):
@@ -434,7 +437,9 @@ def test_random_chains_and_pulses_match_radau(on_base):
         out = np.empty((2 * n + 2, r.t.size))
         for a, b in zip(marks[:-1], marks[1:]):
             sel = (r.t >= a) & (r.t <= b)
-            s = solve_ivp(rhs, (a, b), y, method="Radau", rtol=1e-12, atol=1e-15, dense_output=True,
+            # rtol 1e-10: the oracle's own error ~1e-11 of the peak (measured against DOP853 at 1e-13), four
+            # orders below the 1e-7 asked; 1e-12 took 2.7 times as long
+            s = solve_ivp(rhs, (a, b), y, method="Radau", rtol=1e-10, atol=1e-15, dense_output=True,
                           first_step=min(1e-5, (b - a) / 10))
             out[:, sel] = s.sol(r.t[sel])
             y = s.y[:, -1]
@@ -565,12 +570,14 @@ def test_analyze_and_report_end_cleanly_on_a_file_with_transient_and_random_vari
     run = subprocess.run([sys.executable, "-c", "from derive.cli import run; run()", "analyze", str(p)],
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0 and "Traceback" not in run.stderr, run.stderr
+    assert "max |x - x0|" in run.stdout  # the peaks themselves, not a pointer to a file analyze never writes
     out = tmp_path / "rep"
     run = subprocess.run([sys.executable, "-c", "from derive.cli import run; run()", "report", str(p), "--out",
                           str(out), "--format", "md"], capture_output=True, text=True, timeout=600)
     assert run.returncode == 0 and "Traceback" not in run.stderr, run.stderr
     text = (out / "report.md").read_text()
-    assert "A transient load case" in text and "variants.pothole.peaks" in text
+    assert "A transient load case" in text  # the variant's pointer to its section
+    assert "Variant pothole:" in text and "moves at most" in text  # the conclusion answers with the peaks
 
 
 def test_record_cut_by_t_end_and_a_pulse_breakpoint_keeps_its_uniform_run():
@@ -652,7 +659,8 @@ def test_base_displacement_and_velocity_pulses_match_radau():
         marks = [0.0, T / 2, T, 0.4]
         for a, b in zip(marks[:-1], marks[1:]):
             sel = (r.t >= a) & (r.t <= b)
-            s = solve_ivp(rhs, (a, b), y, method="Radau", rtol=1e-12, atol=1e-16, dense_output=True)
+            # rtol 1e-11: the oracle's own error ~3e-12 of the peak, against the 1e-8 asked
+            s = solve_ivp(rhs, (a, b), y, method="Radau", rtol=1e-11, atol=1e-16, dense_output=True)
             out[:, sel] = s.sol(r.t[sel])
             y = s.y[:, -1]
         assert np.max(np.abs(r.x[0] - out[0])) <= 1e-8 * np.max(np.abs(out[0])), kind

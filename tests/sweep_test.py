@@ -387,8 +387,10 @@ def test_a_stopped_sweep_keeps_whole_parts_and_resumes(tmp_path, sig, code):
     import pyarrow.parquet as pq
 
     out = tmp_path / "s"
-    cmd = [sys.executable, "-m", "derive.cli", "sweep", "--vary", "b=1e3:1e5:1500:log", "--vary", "c1=500:5000:1000",
-           "--out", str(out), "--format", "md"]
+    # 600,000 designs, six parts of 100,000: stopped after two, so the resume has whole parts to keep and at
+    # least one to add (before: 1,500,000, the resume spent most of the test's time on parts 3 to 15)
+    cmd = [sys.executable, "-m", "derive.cli", "sweep", "--vary", "b=1e3:1e5:1500:log", "--vary",
+           "c1=500:5000:400", "--out", str(out), "--format", "md"]
     p = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
     parts = out / "designs.parquet"
     deadline = time.time() + 120
@@ -398,12 +400,12 @@ def test_a_stopped_sweep_keeps_whole_parts_and_resumes(tmp_path, sig, code):
     _, err = p.communicate(timeout=60)
     assert p.returncode == code and "run the same command to resume" in err, err
     kept = sorted(parts.glob("part-*.parquet"))
-    assert 2 <= len(kept) < 15
+    assert 2 <= len(kept) < 6
     for f in kept:
         assert pq.read_table(f).num_rows == 100_000  # every part whole
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    assert res.returncode == 0 and "chunks kept from before" in res.stderr, res.stderr
-    assert len(load_designs(out)["design"]) == 1_500_000
+    assert res.returncode == 0 and f"{len(kept)} of 6 chunks kept from before" in res.stderr, res.stderr
+    assert len(load_designs(out)["design"]) == 600_000
 
 
 def test_a_tolerance_study_scatters_around_the_design_point(tmp_path):
