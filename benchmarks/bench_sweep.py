@@ -251,8 +251,8 @@ def memory(n: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--designs", type=float, default=1e6)
-    ap.add_argument("--dask", type=float, default=2e6)
-    ap.add_argument("--memory", type=float, default=4e6)
+    ap.add_argument("--dask", type=float, default=2e6, help="designs of the dask row (0: skip it)")
+    ap.add_argument("--memory", type=float, default=4e6, help="designs of the memory row (0: skip it)")
     ap.add_argument("--repeats", type=int, default=3, help="runs of each timing against the peer (median)")
     args = ap.parse_args()
     print("paper topology, one core:")
@@ -260,8 +260,10 @@ def main() -> None:
     per = peer_ratio(400_000, max(3, args.repeats))
     command_ratio(per, max(3, args.repeats))
     command_parts(per, max(3, args.repeats))
-    dask_ratio(int(args.dask))
-    memory(int(args.memory))
+    if args.dask:  # 0: skipped
+        dask_ratio(int(args.dask))
+    if args.memory:
+        memory(int(args.memory))
 
 
 if __name__ == "__main__":
