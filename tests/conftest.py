@@ -85,3 +85,43 @@ def _group_ended(pgid: int, seconds: float = 5.0) -> bool:
             return True
         time.sleep(0.1)
     return False
+
+
+@pytest.fixture
+def short_connect(monkeypatch):
+    """:func:`derive.sweep.run.connect` with a 3 s deadline (dask's own TCP timeout then 1 s) instead of
+    ``CONNECT_SECONDS`` (15 s): the tests of a silent or absent scheduler check the one-line error and that
+    it comes within a bound, not the length of the default, which they would otherwise sit out (15 s, 5 s)."""
+    import derive.sweep.run as sweep_run
+
+    real = sweep_run.connect
+    monkeypatch.setattr(sweep_run, "connect", lambda scheduler, seconds=3.0: real(scheduler, seconds))
+    return 3.0
+
+
+ONE_MASS = """title = "One mass"
+[masses]
+m = 1.0
+[[elements]]
+name = "k"
+kind = "spring"
+between = ["base", "m"]
+value = 4.0
+[[elements]]
+name = "c"
+kind = "damper"
+between = ["base", "m"]
+value = 0.5
+[[variants]]
+name = "forced"
+loads = [ { kind = "force", on = "m", amplitude = 1.0, omega = 3.0 } ]
+"""
+
+
+@pytest.fixture
+def one_mass(tmp_path):
+    """A parameter file ``tmp_path/one.toml``: one damped mass, the cheapest model whose report and notebook
+    still draw every kind of figure (for tests of where files go, not of what the analysis says)."""
+    path = tmp_path / "one.toml"
+    path.write_text(ONE_MASS, encoding="utf-8")
+    return path

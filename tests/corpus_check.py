@@ -102,9 +102,31 @@ def compile_log(folder: Path, *, timeout: float = 600) -> tuple[int, Path]:
     return res.returncode, out / "report.log"
 
 
-def build(params: str | Path, outdir: str | Path, *, timeout: float = 600) -> dict:
+def _derive_here(args: list[str]) -> subprocess.CompletedProcess:
+    """``derive ARGS`` in this process (:func:`derive.cli.main`, what the ``derive`` command runs after its
+    signal handlers), the LaTeX log kept as :data:`_KEEP_LOG` keeps it: the same report, the same LaTeX run,
+    without starting Python and importing derive again (~1 s a report); LaTeX keeps derive's own deadline."""
+    import contextlib
+    import io
+
+    import derive.outputs.render as r
+    from derive.cli import main
+
+    assert "log" in r._BYPRODUCTS, r._BYPRODUCTS  # derive still removes the log: keep it
+    saved, r._BYPRODUCTS = r._BYPRODUCTS, tuple(x for x in r._BYPRODUCTS if x != "log")
+    out, err = io.StringIO(), io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(args)
+    finally:
+        r._BYPRODUCTS = saved
+    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
+
+
+def build(params: str | Path, outdir: str | Path, *, timeout: float = 600, in_process: bool = False) -> dict:
     """Build the report of ``params`` into ``outdir`` (new, or one this function built: it is replaced) and
-    keep the LaTeX log; returns what ``outdir/_build.json`` holds."""
+    keep the LaTeX log; returns what ``outdir/_build.json`` holds. ``in_process``: derive runs in this process
+    (:func:`_derive_here`, for the tests), else as a command in a subprocess."""
     outdir = Path(outdir)
     if outdir.exists():
         if not (outdir / "_build.json").exists() and any(outdir.iterdir()):
@@ -114,7 +136,13 @@ def build(params: str | Path, outdir: str | Path, *, timeout: float = 600) -> di
     info: dict = {"params": str(params)}
     t0 = time.perf_counter()
     cmd = [sys.executable, "-c", _KEEP_LOG, "report", str(params), "--out", str(outdir), "--format", "md,tex,pdf"]
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=outdir.parent)
+
+    def derive_(cmd):
+        if in_process:
+            return _derive_here(cmd[3:])
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=outdir.parent)
+
+    res = derive_(cmd)
     info.update(rc=res.returncode, stderr=res.stderr[-4000:], seconds=round(time.perf_counter() - t0, 2))
     if res.returncode == 0 and (outdir / "report.log").is_file():  # derive's own LaTeX run: its log kept
         (outdir / "_latex").mkdir()
@@ -122,8 +150,7 @@ def build(params: str | Path, outdir: str | Path, *, timeout: float = 600) -> di
         info["latex_rc"], info["latex_seconds"] = 0, "in derive's run"
     if res.returncode != 0:  # the text of the report still shows what went wrong
         shutil.rmtree(outdir, ignore_errors=True)
-        res2 = subprocess.run([*cmd[:-1], "md,tex"], capture_output=True, text=True, timeout=timeout,
-                              cwd=outdir.parent)
+        res2 = derive_([*cmd[:-1], "md,tex"])
         info.update(rc_md_tex=res2.returncode, stderr_md_tex=res2.stderr[-2000:])
     outdir.mkdir(parents=True, exist_ok=True)
     if (outdir / "report.tex").exists() and not (outdir / "_latex" / "report.log").exists():

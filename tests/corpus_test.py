@@ -88,7 +88,7 @@ def test_corpus_shapes():
 def test_corpus_report_is_clean(name, tmp_path):
     """Each report built by its own test (one derive run, one LaTeX run): the workers share the corpus."""
     folder = tmp_path / name
-    cc.build(CORPUS[name], folder)
+    cc.build(CORPUS[name], folder, in_process=True)  # derive in this worker: no second start of Python
     problems = cc.check_report(folder, max_pages=cc.PAGE_LIMITS.get(name))
     if problems:
         head = f"{len(problems)} problem(s) in the {name} report:\n"

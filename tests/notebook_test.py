@@ -40,21 +40,24 @@ def test_paper_notebook_executes_and_matches_results(paper, paper_analysis):
 
 
 @pytest.mark.slow
-def test_papermill_overrides_as_a_dict(three_mass, tmp_path):
+def test_papermill_overrides_as_a_dict(one_mass, tmp_path):
     """papermill itself (issue 13), through its API: ``overrides`` arrives as a dict and must give the
     analysis of the overridden file. The text form (papermill's ``-p overrides '{...}'``) is checked by
-    :func:`test_papermill_takes_a_preset_name_and_overrides_as_json_text`."""
+    :func:`test_papermill_takes_a_preset_name_and_overrides_as_json_text`. The model is one mass (the
+    notebook and the injection are the same for any file; its analyses cost the least)."""
     papermill = pytest.importorskip("papermill")
+    model = derive.load(one_mass)
     src, out = tmp_path / "in.ipynb", tmp_path / "out.ipynb"
-    nbformat.write(build(three_mass), str(src))
-    papermill.execute_notebook(str(src), str(out), parameters={"overrides": {"k0": 150000.0}},
+    nbformat.write(build(model), str(src))
+    papermill.execute_notebook(str(src), str(out), parameters={"overrides": {"k": 9.0}},
                                cwd=str(tmp_path), progress_bar=False, kernel_name="python3")
     nb = nbformat.read(str(out), as_version=4)
     injected = next(c for c in nb.cells if "injected-parameters" in c.metadata.get("tags", []))
     assert 'overrides = "' not in injected.source  # a dict, not text
-    want = derive.analyze(with_values(three_mass, {"k0": 150000.0}))
+    assert dict(model.values())["k"] != 9.0
+    want = derive.analyze(with_values(model, {"k": 9.0}))
     assert _results(nb) == json.loads(derive.to_json(want))
-    assert _results(nb)["characteristic"]["Delta"] != json.loads(derive.to_json(derive.analyze(three_mass)))[
+    assert _results(nb)["characteristic"]["Delta"] != json.loads(derive.to_json(derive.analyze(model)))[
         "characteristic"]["Delta"]
 
 

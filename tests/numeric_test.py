@@ -62,9 +62,10 @@ def test_general_solution_matches_solve_ivp(which, k, request):
         gs = a.general_solution(v.name, t)
         f = _forcing(model, net, v)
         y0 = np.array([float(x) for x in v.x_init + v.v_init])
-        # rtol 1e-10: the oracle's own error ~1e-11 of the peak, three orders below the 1e-8 asked
+        # rtol 1e-9: the oracle's own error <= 1.3e-10 of the peak (measured on both models against the
+        # modal solution; 1e-10 gave ~1e-11 at 1.7x the steps), two orders below the 1e-8 asked
         ref = solve_ivp(lambda tt, y: A @ y + f(tt), (0.0, 1.0), y0, method="Radau", t_eval=t,
-                        rtol=1e-10, atol=1e-15, jac=A)
+                        rtol=1e-9, atol=1e-15, jac=A)
         assert ref.success
         scale = np.max(np.abs(ref.y[: model.n]), axis=1, keepdims=True)
         assert_allclose(gs.x / scale, ref.y[: model.n] / scale, rtol=0, atol=1e-8)

@@ -245,19 +245,21 @@ def test_committed_paper_report_is_current(tmp_path):
 
 
 @pytest.mark.slow
-def test_default_format_without_tex_writes_md_and_tex(tmp_path, monkeypatch, capsys):
+def test_default_format_without_tex_writes_md_and_tex(tmp_path, monkeypatch, capsys, one_mass):
     import shutil as _sh
 
     from derive.cli import main
 
     real = _sh.which
     monkeypatch.setattr(_sh, "which", lambda name, *a, **k: None if name == "latexmk" else real(name, *a, **k))
-    assert main(["report", str(DATA / "three_mass.toml"), "--out", str(tmp_path / "r")]) == 0
+    # the one-mass model: what is checked is the choice of formats, the same for any file, at the least cost
+    assert main(["report", str(one_mass), "--out", str(tmp_path / "r")]) == 0
     err = capsys.readouterr().err
     assert "latexmk not found" in err
-    assert (tmp_path / "r" / "report.md").exists() and not (tmp_path / "r" / "report.pdf").exists()
+    assert (tmp_path / "r" / "report.md").exists() and (tmp_path / "r" / "report.tex").exists()
+    assert not (tmp_path / "r" / "report.pdf").exists()
     with pytest.raises(derive.RenderError, match="latexmk is not installed"):
-        write_report(derive.analyze(derive.load(DATA / "three_mass.toml")), tmp_path / "p", ("pdf",))
+        write_report(derive.analyze(derive.load(one_mass)), tmp_path / "p", ("pdf",))
 
 
 @pytest.mark.slow

@@ -198,18 +198,19 @@ def test_the_notebook_writes_through_no_planted_temporary_file(tmp_path, monkeyp
 
 
 @pytest.mark.slow
-def test_a_module_planted_beside_the_notebook_is_not_run(tmp_path, monkeypatch):
-    """Before: the kernel started in the output folder, so its ``sympy.py`` was imported (and ran)."""
-    out = tmp_path / "reports" / "paper"
+def test_a_module_planted_beside_the_notebook_is_not_run(tmp_path, monkeypatch, one_mass):
+    """Before: the kernel started in the output folder, so its ``sympy.py`` was imported (and ran). The
+    notebook is the one-mass model's (the kernel imports and draws the same): the paper's runs elsewhere."""
+    out = tmp_path / "reports" / "one"
     out.mkdir(parents=True)
     flag = tmp_path / "PWNED"
     for mod in ("sympy", "numpy", "derive", "matplotlib"):
         (out / f"{mod}.py").write_text(f"open({str(flag)!r}, 'a').write('{mod}\\n')\n")
     (out / "matplotlibrc").write_text("backend: module://sympy\n")
     monkeypatch.chdir(tmp_path)
-    assert main(["notebook", "--execute"]) == 0
+    assert main(["notebook", "one.toml", "--execute", "--out", "reports/one/one.ipynb"]) == 0
     assert not flag.exists(), flag.read_text()
-    assert (out / "paper.ipynb").is_file()
+    assert (out / "one.ipynb").is_file()
 
 
 @pytest.mark.slow
@@ -452,8 +453,9 @@ def test_dollars_in_names_are_literal_in_notebook_figures():
 
 
 @pytest.mark.slow
-def test_an_unusable_home_leaves_no_matplotlib_folder(tmp_path):
-    """Before: with HOME unusable, every run left a /tmp/matplotlib-* folder (and a warning on stderr)."""
+def test_an_unusable_home_leaves_no_matplotlib_folder(tmp_path, one_mass):
+    """Before: with HOME unusable, every run left a /tmp/matplotlib-* folder (and a warning on stderr). The
+    report is the one-mass model's: its figures load matplotlib the same way, at half the paper's cost."""
     import subprocess
     import sys
 
@@ -464,14 +466,15 @@ def test_an_unusable_home_leaves_no_matplotlib_folder(tmp_path):
     env.pop("XDG_CONFIG_HOME", None)
     env.pop("DERIVE_CACHE", None)  # derive's own cache under that HOME too, as a user meets it (see conftest)
     for run in range(2):
-        res = subprocess.run([sys.executable, "-m", "derive.cli", "report", "--out", str(tmp_path / "r"),
-                              "--format", "md"], capture_output=True, text=True, env=env)
+        res = subprocess.run([sys.executable, "-m", "derive.cli", "report", str(one_mass), "--out",
+                              str(tmp_path / "r"), "--format", "md"], capture_output=True, text=True, env=env)
         assert res.returncode == 0, res.stderr
         assert "temporary cache directory" not in res.stderr, res.stderr
         # one folder of derive's, reused (the font cache is built once), not one more per run
         assert [p.name for p in tmpdir.iterdir()] == [f"derive-matplotlib-{os.getuid()}"]
     assert "matplotlib" not in res.stderr.lower(), res.stderr  # the second run: no font cache to build
     assert (tmp_path / "r" / "report.md").is_file()
+    assert any((tmp_path / "r" / "figures").iterdir())  # matplotlib was used: figures were drawn
 
 
 @pytest.mark.slow

@@ -73,19 +73,20 @@ def silent_server():
 
 
 @pytest.mark.slow
-def test_a_scheduler_that_accepts_and_stays_silent_times_out_in_one_line(tmp_path, capsys, silent_server):
+def test_a_scheduler_that_accepts_and_stays_silent_times_out_in_one_line(tmp_path, capsys, silent_server,
+                                                                        short_connect):
     """It hung for ever (over 900 s) despite the 5 s timeout: dask's bounds the TCP connection only."""
     t = time.monotonic()
     code = main(["sweep", "paper", "--vary", "b=1e3:1e5:3", "--scheduler", f"tcp://127.0.0.1:{silent_server}",
                  "--out", str(tmp_path / "s"), "--format", "md"])
     took = time.monotonic() - t
-    assert code == 2 and "gave no dask answer within" in _one_line(capsys)
-    assert took < 25, took
+    assert code == 2 and "gave no dask answer within 3 s" in _one_line(capsys)
+    assert short_connect <= took < 25, took
     assert not (tmp_path / "s").exists()  # connected first: nothing written before
 
 
 @pytest.mark.slow
-def test_a_huge_sweep_allocates_nothing_before_connecting(tmp_path):
+def test_a_huge_sweep_allocates_nothing_before_connecting(tmp_path, short_connect):
     """1e12 designs with --scheduler: the chunk list was built before connecting (8 GB in 16 s)."""
     spec = spec_from(None, set(MODEL.values()), source="t", vary=["b=1e3:1e5:10000", "c1=500:5000:10000", "c0=1e4:3e4:10000"],
                      has_scheduler=True)

@@ -323,7 +323,7 @@ def test_bad_sweeps_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, args
 
 
 @pytest.mark.slow
-def test_a_scheduler_that_does_not_answer_is_a_clear_error_within_seconds(tmp_path, capsys):
+def test_a_scheduler_that_does_not_answer_is_a_clear_error_within_seconds(tmp_path, capsys, short_connect):
     t = time.perf_counter()
     code = main(["sweep", "--vary", "b=1e3:1e5:5", "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "s"),
                  "--format", "md"])
