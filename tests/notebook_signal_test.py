@@ -5,6 +5,7 @@ names the parameter file relative to itself: tests/notebook_test.py). Built, not
 from __future__ import annotations
 
 import shutil
+from pathlib import Path
 
 import nbformat
 import numpy as np
@@ -13,30 +14,7 @@ import pytest
 import derive
 from derive.outputs.notebook import build, load_params
 
-RECORD_FILE = """title = "Engine on a body over a measured road"
-[masses]
-engine = 180.0
-body = 60.0
-[[elements]]
-name = "k_rubber"
-kind = "spring"
-between = ["body", "engine"]
-value = 3.2e5
-[[elements]]
-name = "b_rubber"
-kind = "damper"
-between = ["body", "engine"]
-value = 900.0
-[[elements]]
-name = "k_body"
-kind = "spring"
-between = ["base", "body"]
-value = 1.5e6
-[[elements]]
-name = "b_body"
-kind = "damper"
-between = ["base", "body"]
-value = 2500.0
+RECORD_FILE = (Path(__file__).parent / "data" / "engine_on_body.toml").read_text() + """
 [[variants]]
 name = "road"
 loads = [{ kind = "base_acceleration", shape = "signal", file = "data/road.csv" }]

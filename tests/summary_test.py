@@ -21,30 +21,7 @@ from derive.outputs.summary import summary
 
 pytestmark = pytest.mark.slow  # one analysis with a shock and a random variant: ~3 s
 
-ENGINE = """title = "Engine on rubber mounts over a body"
-[masses]
-engine = 180.0
-body = 60.0
-[[elements]]
-name = "k_rubber"
-kind = "spring"
-between = ["body", "engine"]
-value = 3.2e5
-[[elements]]
-name = "b_rubber"
-kind = "damper"
-between = ["body", "engine"]
-value = 900.0
-[[elements]]
-name = "k_body"
-kind = "spring"
-between = ["base", "body"]
-value = 1.5e6
-[[elements]]
-name = "b_body"
-kind = "damper"
-between = ["base", "body"]
-value = 2500.0
+ENGINE = (Path(__file__).parent / "data" / "engine_on_body.toml").read_text() + """
 [[variants]]
 name = "idle"
 loads = [{ kind = "force", on = "engine", amplitude = 120.0, hz = 25.0 }]
