@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 import derive
+from random_networks import network_toml, networks
 from derive.errors import ModelError
 from derive.outputs import sections
 from derive.outputs.report import render
@@ -122,17 +123,8 @@ def check(fr, k: int, o: dict, c: float = 100.0) -> None:
 
 # --------------------------------------------------------------------------- networks of the issue
 
-def _toml(masses: dict, elements: list, nodes=()) -> str:
-    lines = [f"nodes = {list(nodes)!r}".replace("'", '"'), "[masses]"] + [f"{k} = {v!r}" for k, v in masses.items()]
-    for k, (kind, a, b, v, *r) in enumerate(elements):
-        lines += ["[[elements]]", f'name = "e{k}"', f'kind = "{kind}"', f'between = ["{a}", "{b}"]', f"value = {v!r}"]
-        if r:
-            lines.append(f"ratio = {r[0]!r}")
-    lines += ["[impedance]", f'output = "{list(masses)[-1]}"', "omega = 7.0"]
-    return "\n".join(lines)
 
-
-MAXWELL_CHAIN = _toml({f"m{i}": 10.0 for i in range(1, 5)},
+MAXWELL_CHAIN = network_toml({f"m{i}": 10.0 for i in range(1, 5)},
                       [("spring", "base", "m1", 1000.0), ("spring", "base", "q", 500.0), ("damper", "q", "m1", 50.0),
                        ("spring", "m1", "m2", 1000.0), ("spring", "m2", "m3", 1000.0),
                        ("spring", "m3", "m4", 1000.0)], nodes=["q"])
@@ -142,7 +134,7 @@ def _undamped(n: int, damper: float | None = None) -> str:
     els = [("spring", "base", "m1", 1000.0)] + [("spring", f"m{i}", f"m{i + 1}", 500.0) for i in range(1, n)]
     if damper is not None:
         els.append(("damper", "m1", "m2", damper))
-    return _toml({f"m{i}": [1.0, 2.0, 1.0, 3.0, 1.0][(i - 1) % 5] for i in range(1, n + 1)}, els)
+    return network_toml({f"m{i}": [1.0, 2.0, 1.0, 3.0, 1.0][(i - 1) % 5] for i in range(1, n + 1)}, els)
 
 
 def test_transmitted_force_of_a_maxwell_chain_is_exact_at_low_frequency():
@@ -174,7 +166,7 @@ def test_an_undamped_resonance_at_a_float_frequency_is_the_exact_finite_value(n)
         assert np.allclose(fr.transmitted[n, k], o["ft_base"], rtol=1e-14, atol=0)
 
 
-LIGHT_ONE = _toml({"m1": 45.4}, [("spring", "base", "m1", 64800.0), ("damper", "m1", "base", 1.2e-7)])
+LIGHT_ONE = network_toml({"m1": 45.4}, [("spring", "base", "m1", 64800.0), ("damper", "m1", "base", 1.2e-7)])
 
 
 @pytest.mark.parametrize("text", [LIGHT_ONE, _undamped(2, damper=1e-6), _undamped(5, damper=1e-6)])
@@ -201,33 +193,10 @@ def test_a_lightly_damped_resonance_is_as_accurate_as_its_conditioning_allows(te
 # --------------------------------------------------------------------------- random networks
 
 
-@st.composite
-def networks(draw):
-    """Masses, springs, dampers, inerters, massless nodes and ratios: up to 6 coordinates, nothing floating."""
-    n = draw(st.integers(1, 4))
-    p = draw(st.integers(0, 2))
-    masses = [f"m{i + 1}" for i in range(n)]
-    nodes = [f"q{i + 1}" for i in range(p)]
-    every = ["base", *masses, *nodes]
-    val = st.floats(0.5, 20.0).map(lambda x: float(f"{x:.4g}"))
-    ratio = st.sampled_from([1.0, 1.0, 0.5, 2.5])
-    light = draw(st.sampled_from([1.0, 1.0, 1e-4, 1e-8]))  # damping scale: lightly damped modes too
-    elems = []
-    for k, name in enumerate(masses + nodes):  # a spanning tree to the base; a node is held by a spring
-        kind = "spring" if name in nodes else draw(st.sampled_from(["spring", "damper"]))
-        elems.append((kind, draw(st.sampled_from(every[: 1 + k])), name, draw(val) * 100, draw(ratio)))
-    for _ in range(draw(st.integers(0, 4))):
-        a, b = draw(st.sampled_from(every)), draw(st.sampled_from(every))
-        if a != b:
-            kind = draw(st.sampled_from(["spring", "damper", "inerter"]))
-            elems.append((kind, a, b, draw(val) * (light if kind == "damper" else 1.0),
-                          draw(st.sampled_from([1.0, 0.3, 2.0]))))
-    return derive.loads(_toml({m: draw(val) for m in masses}, elems, nodes), source="random.toml")
-
-
 @pytest.mark.slow
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(networks(), st.lists(st.floats(-6.0, 6.0), min_size=4, max_size=4), st.sampled_from([0.0, 1e-12, 1e-6]))
+@given(networks(max_masses=4, damping_scales=(1.0, 1.0, 1e-4, 1e-8)),  # lightly damped modes too
+       st.lists(st.floats(-6.0, 6.0), min_size=4, max_size=4), st.sampled_from([0.0, 1e-12, 1e-6]))
 def test_random_networks_agree_with_exact_rational_arithmetic_from_1e_6_to_1e6(model, logw, near):
     agree_with_the_oracle(model, logw, near)
 
@@ -282,7 +251,7 @@ def _hydromount_text() -> str:
 
 def test_a_mass_on_an_inerter_of_value_zero_puts_no_nan_in_the_report():
     """Before: |K*| of both schemes is 0 at the output there, and 0/0 printed "agrees to nan"."""
-    text = _toml({"m1": 10.0, "m2": 1.0}, [("spring", "base", "m1", 1000.0), ("damper", "base", "m1", 10.0),
+    text = network_toml({"m1": 10.0, "m2": 1.0}, [("spring", "base", "m1", 1000.0), ("damper", "base", "m1", 10.0),
                                           ("inerter", "base", "m2", 0.0)])
     a = derive.analyze(derive.loads(text))
     md = render(a, "md", ctx=sections.build(a))
@@ -294,7 +263,7 @@ def test_a_mass_on_an_inerter_of_value_zero_puts_no_nan_in_the_report():
 def test_the_matrix_exponential_route_is_balanced_and_matches_an_ode_solver():
     """A critically damped mode (a defective double root) takes the matrix-exponential route, now applied to
     the balanced state matrix; against scipy's Radau on the same equations of motion."""
-    text = _toml({"m1": 1.0}, [("spring", "base", "m1", 1.0e4), ("damper", "base", "m1", 200.0)]) + (
+    text = network_toml({"m1": 1.0}, [("spring", "base", "m1", 1.0e4), ("damper", "base", "m1", 200.0)]) + (
         '\n[[variants]]\nname = "I"\nloads = [ { kind = "force", on = "m1", amplitude = 50.0, omega = 15.7 } ]\n'
         'initial = { x = [0.01], v = [-0.3] }\n')
     model = derive.loads(text)

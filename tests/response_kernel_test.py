@@ -18,6 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import derive
+from random_networks import network_toml, networks
 from derive.core import response as rsp
 from derive.errors import ModelError
 
@@ -122,16 +123,6 @@ def chain(n: int, damping: float = 10.0, order=None) -> str:
     return "\n".join(lines)
 
 
-def _toml(masses: dict, elements: list, nodes=()) -> str:
-    lines = [f"nodes = {list(nodes)!r}".replace("'", '"'), "[masses]"] + [f"{k} = {v!r}" for k, v in masses.items()]
-    for k, (kind, a, b, v, *r) in enumerate(elements):
-        lines += ["[[elements]]", f'name = "e{k}"', f'kind = "{kind}"', f'between = ["{a}", "{b}"]', f"value = {v!r}"]
-        if r:
-            lines.append(f"ratio = {r[0]!r}")
-    lines += ["[impedance]", f'output = "{list(masses)[-1]}"', "omega = 7.0"]
-    return "\n".join(lines)
-
-
 W = np.concatenate([np.logspace(-3, 5, 13), [0.5, 7.0, 33.3]])
 
 
@@ -162,7 +153,7 @@ def test_a_zero_diagonal_needs_the_pivoting(monkeypatch):
         raise AssertionError(f"redone exactly at {w}")
 
     monkeypatch.setattr(rsp, "_exact_solve", no_redo)
-    model = derive.loads(_toml({"m1": 1.0, "m2": 1.0, "m3": 2.0},
+    model = derive.loads(network_toml({"m1": 1.0, "m2": 1.0, "m3": 2.0},
                                [("spring", "base", "m1", 1.0), ("spring", "m1", "m2", 3.0),
                                 ("spring", "m2", "m3", 5.0), ("damper", "m2", "m3", 0.5)]))
     a = derive.analyze(model)
@@ -176,7 +167,7 @@ def test_an_undamped_resonance_at_a_float_frequency_is_exact_by_both_loops():
     denominator), and it is redone exactly: the exact finite value at the given float."""
     els = [("spring", "base", "m1", 1000.0)] + [("spring", f"m{i}", f"m{i + 1}", 500.0) for i in range(1, 5)]
     for n in (3, 5):
-        model = derive.loads(_toml({f"m{i}": [1.0, 2.0, 1.0, 3.0, 1.0][i - 1] for i in range(1, n + 1)}, els[:n]))
+        model = derive.loads(network_toml({f"m{i}": [1.0, 2.0, 1.0, 3.0, 1.0][i - 1] for i in range(1, n + 1)}, els[:n]))
         a = derive.analyze(model)
         w0 = np.array([m.natural_frequency for m in a.spectrum.oscillatory()])
         w = np.concatenate([w0, np.nextafter(w0, 0)])
@@ -193,7 +184,7 @@ def test_an_undamped_resonance_at_a_float_frequency_is_exact_by_both_loops():
 def test_an_exact_pole_is_inf_where_the_polynomials_say():
     """A one-mass resonance at an exactly representable frequency (k / m = 4, w = 2): singular in doubles and
     exactly; the mass's own response is infinite, the decoupled mass's finite (as the numpy routes)."""
-    model = derive.loads(_toml({"m1": 1.0, "m2": 1.0, "m3": 1.0, "m4": 1.0, "m5": 1.0},
+    model = derive.loads(network_toml({"m1": 1.0, "m2": 1.0, "m3": 1.0, "m4": 1.0, "m5": 1.0},
                                [("spring", "base", "m1", 4.0), ("spring", "base", "m2", 9.0),
                                 ("damper", "base", "m2", 0.5), ("spring", "m2", "m3", 1.0),
                                 ("spring", "m3", "m4", 1.0), ("spring", "m4", "m5", 1.0),
@@ -212,31 +203,9 @@ def test_an_exact_pole_is_inf_where_the_polynomials_say():
     agrees(H[:, :, 1], ft[:, 1], motion[:, 1], 3.0, oracle(model, 3.0), 5)
 
 
-@st.composite
-def networks(draw):
-    """Masses, springs, dampers, inerters, massless nodes and ratios: up to 7 coordinates, nothing floating."""
-    n = draw(st.integers(1, 5))
-    p = draw(st.integers(0, 2))
-    masses = [f"m{i + 1}" for i in range(n)]
-    nodes = [f"q{i + 1}" for i in range(p)]
-    every = ["base", *masses, *nodes]
-    val = st.floats(0.5, 20.0).map(lambda x: float(f"{x:.4g}"))
-    ratio = st.sampled_from([1.0, 1.0, 0.5, 2.5])
-    elems = []
-    for k, name in enumerate(masses + nodes):  # a spanning tree to the base; a node is held by a spring
-        kind = "spring" if name in nodes else draw(st.sampled_from(["spring", "damper"]))
-        elems.append((kind, draw(st.sampled_from(every[: 1 + k])), name, draw(val) * 100, draw(ratio)))
-    for _ in range(draw(st.integers(0, 4))):
-        a, b = draw(st.sampled_from(every)), draw(st.sampled_from(every))
-        if a != b:
-            elems.append((draw(st.sampled_from(["spring", "damper", "inerter"])), a, b, draw(val),
-                          draw(st.sampled_from([1.0, 0.3, 2.0]))))
-    return derive.loads(_toml({m: draw(val) for m in masses}, elems, nodes), source="random.toml")
-
-
 @pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(networks(), st.lists(st.floats(-4.0, 4.0), min_size=3, max_size=3))
+@given(networks(max_masses=5), st.lists(st.floats(-4.0, 4.0), min_size=3, max_size=3))
 def test_random_networks_agree_with_40_digit_arithmetic_by_both_loops(model, logw):
     try:
         a = derive.analyze(model)
