@@ -74,6 +74,8 @@ COVERED = ((0x20, 0x7E), (0xA0, 0x24F), (0x370, 0x3FF), (0x400, 0x4FF), (0x2010,
 ELEMENT_KINDS = ("spring", "damper", "inerter")
 #: what each kind's value is in, and which matrix it enters (K(lambda) = lambda^2 M + lambda B + C)
 UNITS = {"spring": "N/m", "damper": "N s/m", "inerter": "kg"}
+#: standard gravity (m/s^2): accelerations are also given in g
+STANDARD_GRAVITY = 9.80665
 LOAD_KINDS = ("force", "specific_force", "base_acceleration", "base_displacement", "base_velocity")
 #: the loads that move the base, and the unit of each one's amplitude
 BASE_KINDS = {"base_acceleration": "m/s^2", "base_displacement": "m", "base_velocity": "m/s"}

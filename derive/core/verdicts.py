@@ -7,6 +7,7 @@ import numpy as np
 
 from .analysis import Analysis
 from .formatting import num_tex
+from .model import STANDARD_GRAVITY
 from .notation import quote
 
 __all__ = ["peaks", "conclusions"]
@@ -129,9 +130,6 @@ def conclusions(a: Analysis) -> list[str]:
     return out
 
 
-_G = 9.80665  # standard gravity (m/s^2): accelerations also in g
-
-
 def _load_case(a: Analysis, name: str) -> str:
     """The answer a shock or random load case is run for, for the impedance output (the isolated mass) and
     the mass that moves most against the base: how far, how hard, what the base receives."""
@@ -145,7 +143,7 @@ def _load_case(a: Analysis, name: str) -> str:
         far_name, far = max(rows.items(), key=lambda kv: kv[1]["relative_displacement"])
         text = (f"Variant {quote(name)}: {quote(out_mass)} (the impedance output) moves at most "
                 f"{_num(1e3 * iso['relative_displacement'])} mm against the base and is accelerated at most "
-                f"{_num(iso['acceleration'])} m/s$^2$ ({_num(iso['acceleration'] / _G, 3)} g)")
+                f"{_num(iso['acceleration'])} m/s$^2$ ({_num(iso['acceleration'] / STANDARD_GRAVITY, 3)} g)")
         if far is not iso:
             text += (f"; {quote(far_name)} moves most against the base, {_num(1e3 * far['relative_displacement'])} mm")
         return text + f"; the base receives a peak force of {_num(doc['transmitted_force']['peak'])} N."
@@ -153,6 +151,6 @@ def _load_case(a: Analysis, name: str) -> str:
     iso = rows.get(out_mass, next(iter(rows.values())))
     acc, rel = iso["acceleration"], iso["relative_displacement"]
     return (f"Variant {quote(name)}: {quote(out_mass)} (the impedance output) has an RMS acceleration of {_num(acc)} "
-            f"m/s$^2$ (3-sigma {_num(3 * acc)} m/s$^2$, {_num(3 * acc / _G, 3)} g) and an RMS displacement against the "
+            f"m/s$^2$ (3-sigma {_num(3 * acc)} m/s$^2$, {_num(3 * acc / STANDARD_GRAVITY, 3)} g) and an RMS displacement against the "
             f"base of {_num(1e3 * rel)} mm (3-sigma {_num(3e3 * rel)} mm); the base receives "
             f"{_num(doc['transmitted_force']['rms'])} N RMS.")

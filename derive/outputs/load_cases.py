@@ -22,7 +22,7 @@ import numpy as np
 from ..core.analysis import Analysis, frequency_grid
 from ..core.curves import ResponsePSD, ShockHistory, ShockSpectrum
 from ..core.formatting import num_tex
-from ..core.model import BASE_KINDS
+from ..core.model import BASE_KINDS, STANDARD_GRAVITY
 from ..core.notation import quote
 from .blocks import Heading, Para, Section, Table
 
@@ -31,7 +31,7 @@ __all__ = ["plan", "twin", "sections", "pointer", "shock", "SRS_ZETA", "G"]
 #: the damping ratio of the shock response spectrum (the usual 5 %: Q = 10)
 SRS_ZETA = 0.05
 #: standard gravity (m/s^2), for accelerations also given in g
-G = 9.80665
+G = STANDARD_GRAVITY  # accelerations also in g
 #: coordinates a time-history or PSD figure shows at most (as the harmonic figures: derive.outputs.figures.MANY)
 SHOWN = 6
 #: natural frequencies of the shock response spectrum

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 
 from ..core.analysis import Analysis
-from ..core.model import UNITS
+from ..core.model import STANDARD_GRAVITY, UNITS
 from ..core.notation import plain
 
 __all__ = ["summary"]
@@ -12,9 +12,6 @@ __all__ = ["summary"]
 
 def _g(x, digits: int = 10) -> str:
     return "undefined" if x is None else f"{float(x):.{digits}g}"
-
-
-_G = 9.80665  # standard gravity, m/s^2: accelerations are also given in g
 
 
 def _freq(w, hz: bool, digits: int = 6) -> str:
@@ -31,7 +28,7 @@ def _mm(x: float) -> str:
 
 
 def _acc(x: float) -> str:
-    return f"{x:.4g} m/s^2 ({x / _G:.3g} g)"
+    return f"{x:.4g} m/s^2 ({x / STANDARD_GRAVITY:.3g} g)"
 
 
 def _load_case(a: Analysis, name: str) -> list[str]:
