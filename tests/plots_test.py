@@ -360,3 +360,43 @@ def test_region_axes_have_units(paper_analysis):
     ax = fig.axes[0]
     assert ax.get_xlabel().endswith(")") and ax.get_ylabel().endswith(")")
     plt.close(fig)
+
+
+@pytest.mark.parametrize("case", ["paper", "random"])
+def test_a_design_map_drawn_as_runs_is_the_pixels_of_pcolormesh(case, paper_analysis):
+    """The design map's regions are one filled path per colour (a QuadMesh was one path per cell in SVG and
+    PDF: a quarter of the paper report's drawing time). The oracle is matplotlib's own pcolormesh(shading=
+    "nearest"): the same pixels at 100 dpi and the same axis limits, on a log axis, with NaN cells (blank) and
+    codes outside the colours (clipped, as a colormap's under and over colours)."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import PathPatch
+
+    if case == "paper":
+        rm = figures.figure_data(paper_analysis, "slow")["sweep_map"]
+        x, y, code, log = rm.x, rm.y, rm.code, rm.x_log
+    else:
+        rng = np.random.default_rng(3)
+        x, y, log = np.linspace(1.0, 9.0, 9), np.geomspace(1.0, 50.0, 7), False
+        code = rng.integers(-1, 5, (7, 9)).astype(float)
+        code[2, 3] = code[5, 0] = np.nan
+    cmap = ListedColormap(["#f4cccc", "#fff2cc", "#d9ead3", "#b6d7a8"])
+    plt = plots._mpl()
+    drawn = []
+    for runs in (False, True):
+        fig, ax = plt.subplots(figsize=(4, 3), dpi=100)
+        if runs:
+            plots._regions(ax, x, y, code, cmap.colors)
+            patches = [p for p in ax.patches if isinstance(p, PathPatch)]
+            assert len(patches) == len({int(np.clip(c, 0, 3)) for c in code[np.isfinite(code)]})  # one per colour
+        else:
+            X, Y = np.meshgrid(x, y)
+            ax.pcolormesh(X, Y, code, cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest")
+        if log:
+            ax.set_xscale("log")
+        ax.plot([x[3]], [y[2]], "k*")  # autoscaling after the map, as plot_region does
+        fig.canvas.draw()
+        drawn.append((np.asarray(fig.canvas.buffer_rgba()).copy(), ax.get_xlim(), ax.get_ylim()))
+        plt.close(fig)
+    (mesh, xl0, yl0), (mine, xl1, yl1) = drawn
+    assert np.array_equal(mesh, mine)
+    assert np.allclose(xl0, xl1, rtol=1e-13) and np.allclose(yl0, yl1, rtol=1e-13)

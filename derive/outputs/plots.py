@@ -1120,6 +1120,43 @@ def _with_param_unit(name: str, f: Frame) -> Label:
     return name_label(name) if unit is None else _cat(name_label(name), f" ({unit})")
 
 
+def _edges(c: np.ndarray) -> np.ndarray:
+    """The cell edges of centres ``c`` as ``pcolormesh(shading="nearest")`` puts them: halfway between two
+    centres (in data units, also on a log axis), the outer ones half a spacing outside."""
+    if c.size < 2:
+        return np.array([c[0] - 0.5, c[0] + 0.5], dtype=float)
+    h = np.diff(c) * 0.5
+    return np.concatenate(([c[0] - h[0]], c[:-1] + h, [c[-1] + h[-1]]))
+
+
+def _regions(ax, x: np.ndarray, y: np.ndarray, code: np.ndarray, colors) -> None:
+    """The map ``code`` (rows along ``y``, columns along ``x``; colour ``colors[c]`` for code c, clipped to the
+    list, NaN left blank) as ``pcolormesh(..., shading="nearest")`` draws it, but one filled path per colour
+    made of each row's runs of equal code: a QuadMesh is one path per cell in SVG and PDF (3000 cells of a
+    60 x 50 map took a quarter of a report's drawing time), and the runs show no seams between cells."""
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path as MPath
+
+    ex, ey = _edges(np.asarray(x, dtype=float)), _edges(np.asarray(y, dtype=float))
+    rects: dict[int, list] = {}
+    for j, row in enumerate(np.asarray(code, dtype=float)):
+        cut = np.flatnonzero(np.diff(row) != 0) + 1  # NaN != NaN: every NaN cell is a run of its own
+        for lo, hi in zip(np.r_[0, cut], np.r_[cut, row.size]):
+            if np.isnan(row[lo]):
+                continue
+            k = int(min(max(row[lo], 0), len(colors) - 1))
+            x0, x1, y0, y1 = ex[lo], ex[hi], ey[j], ey[j + 1]
+            rects.setdefault(k, []).append(((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
+    for k in sorted(rects):
+        patch = PathPatch(MPath.make_compound_path_from_polys(np.array(rects[k])), facecolor=colors[k],
+                          edgecolor="none", linewidth=0, antialiased=False, zorder=1)
+        ax.add_patch(patch)
+        # as pcolormesh's mesh: the axes end at the map's edges, without margins
+        patch.sticky_edges.x[:] = [min(ex[0], ex[-1]), max(ex[0], ex[-1])]
+        patch.sticky_edges.y[:] = [min(ey[0], ey[-1]), max(ey[0], ey[-1])]
+    ax.update_datalim(((min(ex[0], ex[-1]), min(ey[0], ey[-1])), (max(ex[0], ex[-1]), max(ey[0], ey[-1]))))
+
+
 def plot_region(rm: RegionMap, f: Frame, plt):
     """Verdict regions of a grid sweep, the closed-form boundary of (11) and contours of the peak."""
     from matplotlib.colors import ListedColormap
@@ -1133,8 +1170,10 @@ def plot_region(rm: RegionMap, f: Frame, plt):
     fig, ax = plt.subplots(figsize=(6.2, 4.6 + lh))
     X, Y = np.meshgrid(rm.x, rm.y)
     cmap = ListedColormap(["#f4cccc", "#fff2cc", "#d9ead3", "#b6d7a8"])
-    # a raster inside the vector file: a 1000 x 1000 grid would otherwise be a million SVG rectangles
-    ax.pcolormesh(X, Y, rm.code, cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest", rasterized=rm.code.size > 4096)
+    if rm.code.size > 4096:  # a raster inside the vector file: a 1000 x 1000 grid would be a million rectangles
+        ax.pcolormesh(X, Y, rm.code, cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest", rasterized=True)
+    else:
+        _regions(ax, rm.x, rm.y, rm.code, cmap.colors)
     if np.any(np.isfinite(rm.ratio)) and np.nanmin(rm.ratio) < 1 < np.nanmax(rm.ratio):
         cs = ax.contour(X, Y, rm.ratio, levels=[1.0], colors="k", linewidths=0.8)
         for t in ax.clabel(cs, fmt={1.0: r"$b = 2\sqrt{c\,m}$"}, fontsize=7):
