@@ -67,6 +67,30 @@ def three_report(three_analysis, tmp_path_factory):
     return out, write_report(three_analysis, out, ("md", "tex"))
 
 
+@pytest.fixture(scope="session")
+def preset_report(tmp_path_factory):
+    """``preset_report(name)``: the folder of ``derive report NAME --format md,tex,pdf`` for a preset (paper,
+    hydromount), built once per worker in this process with its LaTeX log kept (``corpus_check.build``: the
+    log in ``_latex/``, ``_build.json`` beside). The tests of the committed reports, the corpus, the PDF's
+    text and the figures' fonts read the same build (each was a derive run and a LaTeX run of its own); they
+    never write into it."""
+    import corpus_check
+
+    from derive.core.model import preset_path
+
+    built: dict[str, Path] = {}
+
+    def get(name: str) -> Path:
+        if name not in built:
+            folder = tmp_path_factory.mktemp(f"preset_{name}") / name
+            info = corpus_check.build(preset_path(name), folder, in_process=True)
+            assert info["rc"] == 0, info
+            built[name] = folder
+        return built[name]
+
+    return get
+
+
 @pytest.fixture
 def group_ended():
     """``group_ended(pgid)``: has every process of that process group ended within a few seconds?"""

@@ -85,10 +85,14 @@ def test_corpus_shapes():
 @pytest.mark.slow
 @needs_tex
 @pytest.mark.parametrize("name", list(CORPUS))
-def test_corpus_report_is_clean(name, tmp_path):
-    """Each report built by its own test (one derive run, one LaTeX run): the workers share the corpus."""
-    folder = tmp_path / name
-    cc.build(CORPUS[name], folder, in_process=True)  # derive in this worker: no second start of Python
+def test_corpus_report_is_clean(name, tmp_path, preset_report):
+    """Each report built by its own test (one derive run, one LaTeX run): the workers share the corpus. The
+    presets' reports are the worker's shared build (the committed reports' tests compare the same one)."""
+    if name in ("paper", "hydromount"):
+        folder = preset_report(name)
+    else:
+        folder = tmp_path / name
+        cc.build(CORPUS[name], folder, in_process=True)  # derive in this worker: no second start of Python
     problems = cc.check_report(folder, max_pages=cc.PAGE_LIMITS.get(name))
     if problems:
         head = f"{len(problems)} problem(s) in the {name} report:\n"

@@ -381,12 +381,16 @@ def test_the_painter_weighs_figures_by_their_panels(chain12_all):
 @pytest.mark.slow
 @pytest.mark.skipif(not shutil.which("pdffonts"), reason="poppler-utils not installed")
 @pytest.mark.parametrize("key", ["paper", "hydromount", "two-stage"])
-def test_pdf_figures_embed_truetype_computer_modern(key, tmp_path):
-    a = derive.analyze(_model(key, {"two-stage": TWO_STAGE}.get(key)))
-    data, fr = figures.figure_data(a), figures.frame(a)
-    with painter.Painter(workers=1) as p:
-        p.paint(data, fr, tmp_path, ("svg", "pdf"))
-        p.wait()
+def test_pdf_figures_embed_truetype_computer_modern(key, tmp_path, preset_report):
+    if key in ("paper", "hydromount"):  # the figures of the worker's shared build of the preset's report
+        tmp_path = preset_report(key) / "figures"
+    else:
+        a = derive.analyze(_model(key, {"two-stage": TWO_STAGE}.get(key)))
+        data, fr = figures.figure_data(a), figures.frame(a)
+        with painter.Painter(workers=1) as p:
+            p.paint(data, fr, tmp_path, ("svg", "pdf"))
+            p.wait()
+    assert any(tmp_path.glob("*.pdf")) and any(tmp_path.glob("*.svg"))
     for pdf in sorted(tmp_path.glob("*.pdf")):
         out = subprocess.run(["pdffonts", str(pdf)], capture_output=True, text=True, check=True).stdout
         rows = out.splitlines()[2:]

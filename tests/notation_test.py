@@ -75,11 +75,15 @@ def test_markdown_maths_has_nothing_html_or_a_table_would_take():
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("pdftotext") is None or shutil.which("latexmk") is None, reason="needs TeX")
 @pytest.mark.parametrize("which", ["paper", "three"])
-def test_the_pdf_typesets_its_formulas(which, paper_analysis, three_analysis, tmp_path):
-    """Rendered PDF text: no ASCII maths, no machine keys; the errata show labels; metadata are set."""
+def test_the_pdf_typesets_its_formulas(which, paper_analysis, three_analysis, tmp_path, preset_report):
+    """Rendered PDF text: no ASCII maths, no machine keys; the errata show labels; metadata are set (the
+    paper's report: the worker's shared build of ``derive report paper``)."""
     a = paper_analysis if which == "paper" else three_analysis
-    out = tmp_path / "r"
-    write_report(a, out, ("tex", "pdf"))
+    if which == "paper":
+        out = preset_report("paper")
+    else:
+        out = tmp_path / "r"
+        write_report(a, out, ("tex", "pdf"))
     text = subprocess.run(["pdftotext", "-layout", str(out / "report.pdf"), "-"], capture_output=True, text=True,
                           check=True).stdout
     hits = sorted(set(ASCII_MATH.findall(text)))

@@ -204,16 +204,16 @@ def test_a_stop_during_the_move_takes_effect_after_it(paper_analysis, paper_md, 
 
 
 @needs_tex
-def _committed_is_current(tmp_path, name: str) -> Path:
-    """Regenerates reports/<name> from the preset and compares every committed file (PDF by its text)."""
-    out = tmp_path / name
-    res = subprocess.run([sys.executable, "-m", "derive.cli", "report", name, "--out", str(out)],
-                         capture_output=True, text=True, cwd=ROOT)
-    assert res.returncode == 0, res.stderr
+def _committed_is_current(out: Path, name: str) -> Path:
+    """Compares every file of reports/<name> with ``out``, a fresh ``derive report <name>`` (the worker's
+    shared build, :func:`conftest.preset_report`, whose LaTeX log and build record are not the report's);
+    the PDF by its text."""
     committed = ROOT / "reports" / name
-    for p in sorted(out.rglob("*")):
-        if p.is_dir() or p.suffix == ".ipynb":
-            continue
+    made = [p for p in sorted(out.rglob("*")) if p.is_file() and p.suffix != ".ipynb"
+            and p.relative_to(out).parts[0] not in ("_latex", "_build.json")]
+    assert {p.relative_to(out) for p in made} >= {Path("report.md"), Path("report.tex"), Path("report.pdf"),
+                                                  Path("results.json")}
+    for p in made:
         rel = p.relative_to(out)
         ref = committed / rel
         assert ref.exists(), f"reports/{name}/{rel} is missing: regenerate with 'derive report {name}'"
@@ -227,16 +227,16 @@ def _committed_is_current(tmp_path, name: str) -> Path:
 
 
 @pytest.mark.slow
-def test_committed_hydromount_report_is_current(tmp_path):
-    out = _committed_is_current(tmp_path, "hydromount")
+def test_committed_hydromount_report_is_current(preset_report):
+    out = _committed_is_current(preset_report("hydromount"), "hydromount")
     md = (out / "report.md").read_text(encoding="utf-8")
     assert "massless node" in md and "inerter" in md and "order 4" in md
 
 
 @pytest.mark.slow
-def test_committed_paper_report_is_current(tmp_path):
+def test_committed_paper_report_is_current(preset_report):
     """Regenerates reports/paper and compares every committed file (PDF by its text)."""
-    out = _committed_is_current(tmp_path, "paper")
+    out = _committed_is_current(preset_report("paper"), "paper")
     text = subprocess.run(["pdftotext", str(out / "report.pdf"), "-"], capture_output=True, text=True).stdout
     flat = re.sub(r"\s+", " ", text)
     for key in ("17882500", "312571.4286", "764.885", "50896.8", "82.1062", "9.3158", "5463.49",
