@@ -61,6 +61,7 @@ def deferred():
 
     Only the main thread can change handlers; elsewhere the block runs as it is.
 
+    >>> before = signal.signal(signal.SIGINT, signal.default_int_handler)  # Python's own Ctrl-C handler
     >>> seen = []
     >>> try:
     ...     with deferred():
@@ -70,6 +71,7 @@ def deferred():
     ...     seen.append("then Ctrl-C")
     >>> seen
     ['the block, whole', 'then Ctrl-C']
+    >>> _ = signal.signal(signal.SIGINT, before)
     """
     if threading.current_thread() is not threading.main_thread():
         yield
