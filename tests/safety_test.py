@@ -477,7 +477,24 @@ def test_an_unusable_home_leaves_no_matplotlib_folder(tmp_path, one_mass):
     assert any((tmp_path / "r" / "figures").iterdir())  # matplotlib was used: figures were drawn
 
 
+def _kernel_of(pid: int) -> int | None:
+    """The pid of the Jupyter kernel (``ipykernel``) that process ``pid`` started, or None (jupyter_client
+    starts it in a session of its own, so it is found by its parent; Linux: /proc)."""
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+            fields = stat[stat.rindex(")") + 2:].split()
+            if int(fields[1]) == pid and b"ipykernel" in (d / "cmdline").read_bytes():
+                return int(d.name)
+        except (OSError, ValueError, IndexError):
+            continue
+    return None
+
+
 @pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 @pytest.mark.parametrize("sig,code,words", [("SIGTERM", 143, "terminated"), ("SIGINT", 130, "interrupted")])
 def test_a_stopped_notebook_execution_is_clean(tmp_path, sig, code, words, group_ended):
     """Before: exit 4 'notebook execution failed: AssertionError' with a zmq traceback (nbclient's own signal
@@ -490,15 +507,42 @@ def test_a_stopped_notebook_execution_is_clean(tmp_path, sig, code, words, group
     out = tmp_path / "n.ipynb"
     p = subprocess.Popen([sys.executable, "-m", "derive.cli", "notebook", "--out", str(out), "--execute"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    time.sleep(4.0)  # the kernel has started and runs the cells (about 9 s in all)
+    # stopped once the kernel runs (before: a fixed 4 s sleep, most of the test's time)
+    deadline, kernel = time.monotonic() + 60, None
+    while time.monotonic() < deadline and p.poll() is None and kernel is None:
+        kernel = _kernel_of(p.pid)
+        time.sleep(0.05)
+    assert kernel is not None, "no kernel started"
+    while time.monotonic() < deadline and p.poll() is None and not _has_loaded(kernel, "ft2font"):
+        time.sleep(0.05)  # until the cells run: the third imports matplotlib (its ft2font extension)
+    time.sleep(0.2)
     p.send_signal(getattr(signal, sig))
     _, err = p.communicate(timeout=60)
-    if p.returncode == 0:  # faster than the signal: then the notebook is whole
-        assert out.is_file()
-        return
     assert p.returncode == code and err.strip() == f"derive: {words}", err
     assert sorted(x.name for x in tmp_path.iterdir()) == []
-    assert group_ended(p.pid), "the kernel is still running"
+    assert group_ended(p.pid), "a process of derive's is still running"
+    assert _ended(kernel), "the kernel is still running"
+
+
+def _has_loaded(pid: int, library: str) -> bool:
+    """Whether process ``pid`` has mapped a shared library whose path contains ``library`` (Linux: /proc)."""
+    try:
+        return library in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
+def _ended(pid: int, seconds: float = 5.0) -> bool:
+    import time
+
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
 
 
 def test_an_unusable_cache_folder_alone_also_gets_a_private_matplotlib_folder(tmp_path, monkeypatch):
