@@ -22,6 +22,7 @@ from scipy.integrate import solve_ivp
 
 import derive
 from random_networks import network_toml, networks
+from derive.core import response as rsp
 from derive.errors import ModelError
 from derive.outputs import sections
 from derive.outputs.report import render
@@ -188,6 +189,27 @@ def test_a_lightly_damped_resonance_is_as_accurate_as_its_conditioning_allows(te
         if n <= 4:
             assert np.allclose(fr.H[:, :, k], o["H"], rtol=1e-13, atol=0), wk
             assert np.allclose(fr.transmitted[:, k], [*o["ft"], o["ft_base"]], rtol=1e-13, atol=0), wk
+
+
+LEVERS_APART = network_toml({f"m{i}": 1.0 for i in range(1, 5)},
+                            [("spring", "base", f"m{i}", 100.0) for i in range(1, 5)]
+                            + [("spring", "base", "q1", 100.0), ("inerter", "base", "q1", 1.0, 0.3)], nodes=["q1"])
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_transmitted_force_where_levers_disagree_is_exact_at_high_frequency(compiled, monkeypatch):
+    """The spring moves q1 with the base, the inerter (ratio 0.3) with 0.3 of it: no rigid trial motion.
+    Before, by both solve routes: the static trial motion left z0 . U and the inerter's residual cancelling
+    as w^2: 4.49e-10 at 1e6 against the exact 4.490000000449e-10 (hypothesis' falsifying example of the
+    random-network test below), 1e-10 of the force scale off at 1e5 and 1e6."""
+    if compiled:
+        monkeypatch.setattr(rsp, "COMPILED_MIN", 1)
+    model = derive.loads(LEVERS_APART, source="random.toml")
+    fr = derive.analyze(model).frequency_response(np.array([1e-6, 1e-2, 1.0, 30.0, 1e3, 1e5, 1e6]))
+    for k, w in enumerate(fr.omega):
+        o = exact_responses(model, w)
+        check(fr, k, o)
+        assert abs(fr.transmitted[-1, k] - o["ft_base"]) <= 1e-14 * o["forces"][-1], (w, fr.transmitted[-1, k])
 
 
 # --------------------------------------------------------------------------- random networks

@@ -11,7 +11,7 @@ frequencies by the numpy route's own safeguards (double-double, exact FLINT).
   frequencies, each response one reciprocal of its denominator times its numerator (numpy's ``u *= 1 / d``).
   A frequency where a denominator's value is small against the sum of its terms' moduli (``_COND_DD``, the
   numpy route's test with max(|Re|, |Im|) for the modulus: a little wider) is flagged.
-* :func:`solves` -- ``K(i w) X = [I, z0, z0 - K v]`` per frequency by Gaussian elimination with partial
+* :func:`solves` -- ``K(i w) X = [I, z0, z0 - K v_1, ...]`` per frequency by Gaussian elimination with partial
   pivoting (the pivot of largest ``|Re| + |Im|``, as LAPACK's ``zgesv``), restricted to the band of the
   matrix in the caller's ordering (reverse Cuthill-McKee): rows are exchanged only inside the band, so U
   keeps upper bandwidth ``2 kl`` and L lower bandwidth ``kl``, and the work is O(N kl^2) for the
@@ -154,8 +154,10 @@ def solves(C, M, B, kl, perm, c0, b0, m0, rc, rb, rm, r0, norms, kappa_max, w, o
 
     ``C``, ``M``, ``B`` and the base vectors are in the band ordering: coordinate ``a`` there is ``perm[a]``
     of the network. ``K = C - w^2 M + i w B`` has lower and upper bandwidth ``kl``. The right-hand sides are
-    the unit forces, ``z0`` (the absolute base motion) and ``-(rc + i w rb - w^2 rm)`` (the motion relative to
-    the exact trial motion, whose transmitted force is ``z0 . U - (r0[0] + i w r0[1] - w^2 r0[2])``).
+    the unit forces, ``z0`` (the absolute base motion) and per trial motion t ``-(rc[t] + i w rb[t] - w^2 rm[t])``
+    (the motion U relative to the exact trial motion, whose transmitted force is
+    ``z0 . U - (r0[t, 0] + i w r0[t, 1] - w^2 r0[t, 2])``; of several, per frequency that of the split whose
+    terms are smaller, as the numpy route's ``_base_force``).
     ``out`` is (channel (n + 1) + coordinate or transmitted force, frequency) in the network's order, as the
     numpy route's; ``norms`` = (|C|_1, |M|_1, |B|_1).
 
@@ -166,7 +168,8 @@ def solves(C, M, B, kl, perm, c0, b0, m0, rc, rb, rm, r0, norms, kappa_max, w, o
     of the row exchanges).
     """
     n = C.shape[0]
-    nr = n + 2
+    T = rc.shape[0]
+    nr = n + 1 + T
     n1 = n + 1
     ub = 2 * kl  # U's upper bandwidth after row exchanges inside the band
     wd = 3 * kl + 1
@@ -217,8 +220,10 @@ def solves(C, M, B, kl, perm, c0, b0, m0, rc, rb, rm, r0, norms, kappa_max, w, o
                 zi[a, q] = x[q] * b0[a]
                 Fr[a, n, q] = zr[a, q]
                 Fi[a, n, q] = zi[a, q]
-                Fr[a, n + 1, q] = -(rc[a] - x[q] * x[q] * rm[a])
-                Fi[a, n + 1, q] = -x[q] * rb[a]
+            for t in range(T):
+                for q in range(L):
+                    Fr[a, n + 1 + t, q] = -(rc[t, a] - x[q] * x[q] * rm[t, a])
+                    Fi[a, n + 1 + t, q] = -x[q] * rb[t, a]
         for j in range(n):
             last = min(n - 1, j + kl)
             hi = min(n - 1, j + ub)
@@ -255,6 +260,8 @@ def solves(C, M, B, kl, perm, c0, b0, m0, rc, rb, rm, r0, norms, kappa_max, w, o
                     _sub(Fr, Fi, i, c, j, c, vr, vi, L)
                 _sub(Fr, Fi, i, n, j, n, vr, vi, L)
                 _sub(Fr, Fi, i, n + 1, j, n + 1, vr, vi, L)
+                for c in range(n + 2, nr):  # a second trial motion
+                    _sub(Fr, Fi, i, c, j, c, vr, vi, L)
         for i in range(n - 1, -1, -1):
             for j in range(i + 1, min(n, i + ub + 1)):
                 d = j - i + kl
@@ -268,11 +275,15 @@ def solves(C, M, B, kl, perm, c0, b0, m0, rc, rb, rm, r0, norms, kappa_max, w, o
                     _sub(Fr, Fi, i, c, j, c, vr, vi, L)
                 _sub(Fr, Fi, i, n, j, n, vr, vi, L)
                 _sub(Fr, Fi, i, n + 1, j, n + 1, vr, vi, L)
+                for c in range(n + 2, nr):  # a second trial motion
+                    _sub(Fr, Fi, i, c, j, c, vr, vi, L)
             _recip(Ar, Ai, i, kl, pr, pi, L)
             for c in range(i + 1):
                 _scale(Fr, Fi, i, c, pr, pi, L)
             _scale(Fr, Fi, i, n, pr, pi, L)
             _scale(Fr, Fi, i, n + 1, pr, pi, L)
+            for c in range(n + 2, nr):
+                _scale(Fr, Fi, i, c, pr, pi, L)
         for c in range(n):
             for q in range(L):
                 Sr[c, q] = 0.0
@@ -315,13 +326,25 @@ def solves(C, M, B, kl, perm, c0, b0, m0, rc, rb, rm, r0, norms, kappa_max, w, o
                 out[j + r, k0 + q] = complex(Fr[a, n, q] * s, Fi[a, n, q] * s)
         for q in range(m):
             s = -1.0 / (x[q] * x[q])
-            fr = -(r0[0] - x[q] * x[q] * r0[2])
-            fi = -x[q] * r0[1]
-            for t in range(nz):
-                a = zidx[t]
-                fr += zr[a, q] * Fr[a, n + 1, q] - zi[a, q] * Fi[a, n + 1, q]
-                fi += zr[a, q] * Fi[a, n + 1, q] + zi[a, q] * Fr[a, n + 1, q]
-            out[j + n, k0 + q] = complex(fr * s, fi * s)
+            best = np.inf
+            for t in range(T):
+                c = n + 1 + t
+                fr = -(r0[t, 0] - x[q] * x[q] * r0[t, 2])
+                fi = -x[q] * r0[t, 1]
+                for p in range(nz):
+                    a = zidx[p]
+                    fr += zr[a, q] * Fr[a, c, q] - zi[a, q] * Fi[a, c, q]
+                    fi += zr[a, q] * Fi[a, c, q] + zi[a, q] * Fr[a, c, q]
+                if T > 1:  # the split whose terms are smaller (the bound on its rounding error)
+                    size = abs(r0[t, 0] - x[q] * x[q] * r0[t, 2]) + abs(x[q] * r0[t, 1])
+                    for p in range(nz):
+                        a = zidx[p]
+                        size += (abs(zr[a, q] * Fr[a, c, q] - zi[a, q] * Fi[a, c, q])
+                                 + abs(zr[a, q] * Fi[a, c, q] + zi[a, q] * Fr[a, c, q]))
+                    if t > 0 and not size < best:
+                        continue
+                    best = size
+                out[j + n, k0 + q] = complex(fr * s, fi * s)
 
 
 @njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")

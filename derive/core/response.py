@@ -35,8 +35,9 @@ frequencies go through the safeguards above, so the results are those of the num
 
 The transmitted force of the base channel is never the difference z0 . X - z00 of near-equal terms: the
 base motion is split into an exact trial motion ``v`` (the motion of the network as a lever system that
-moves with the base without deforming any element, when there is one) and the relative motion ``U``
-solved for directly, so that it is accurate from 1e-6 to 1e6 rad/s (see :func:`_relative`).
+moves with the base without deforming any element, when there is one; else the static and the
+high-frequency motion, per frequency the one whose split has the smaller terms) and the relative motion
+``U`` solved for directly, so that it is accurate from 1e-6 to 1e6 rad/s (see :func:`_relative`).
 """
 from __future__ import annotations
 
@@ -297,11 +298,13 @@ def _by_polynomials(tab: _Table, w_all: np.ndarray, n: int) -> tuple[np.ndarray,
 
 @dataclass(frozen=True)
 class _Relative:
-    """The base channel's split X = v + U (see :func:`_relative`): float coefficients of the exact parts."""
+    """The base channel's splits X = v + U (see :func:`_relative`): float coefficients of the exact parts, one
+    row per trial motion v (one where the network has a rigid lever motion, else the static and the
+    high-frequency one)."""
 
-    v: tuple  # the exact trial motion (fmpq per coordinate)
-    r: np.ndarray  # (3, n): K(l) v - z0(l) = r[0] + l r[1] + l^2 r[2]
-    r0: np.ndarray  # (3,): z00(l) - z0(l) . v
+    v: tuple  # the exact trial motions (a tuple of fmpq per coordinate, each)
+    r: np.ndarray  # (T, 3, n): K(l) v - z0(l) = r[t, 0] + l r[t, 1] + l^2 r[t, 2]
+    r0: np.ndarray  # (T, 3): z00(l) - z0(l) . v
 
 
 def _qmat(m) -> flint.fmpq_mat:
@@ -310,15 +313,22 @@ def _qmat(m) -> flint.fmpq_mat:
 
 @lru_cache(maxsize=16)
 def _relative(net: Network) -> _Relative:
-    """An exact trial motion v of the coordinates for a unit base displacement, and the residuals it leaves.
+    """Exact trial motions v of the coordinates for a unit base displacement, and the residuals each leaves.
 
     With y = [1, X] and K_aug y = [S, 0] (S the base's dynamic stiffness, the transmitted force is -S), any
     v gives X = v + U with K U = -(K v - z0) and S = (z00 - z0 . v) - z0 . U, both residuals exact polynomials.
+    Summed in floats, S is off by about u (|z00 - z0 . v| + sum |z0_i| |U_i|), and each term z0_i U_i is the
+    forces of the base elements at coordinate i less those the trial motion alone puts in them: the split
+    costs no accuracy where v deforms the base elements no more than the true motion does.
     v is the network moving with the base as a rigid lever system (no element deformed: C v = c0, B v = b0
     and the inerters' M v = m0, from (C + B + M_inerters) v = c0 + b0 + m0 over QQ), when there is one: then
     z00 - z0 . v = 0, K v - z0 = l^2 (masses) v, U is O(w^2) and the force per unit base acceleration has no
-    1/w^2 cancellation. Otherwise (levers that do not agree) v is the motion at the real l = eps = 2^-64,
-    K(eps) v = z0(eps): the static motion within eps, also where C alone is singular (a mass on dampers only).
+    1/w^2 cancellation, at any frequency. Otherwise (levers that do not agree) there are two: the motion at
+    the real l = eps = 2^-64, K(eps) v = z0(eps), the static motion within eps (also where C alone is
+    singular: a mass on dampers only), and the motion at l = 1 / eps, the high-frequency one (a node held by
+    an inerter moves as the inerter's lever, not the spring's: the static v deforms the inerter and leaves a
+    residual l^2 m that z0 . U cancels, 1e-10 of S lost at 1e6 rad/s); per frequency the split whose terms
+    are smaller gives S (:func:`_base_force`).
     """
     n = net.n
     M, B, C = (_qmat(x) for x in (net.M, net.B, net.C))
@@ -332,18 +342,38 @@ def _relative(net: Network) -> _Relative:
             v = None
     except ZeroDivisionError:
         pass
-    if v is None:  # the static motion, the limit of X at w -> 0, within eps (exact, K(eps) is positive definite)
-        eps = flint.fmpq(1, 2**64)
-        try:
-            v = (C + B * eps + M * (eps * eps)).solve(c0 + b0 * eps + m0 * (eps * eps))
-        except ZeroDivisionError:
-            v = flint.fmpq_mat(n, 1)
+    if v is not None:
+        trials = [v]
+    else:  # the motions at l = eps and 1 / eps, exact (K(l) is positive definite for a real l > 0)
+        trials = []
+        for lam in (flint.fmpq(1, 2**64), flint.fmpq(2**64)):
+            try:
+                trials.append((C + B * lam + M * (lam * lam)).solve(c0 + b0 * lam + m0 * (lam * lam)))
+            except ZeroDivisionError:
+                trials.append(flint.fmpq_mat(n, 1))
     c00, b00, m00 = (fmpq(x) for x in net.base_stiffness)
-    dot = lambda a: sum((a[i, 0] * v[i, 0] for i in range(n)), flint.fmpq(0))  # noqa: E731
-    r = [C * v - c0, B * v - b0, M * v - m0]
-    r0 = [c00 - dot(c0), b00 - dot(b0), m00 - dot(m0)]
-    return _Relative(tuple(v[i, 0] for i in range(n)), np.array([[_float(x[i, 0]) for i in range(n)] for x in r]),
-                     np.array([_float(x) for x in r0]))
+    rs, r0s = [], []
+    for v in trials:
+        dot = lambda a: sum((a[i, 0] * v[i, 0] for i in range(n)), flint.fmpq(0))  # noqa: E731
+        r = [C * v - c0, B * v - b0, M * v - m0]
+        rs.append([[_float(x[i, 0]) for i in range(n)] for x in r])
+        r0s.append([_float(x) for x in (c00 - dot(c0), b00 - dot(b0), m00 - dot(m0))])
+    return _Relative(tuple(tuple(v[i, 0] for i in range(n)) for v in trials), np.array(rs).reshape(-1, 3, n),
+                     np.array(r0s))
+
+
+def _base_force(z0: np.ndarray, U: np.ndarray, r0: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The base channel's transmitted force per unit base displacement, z0 . U - r0(i w), at the frequencies
+    ``w`` (m,) from z0 (m, n) and the relative motions U (m, n, T) of the T trial motions of :func:`_relative`
+    (residuals r0 (T, 3)): per frequency by the split whose terms are smaller (the bound on its rounding
+    error, |r0(i w)| + sum |z0_i U_i|, in |Re| + |Im|)."""
+    f = [np.einsum("mi,mi->m", z0, U[:, :, t]) - (r0[t, 0] + 1j * w * r0[t, 1] - w**2 * r0[t, 2])
+         for t in range(U.shape[2])]
+    if len(f) == 1:
+        return f[0]
+    size = [np.abs((z0 * U[:, :, t]).view(float)).sum(axis=1) + np.abs(r0[t, 0] - w**2 * r0[t, 2])
+            + np.abs(w * r0[t, 1]) for t in range(U.shape[2])]
+    return np.choose(np.argmin(size, axis=0), f)
 
 
 def _exact_solve(net: Network, w: float) -> tuple[np.ndarray, np.ndarray] | None:
@@ -385,9 +415,10 @@ def _exact_solve(net: Network, w: float) -> tuple[np.ndarray, np.ndarray] | None
 def _by_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.ndarray]:
     """(rows, frequencies) complex responses by batched LU solves, and the motion transmissibility.
 
-    The base channel is solved twice with one factorisation: for the absolute motion, K X = z0 (accurate where
-    the masses stand still, X -> 0), and for the motion U relative to the trial motion of :func:`_relative`,
-    whose transmitted force (z0 . U - the exact residual) is no difference of near-equal terms at low frequency.
+    The base channel is solved with the same factorisation for the absolute motion, K X = z0 (accurate where
+    the masses stand still, X -> 0), and for the motion U relative to each trial motion of :func:`_relative`,
+    whose transmitted force (z0 . U - the exact residual, :func:`_base_force`) is no difference of near-equal
+    terms.
     ``exact(w)`` gives the responses at exact poles (the reduced polynomials decide which outputs are infinite).
     """
     n = net.n
@@ -396,7 +427,7 @@ def _by_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.n
     b0 = np.array([float(x) for x in net.b0])
     m0 = np.array([float(x) for x in net.base_inertance])
     rel = _relative(net)
-    rc, rb, rm = rel.r
+    T = len(rel.v)
     nC, nM, nB = (np.abs(x).sum(axis=0).max() for x in (C, M, B))
     out = np.empty((n + 1, n + 1, w_all.size), dtype=complex)
     motion = np.empty((n, w_all.size), dtype=complex)
@@ -409,11 +440,11 @@ def _by_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.n
         np.subtract(C[None], (w**2)[:, None, None] * M[None], out=K.real)
         np.multiply(w[:, None, None], B[None], out=K.imag)
         z0 = c0[None] + 1j * w[:, None] * b0[None] - (w**2)[:, None] * m0[None]  # (m, n)
-        F = np.empty((w.size, n, n + 2), dtype=complex)
+        F = np.empty((w.size, n, n + 1 + T), dtype=complex)
         F[:, :, :n] = eye
         F[:, :, n] = z0
-        # K U = z0 - K v: for a plain network (v = 1) this is w^2 M 1
-        F[:, :, n + 1] = -(rc[None] + 1j * w[:, None] * rb[None] - (w**2)[:, None] * rm[None])
+        for t, (rc, rb, rm) in enumerate(rel.r):  # K U = z0 - K v: for a plain network (v = 1) w^2 M 1
+            F[:, :, n + 1 + t] = -(rc[None] + 1j * w[:, None] * rb[None] - (w**2)[:, None] * rm[None])
         try:
             X = np.linalg.solve(K, F)
         except np.linalg.LinAlgError:
@@ -429,8 +460,7 @@ def _by_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray, np.n
             kappa = (nC + w * w * nM + w * nB) * np.abs(X[:, :, :n].view(float)).sum(axis=1).max(axis=1)
             redo.extend(lo + np.flatnonzero(~(kappa <= _KAPPA_EXACT)))
             ft = np.einsum("mi,mij->mj", z0, X[:, :, : n + 1])
-            c, b, m = rel.r0
-            ft[:, n] = np.einsum("mi,mi->m", z0, X[:, :, n + 1]) - (c + 1j * w * b - w**2 * m)
+            ft[:, n] = _base_force(z0, X[:, :, n + 1:], rel.r0, w)
             motion[:, lo: lo + w.size] = X[:, :, n].T
             scale = (-1.0 / (w * w))[:, None]  # per unit base acceleration
             out[:, :n, lo: lo + w.size] = np.transpose(X[:, :, : n + 1], (2, 1, 0))
@@ -520,7 +550,7 @@ def _compiled_solves(net: Network, w_all: np.ndarray, exact) -> tuple[np.ndarray
     out = np.empty(((n + 1) * (n + 1), w_all.size), dtype=complex)
     motion = np.empty((n, w_all.size), dtype=complex)
     flag = np.zeros(w_all.size, dtype=bool)
-    rc, rb, rm = (np.ascontiguousarray(x[perm]) for x in rel.r)
+    rc, rb, rm = (np.ascontiguousarray(rel.r[:, k][:, perm]) for k in range(3))  # (T, n) each
     kr.solves(np.ascontiguousarray(C[P]), np.ascontiguousarray(M[P]), np.ascontiguousarray(B[P]), kl,
               perm.astype(np.int64), c0[perm], b0[perm], m0[perm], rc, rb, rm, rel.r0, norms, _KAPPA_EXACT,
               w_all, out, motion, flag, kr.lanes(n))
