@@ -46,15 +46,18 @@ def oracle(model, w: float) -> dict[str, np.ndarray]:
     H = np.linalg.inv(Kxx)  # H[i, j]: X_i for a unit force on j
     X = -H @ Kx0[:, 0]  # unit base displacement, base motion prescribed
     FT = -(K0x[0] @ X + K00)  # the force the network puts on the base
+    # its terms: at low frequency they nearly cancel, and the float sum is good to u times their size only
+    FT_terms = np.abs(K0x[0]) @ np.abs(X) + abs(K00)
     o = model.dofs.index(model.impedance.output)
     m = float(dict(model.masses)[model.impedance.output])
     Kstar = 1.0 / H[o, o] + w * w * m
-    return {"H": H, "motion": X, "ft": FT, "Kstar": Kstar, "ft_force": -(K0x[0] @ H)}
+    return {"H": H, "motion": X, "ft": FT, "ft_terms": FT_terms, "Kstar": Kstar, "ft_force": -(K0x[0] @ H)}
 
 
-def _close(a, b, rtol=1e-9):
+def _close(a, b, rtol=1e-9, scale=None):
+    """``a`` within ``rtol`` of ``b``'s largest entry (or of ``scale``, the size of the terms the oracle summed)."""
     a, b = np.asarray(a), np.asarray(b)
-    scale = max(np.max(np.abs(b)), 1e-300)
+    scale = max(np.max(np.abs(b)) if scale is None else scale, 1e-300)
     assert np.all(np.abs(a - b) <= rtol * scale + 1e-300), (a, b)
 
 
@@ -106,7 +109,7 @@ def test_responses_and_reduction_agree_with_the_oracle(model):
             continue
         _close(fr.H[:n, :, k].T, o["H"])  # H[channel j, coordinate i]
         _close(fr.base_motion[:, k], o["motion"])
-        _close(fr.transmitted[n, k] * -(wk * wk), o["ft"])  # per unit base acceleration -> displacement
+        _close(fr.transmitted[n, k] * -(wk * wk), o["ft"], scale=o["ft_terms"])  # per unit base acceleration
         _close(fr.transmitted[:n, k], o["ft_force"])
         _close(cur.c[k] + 1j * wk * cur.b[k], o["Kstar"])
 

@@ -75,16 +75,15 @@ def oracle(model, w: float) -> dict:
                 "kappa": kappa, "zscale": float(np.abs(Kf).sum(axis=1).max())}
 
 
-def agrees(H, ft, motion, w: float, o: dict, n: int, ft_slack: float = 0.0) -> None:
-    """One frequency of a route's output (H (n+1, n), ft (n+1,), motion (n,)) against the oracle; the base
-    channel's transmitted force may be off by ``ft_slack`` more (what the numpy route it replaces is off)."""
+def agrees(H, ft, motion, w: float, o: dict, n: int) -> None:
+    """One frequency of a route's output (H (n+1, n), ft (n+1,), motion (n,)) against the oracle."""
     tol = max(1e-13, 100 * U * o["kappa"])
     scale = np.max(np.abs(o["H"][:n]))
     assert np.max(np.abs(H[:n] - o["H"][:n])) <= tol * scale, ("H", w)
     assert np.max(np.abs(H[n] - o["H"][n])) <= tol * (np.max(np.abs(o["H"][n])) + scale * o["zscale"] / w**2), \
         ("H base", w)
     assert np.all(np.abs(ft[:n] - o["ft"][:n]) <= tol * o["forces"][:n]), ("ft", w, ft, o["ft"])
-    assert abs(ft[n] - o["ft"][n]) <= tol * o["forces"][n] + ft_slack, ("ft base", w, ft[n], o["ft"][n])
+    assert abs(ft[n] - o["ft"][n]) <= tol * o["forces"][n], ("ft base", w, ft[n], o["ft"][n])
     assert np.max(np.abs(motion - o["motion"])) <= tol * max(np.max(np.abs(o["motion"])), 1.0), ("motion", w)
 
 
@@ -214,11 +213,6 @@ def test_random_networks_agree_with_40_digit_arithmetic_by_both_loops(model, log
     w = np.array(sorted(10.0 ** np.array(logw)))
     n = a.numeric.network.n
     routes = ["solves"] + (["polynomials"] if n <= rsp.POLY_MAX_N else [])
-    # where levers do not agree the trial motion is the static one and the numpy solves leave a residual in
-    # the base channel's force (up to ~1e-12 of its scale): the loop must be no worse than that
-    ref, _ = rsp._by_solves(a.numeric.network, w, lambda x: rsp._by_polynomials(
-        rsp._cached_table(a.numeric.char, a.numeric.network, tuple(model.dofs)), x, n))
-    ref_ft = ref.reshape(n + 1, n + 1, -1)[n, n]
     for route in routes:
         H, ft, motion = compiled(a, w, route)
         for k, wk in enumerate(w):
@@ -226,8 +220,7 @@ def test_random_networks_agree_with_40_digit_arithmetic_by_both_loops(model, log
                 o = oracle(model, float(wk))
             except ZeroDivisionError:
                 continue
-            slack = 2 * abs(ref_ft[k] - o["ft"][n]) if route == "solves" else 0.0
-            agrees(H[:, :, k], ft[:, k], motion[:, k], wk, o, n, slack)
+            agrees(H[:, :, k], ft[:, k], motion[:, k], wk, o, n)
 
 
 def test_the_polynomial_loop_agrees_with_40_digit_arithmetic():
