@@ -1,5 +1,6 @@
 """Shocks and measured signals (issue 21) against independent oracles: textbook closed forms of the SDOF,
-``scipy.integrate.solve_ivp`` (Radau, rtol 1e-10 or 1e-11) on equations written here by hand,
+``scipy.integrate.solve_ivp`` (Radau at rtol 1e-11; DOP853 at 1e-12 for the random chains, which are not
+stiff) on equations written here by hand,
 ``scipy.signal.lsim``."""
 from __future__ import annotations
 
@@ -376,16 +377,17 @@ def _pulse(shape: str, A: float, T: float, t: float) -> float:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("on_base", [False, True], ids=["on_a_mass", "on_the_base"])
-def test_random_chains_and_pulses_match_radau(on_base):
+def test_random_chains_and_pulses_match_runge_kutta(on_base):
     """Hypothesis: random chains of 1 to 3 masses (every mass to the base or to the previous one), any pulse
-    shape on a mass or on the base; the histories of x against Radau on the equations built here.
-    Radau is nearly all the time: the pulse on a mass and on the base are two tests of 4 examples each (8 in
-    all, as before), so that two workers share them."""
+    shape on a mass or on the base; the histories of x against scipy's DOP853 (an explicit Runge-Kutta method
+    of order 8) on the equations built here. These chains are not stiff over 0.5 s: DOP853 at rtol 1e-12 is
+    both more accurate than the Radau at 1e-10 used before (whose own error, ~1e-11 of the peak, was measured
+    against it) and 25 times cheaper, so each of the two tests now has 6 examples (8 in all before)."""
     from hypothesis import given, settings, strategies as st
 
     shapes = ("half_sine", "haversine", "rectangular", "triangular", "step")
 
-    @settings(max_examples=4, deadline=None, derandomize=True)
+    @settings(max_examples=6, deadline=None, derandomize=True)
     @given(n=st.integers(1, 3), seed=st.integers(0, 10_000), shape=st.sampled_from(shapes),
            on_base=st.just(on_base), duration=st.floats(0.005, 0.2))
     def check(n, seed, shape, on_base, duration):
@@ -437,9 +439,7 @@ def test_random_chains_and_pulses_match_radau(on_base):
         out = np.empty((2 * n + 2, r.t.size))
         for a, b in zip(marks[:-1], marks[1:]):
             sel = (r.t >= a) & (r.t <= b)
-            # rtol 1e-10: the oracle's own error ~1e-11 of the peak (measured against DOP853 at 1e-13), four
-            # orders below the 1e-7 asked; 1e-12 took 2.7 times as long
-            s = solve_ivp(rhs, (a, b), y, method="Radau", rtol=1e-10, atol=1e-15, dense_output=True,
+            s = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=1e-12, atol=1e-15, dense_output=True,
                           first_step=min(1e-5, (b - a) / 10))
             out[:, sel] = s.sol(r.t[sel])
             y = s.y[:, -1]
