@@ -115,11 +115,18 @@ def _check_paper(args: argparse.Namespace) -> int:
 
 
 def _notebook(args: argparse.Namespace) -> int:
-    from .outputs.notebook import write_notebook
+    from .outputs.kernel import Kernel
 
-    model = _model(args.params)
-    out = Path(args.out) if args.out else Path("reports") / model.name / f"{model.name}.ipynb"
-    write_notebook(model, out, run=args.execute)
+    kernel = Kernel() if args.execute else None  # first: it starts while SymPy loads (derive.outputs.kernel)
+    try:
+        from .outputs.notebook import write_notebook
+
+        model = _model(args.params)
+        out = Path(args.out) if args.out else Path("reports") / model.name / f"{model.name}.ipynb"
+        write_notebook(model, out, run=args.execute, kernel=kernel)
+    finally:
+        if kernel is not None:
+            kernel.close()
     print(f"derive: wrote {out}{' (executed)' if args.execute else ''}")
     return 0
 

@@ -43,6 +43,7 @@ LAZY_LIBRARIES = {
                                     "only for large batches (response.COMPILED_MIN, COMPILED_WORK)",
     "scipy": "scipy.optimize (~0.3 s): only for `derive sweep --minimize/--maximize`",
     "nbclient": "the Jupyter kernel client (zmq, tornado; ~0.3 s): only `derive notebook --execute`",
+    "jupyter_client": "the same (nbclient's client of derive's own kernel process, derive.outputs.kernel)",
     "derive.core.transient": "pulses, records and PSDs (scipy.signal and scipy.linalg, ~0.9 s to import): only "
                              "for a file with such a variant",
 }

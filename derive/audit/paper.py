@@ -29,7 +29,7 @@ import numpy as np
 import sympy as sp
 
 from ..core import derivation as dv
-from ..core.cache import cached
+from ..core.cache import MISSING, cached, lookup
 from ..core.analysis import analyze
 from ..core.impedance import paper_printed_reduction, reduction, reduction_symbolic
 from ..core.formatting import latex_name, md_escape, num_tex
@@ -806,7 +806,16 @@ def report_data(analysis=None, notation: bool = False) -> dict[str, Any]:
     Kept on disk between runs (:mod:`derive.core.cache`, keyed by the claims' model and derive's code): the typo
     search is a pure function of the two, and most of a cold report's own work otherwise."""
     model = analysis.model if analysis is not None else preset("paper")
-    return cached("check-paper", f"{notation}|{model!r}", lambda: _report_data(analysis, notation))
+    return cached(*_report_key(model, notation), lambda: _report_data(analysis, notation))
+
+
+def _report_key(model, notation: bool) -> tuple[str, str]:
+    return "check-paper", f"{notation}|{model!r}"
+
+
+def report_data_cached(model, notation: bool = False) -> bool:
+    """Whether :func:`report_data` of an analysis of ``model`` is in the disk cache (no computing it then)."""
+    return lookup(*_report_key(model, notation)) is not MISSING
 
 
 def _report_data(analysis, notation: bool) -> dict[str, Any]:

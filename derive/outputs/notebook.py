@@ -6,35 +6,31 @@ The parameters cell is tagged ``parameters`` (papermill-compatible): a cell inje
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 import os
 import re
 import signal
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from queue import Empty
 
 import nbformat
 from nbformat import v4
 
 from .. import __version__
-from ..audit.paper import report_data
+from ..audit.paper import report_data, report_data_cached
 from ..core.analysis import analyze
 from ..core.cache import folder as cache_folder
-from ..errors import ParameterError, RenderError, writing
+from ..errors import RenderError, writing
 from ..core.formatting import md_escape
 from ..guard import check_notebook_file, umask
-from ..core.model import PRESETS, Model, load, preset, preset_path, with_values
+from ..core.model import PRESETS, Model, preset_path
 from ..stopping import checkpoint, note_stop, stop_asked
+from .cells import NOTEBOOK_DIR, load_params
+from .kernel import Kernel
 
 __all__ = ["build", "execute", "write_notebook", "load_params", "params_of", "NOTEBOOK_DIR"]
-
-#: the environment variable that tells :func:`load_params` the notebook's folder (set by :func:`execute`, whose
-#: kernel runs elsewhere); without it the kernel's working folder, which Jupyter makes the notebook's
-NOTEBOOK_DIR = "DERIVE_NOTEBOOK_DIR"
-
 
 def _md(text: str):
     return v4.new_markdown_cell(text)
@@ -76,35 +72,6 @@ def params_of(model: Model, where: Path | None = None) -> str:
     return str(src) if where is None else os.path.relpath(src, Path(where).resolve())
 
 
-def load_params(params, overrides=None, *, here: str | os.PathLike | None = None) -> Model:
-    """The model of a notebook's ``parameters`` cell (papermill may set both, as text).
-
-    ``params`` is a preset's name (``paper``, ``hydromount``; a file of that name in the notebook's folder wins) or
-    a parameter file, relative to the notebook's folder ``here`` (default: the ``DERIVE_NOTEBOOK_DIR`` environment
-    variable, else the working folder, which Jupyter makes the notebook's); ``overrides`` a dict of masses or
-    element values by name, or its JSON text."""
-    here = Path(here or os.environ.get(NOTEBOOK_DIR) or os.getcwd())
-    name = str(params)
-    path = Path(name).expanduser()
-    # lexically: the notebook's folder may not exist yet (--execute runs before the notebook is written), and
-    # the OS does not walk '..' out of a folder that is not there
-    path = path if path.is_absolute() else Path(os.path.normpath(here / path))
-    if name in PRESETS and not path.exists():
-        model = preset(name)
-    elif path.exists():
-        model = load(path)
-    else:
-        raise ParameterError("params", "", f"{name!r} is neither a file in {here} nor a preset ({', '.join(PRESETS)}); "
-                                           "a relative path is read from the notebook's folder (papermill started "
-                                           "elsewhere: add --cwd FOLDER_OF_THE_NOTEBOOK)")
-    if isinstance(overrides, str):  # papermill -p passes values as text
-        try:
-            overrides = json.loads(overrides)
-        except ValueError as exc:
-            raise ParameterError("overrides", "", f"not JSON ({exc}): write e.g. '{{\"c0\": 30000}}'") from None
-    return with_values(model, {} if overrides is None else overrides)
-
-
 def build(model: Model, where: Path | None = None) -> nbformat.NotebookNode:
     """The notebook for ``model`` (its parameter file is referenced, not copied: change it and re-run), to be
     saved in the folder ``where``: the file is named relative to it (absolute without ``where``)."""
@@ -123,7 +90,7 @@ def build(model: Model, where: Path | None = None) -> nbformat.NotebookNode:
               "from IPython.display import Math, display\n\n"
               "import derive\n"
               "from derive.outputs import figures\nfrom derive.core.formatting import Latexer\n"
-              "from derive.outputs.notebook import load_params\n\n"
+              "from derive.outputs.cells import load_params, show_figures\n\n"
               "model = load_params(params, overrides)  # a preset's name, or a file relative to this notebook\n"
               "a = derive.analyze(model)\n"
               "d, num = a.derivation, a.numeric\n"
@@ -168,14 +135,15 @@ def build(model: Model, where: Path | None = None) -> nbformat.NotebookNode:
               "    for t in ss.terms:\n"
               "        print(v.name, t.coordinate, float(t.omega), f\"sin {float(t.sin):.10e}\", f\"cos {float(t.cos):.10e}\")\n"
               "    gs = a.general_solution(v.name)\n"
-              "    figures.plot_time(gs, frame, plt); plt.show()\n"
-              "    figures.plot_phase_plane(gs, frame, plt); plt.show()"),
+              "    figures.plot_time(gs, frame, plt)\n"
+              "    figures.plot_phase_plane(gs, frame, plt)\n"
+              "show_figures(plt)  # plt.show(), the figures drawn side by side on every core"),
         _md("## Amplitude-frequency characteristics and transmissibility (Fig. 3)"),
-        _code("fr = a.frequency_response()\nfigures.plot_afc(fr, frame, plt); plt.show()\n"
-              "figures.plot_transmissibility(fr, frame, plt); plt.show()"),
+        _code("fr = a.frequency_response()\nfigures.plot_afc(fr, frame, plt)\n"
+              "figures.plot_transmissibility(fr, frame, plt)\nshow_figures(plt)"),
         _md("## Single-mass reduction (impedance method) and criterion (11)"),
         _code("r = a.reduction\nprint(r.as_dict())\ncur = a.reduction_curve()\n"
-              "figures.plot_reduction(cur, frame, plt); plt.show()\nfigures.plot_criterion(cur, frame, plt); plt.show()"),
+              "figures.plot_reduction(cur, frame, plt)\nfigures.plot_criterion(cur, frame, plt)\nshow_figures(plt)"),
     ]
     if any(v.case != "harmonic" for v in model.variants):  # shocks, records, random loads (issue 21)
         cells += [_md("## Shocks, records and random vibration\n\nThe peaks (with their times) and the rattle space "
@@ -215,27 +183,32 @@ def build(model: Model, where: Path | None = None) -> nbformat.NotebookNode:
     return nb
 
 
-def execute(nb: nbformat.NotebookNode, timeout: int = 600, *, where: Path | None = None) -> nbformat.NotebookNode:
+def execute(nb: nbformat.NotebookNode, timeout: int = 600, *, where: Path | None = None,
+            kernel: Kernel | None = None) -> nbformat.NotebookNode:
     """Run every cell with nbclient; an error names the cell.
 
-    The kernel runs in a new, empty, private folder (removed afterwards): the kernel puts its working folder
-    first on ``sys.path`` and matplotlib reads a ``matplotlibrc`` there, so a file planted beside the output
-    (a ``sympy.py``) must not be where it starts. A parameter file named relative to the notebook is read from
-    ``where``, the notebook's folder (told to the kernel by ``DERIVE_NOTEBOOK_DIR``; default: the working folder).
+    The kernel (a :class:`~derive.outputs.kernel.Kernel`, started here unless the caller started it earlier,
+    and ended here in any case) runs in a new, empty, private folder (removed afterwards): the kernel puts its
+    working folder first on ``sys.path`` and matplotlib reads a ``matplotlibrc`` there, so a file planted beside
+    the output (a ``sympy.py``) must not be where it starts. A parameter file named relative to the notebook is
+    read from ``where``, the notebook's folder (told to the kernel by ``DERIVE_NOTEBOOK_DIR``; default: the
+    working folder).
     """
     from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError
 
-    with tempfile.TemporaryDirectory(prefix="derive-kernel-") as cwd:
-        client = NotebookClient(nb, timeout=timeout, kernel_name="python3", record_timing=False,
-                                resources={"metadata": {"path": cwd}})
-        policy = asyncio.get_event_loop_policy()
-        asyncio.set_event_loop_policy(_StopAwarePolicy())  # the loop nbclient makes (jupyter_core) is ours
+    try:
+        kernel = kernel or Kernel()
+        client = NotebookClient(nb, km=kernel, timeout=timeout, kernel_name="python3", record_timing=False,
+                                resources={"metadata": {"path": str(kernel.cwd)}})
+        loop = _StopAwareLoop()  # nbclient puts its signal handlers on the running loop: this one
         try:
-            _run(client, nb, CellExecutionError,
-                 env={**os.environ, NOTEBOOK_DIR: str(Path(where or os.getcwd()).resolve())})
+            _run(client, kernel, loop, nb, CellExecutionError, str(Path(where or os.getcwd()).resolve()))
         finally:
-            asyncio.set_event_loop_policy(policy)
+            loop.close()
+    finally:
+        if kernel is not None:
+            kernel.close()
     for k, cell in enumerate(nb.cells):
         if cell.cell_type != "code":
             continue
@@ -285,20 +258,14 @@ class _StopAwareLoop(asyncio.SelectorEventLoop):
         return done
 
 
-class _StopAwarePolicy(asyncio.DefaultEventLoopPolicy):
-    def new_event_loop(self):
-        return _StopAwareLoop()
-
-
-def _run(client, nb: nbformat.NotebookNode, CellExecutionError, env: dict | None = None) -> None:
+def _run(client, kernel: Kernel, loop, nb: nbformat.NotebookNode, CellExecutionError, where: str) -> None:
     quiet = logging.getLogger("traitlets")  # nbclient's and jupyter_client's log: a stop makes it print tracebacks
     level = quiet.level
     try:
-        # the kernel's own log (TCP warnings, tracebacks of a stop) discarded
-        client.execute(stderr=subprocess.DEVNULL, **({"env": env} if env is not None else {}))
+        loop.run_until_complete(_drive(client, kernel, where))
     except BaseException as exc:
         # Ctrl-C or SIGTERM reaches us through nbclient's event loop and comes out as whatever it was doing
-        # (AssertionError, DeadKernelError, CancelledError): stop as asked. nbclient has shut the kernel down.
+        # (AssertionError, DeadKernelError, CancelledError): stop as asked. The caller ends the kernel.
         if stop_asked() is not None:
             quiet.setLevel(logging.CRITICAL)
             words = {signal.SIGTERM: "terminated", signal.SIGHUP: "hung up"}.get(stop_asked())
@@ -309,7 +276,48 @@ def _run(client, nb: nbformat.NotebookNode, CellExecutionError, env: dict | None
             raise
         _failed(exc, nb, CellExecutionError)
     finally:
+        if client.kc is not None:
+            client.kc.stop_channels()
         quiet.setLevel(level)
+
+
+async def _drive(client, kernel: Kernel, where: str) -> None:
+    """Connect to the kernel, wait until it answers, tell it the notebook's folder, run the cells."""
+    kc = client.kc = kernel.client()
+    kc.start_channels(shell=True, iopub=True, stdin=False, hb=False, control=False)
+    await _ready(kc, kernel, client.startup_timeout)
+    # the notebook's folder, for load_params (the folder may not be known yet when the kernel starts):
+    # a silent request (no execution count, no history, no output), binding no name
+    msg_id = kc.execute(f"__import__('os').environ[{NOTEBOOK_DIR!r}] = {where!r}", silent=True, store_history=False)
+    reply = await client.async_wait_for_reply(msg_id)
+    if reply is None or reply["content"].get("status") != "ok":
+        raise RuntimeError(f"the kernel could not be told the notebook's folder: {reply and reply['content']}")
+    await client.async_execute()
+
+
+async def _ready(kc, kernel: Kernel, timeout: float) -> None:
+    """Wait for the kernel's kernel_info reply on the shell channel and for a first message on the IOPub one
+    (its welcome, or the status of that request): the cells' outputs are not lost to a late subscription."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout
+    msg_id, replied, heard = kc.kernel_info(), False, False
+    while not (replied and heard):
+        if not kernel.alive():
+            raise RuntimeError("the kernel died before replying to kernel_info")
+        if loop.time() > deadline:
+            raise RuntimeError(f"the kernel did not respond in {timeout:g} s")
+        if not replied:
+            try:
+                msg = await kc.get_shell_msg(timeout=0.05)
+            except Empty:
+                continue
+            replied = msg["parent_header"].get("msg_id") == msg_id
+        else:
+            try:
+                await kc.get_iopub_msg(timeout=0.2)
+                heard = True
+            except Empty:  # subscribed too late for the reply's status: ask again
+                msg_id, replied = kc.kernel_info(), False
 
 
 #: a terminal colour sequence (ESC [ ... m)
@@ -338,6 +346,9 @@ def _prefetch(nb: nbformat.NotebookNode, where: Path) -> int | None:
         return None
     if cache_folder() is None:
         return None
+    model = load_params(params, {}, here=where)  # the kernel's own model
+    if report_data_cached(model):  # no process, no analysis beside the kernel's start
+        return None
     sys.stdout.flush()
     sys.stderr.flush()
     pid = os.fork()
@@ -346,7 +357,7 @@ def _prefetch(nb: nbformat.NotebookNode, where: Path) -> int | None:
     try:  # the child: derive's handlers (and any stop) are the parent's; this one just ends
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             signal.signal(sig, signal.SIG_DFL)
-        report_data(analyze(load_params(params, {}, here=where)))  # the kernel's own model and call
+        report_data(analyze(model))  # the kernel's own call
     except BaseException:  # nothing to report: the kernel computes what is missing
         pass
     finally:
@@ -369,22 +380,27 @@ def _reap(pid: int | None, kill: bool = False) -> None:
         pass
 
 
-def write_notebook(model: Model, out: Path, *, run: bool = False) -> Path:
+def write_notebook(model: Model, out: Path, *, run: bool = False, kernel: Kernel | None = None) -> Path:
     """Build (and with ``run`` execute) the notebook and write it atomically.
 
     ``out`` must end in ``.ipynb`` and may replace only a notebook derive wrote (see :mod:`derive.guard`).
+    ``kernel``: one the caller started earlier for ``run`` (see :mod:`derive.outputs.kernel`), ended here.
     """
     out = Path(out)
-    check_notebook_file(out, params=model.source)
-    nb = build(model, out.parent)
-    if run:
-        helper = _prefetch(nb, out.parent)  # before nbclient starts its threads: a fork copies only this one
-        try:
-            execute(nb, where=out.parent)
-        except BaseException:
-            _reap(helper, kill=True)
-            raise
-        _reap(helper)
+    try:
+        check_notebook_file(out, params=model.source)
+        nb = build(model, out.parent)
+        if run:
+            helper = _prefetch(nb, out.parent)  # before nbclient starts its threads: a fork copies only this one
+            try:
+                execute(nb, where=out.parent, kernel=kernel)
+            except BaseException:
+                _reap(helper, kill=True)
+                raise
+            _reap(helper)
+    finally:
+        if kernel is not None:
+            kernel.close()
     tmp = None
     with writing(out, "the notebook"):
         try:
