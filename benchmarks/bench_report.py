@@ -33,10 +33,12 @@ import time
 CPU: dict[str, list[float]] = {}  # the CPU seconds of each run (its process tree), beside the wall times
 
 
-def once(cmd: list[str], env: dict | None = None, key: str = "") -> float:
+def once(cmd: list[str], env: dict | None = None, key: str = "", cwd: str | None = None) -> float:
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    subprocess.run(cmd, check=True, capture_output=True, env=env)
+    # in a folder of its own: `python -m derive.cli` puts the working folder first on sys.path, and a checkout
+    # there would be imported instead of the one PYTHONPATH names (--against)
+    subprocess.run(cmd, check=True, capture_output=True, env=env, cwd=cwd)
     wall = time.perf_counter() - t
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     CPU.setdefault(key, []).append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
@@ -75,16 +77,16 @@ def main() -> None:
                 [py, "-m", "derive.cli", "notebook", "paper", "--out", f"{d}/n{k}.ipynb", "--execute"], env)
         for _, env in trees.values():  # fill each tree's cache once, untimed
             subprocess.run([py, "-m", "derive.cli", "report", "paper", "--format", "md", "--out", f"{d}/prime",
-                            "--force"], check=True, capture_output=True, env=env)
+                            "--force"], check=True, capture_output=True, env=env, cwd=d)
         times: dict[str, list[float]] = {k: [] for k in rows}
         for r in range(n):
             for k, (cmd, env) in rows.items():
                 if isinstance(env, str):  # a first run: a new, empty cache folder
                     base_env = trees[env[4:]][1]
                     env = {**base_env, "DERIVE_CACHE": f"{d}/empty-{r}-{len(times[k])}-{env}"}
-                times[k].append(once(cmd, env, k))
+                times[k].append(once(cmd, env, k, cwd=d))
         res = subprocess.run([py, "-m", "derive.cli", "report", "paper", "--format", "md,tex", "--out", f"{d}/v", "-v",
-                              "--force"], check=True, capture_output=True, text=True, env=warm)  # where the time goes
+                              "--force"], check=True, capture_output=True, text=True, env=warm, cwd=d)  # where the time goes
     base = times["import sympy, numpy, matplotlib, jinja2"]
     goals = {"report md,tex": 2.0, "report with the PDF": 3.5, "notebook --execute": 5.0}
     cbase = CPU["import sympy, numpy, matplotlib, jinja2"]
