@@ -149,9 +149,9 @@ def test_the_paper_check_is_computed_beside_the_kernel_only_when_missing(tmp_pat
 @pytest.mark.parametrize("own", [False, True])
 def test_a_drawer_moves_no_file_offset_of_the_kernel(tmp_path, own):
     """A forked process shares its parent's file offsets (the hazard: matplotlib's font files, read by seek and
-    read; a drawer's reads made the kernel load glyphs from the wrong place). After ``_own_offsets`` the
+    read; a drawer's reads made the kernel load glyphs from the wrong place). After ``own_file_offsets`` the
     child's seek leaves the parent's offset where it was, and the child starts from the same offset."""
-    from derive.outputs.cells import _own_offsets
+    from derive.outputs.painter import own_file_offsets
 
     f = tmp_path / "font.ttf"
     f.write_bytes(bytes(range(256)) * 16)
@@ -162,7 +162,7 @@ def test_a_drawer_moves_no_file_offset_of_the_kernel(tmp_path, own):
             code = 1
             try:
                 if own:
-                    _own_offsets()
+                    own_file_offsets()
                 start = os.lseek(fh.fileno(), 0, os.SEEK_CUR)
                 fh.seek(0, os.SEEK_END)
                 code = 0 if start == 100 else 2

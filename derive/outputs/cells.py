@@ -7,20 +7,19 @@ kernel has no use for: a tenth of a second of its start).
 from __future__ import annotations
 
 import builtins
-import fcntl
 import gc
 import io
 import json
 import os
 import pickle
 import signal
-import stat
 import sys
 import warnings
 from pathlib import Path
 
 from ..core.model import PRESETS, Model, load, preset, with_values
 from ..errors import ParameterError
+from .painter import FDS, own_file_offsets
 
 __all__ = ["load_params", "show_figures", "NOTEBOOK_DIR", "INLINE"]
 
@@ -59,8 +58,6 @@ def load_params(params, overrides=None, *, here: str | os.PathLike | None = None
     return with_values(model, {} if overrides is None else overrides)
 
 
-#: the folder listing a process's open files (Linux): the drawers need it (:func:`_own_offsets`)
-_FDS = "/proc/self/fd"
 
 #: the backend whose figures :func:`show_figures` draws side by side (the kernel's default: PNGs in the notebook)
 INLINE = "module://matplotlib_inline.backend_inline"
@@ -82,7 +79,7 @@ def show_figures(plt) -> None:
     nums = list(gcf.figs) if gcf is not None else []
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if (shell is None or getattr(shell, "display_pub", None) is None or plt.get_backend() != INLINE
-            or not hasattr(os, "fork") or not os.path.isdir(_FDS) or len(nums) < 2 or cores < 2):
+            or not hasattr(os, "fork") or not os.path.isdir(FDS) or len(nums) < 2 or cores < 2):
         plt.show()
         return
     per = -(-len(nums) // min(cores, len(nums)))
@@ -132,7 +129,7 @@ def _fork_drawer(plt, gcf, shell, share) -> tuple[int, int] | None:
         os.close(r)
         signal.signal(signal.SIGINT, signal.SIG_DFL)  # an interrupt of the kernel's group ends it
         gc.disable()  # a short life: no collection walking (and so copying) the kernel's whole heap
-        _own_offsets()
+        own_file_offsets()
         out = None
         sys.stdout = sys.stderr = text = io.StringIO()
         shown: list = []
@@ -150,35 +147,6 @@ def _fork_drawer(plt, gcf, shell, share) -> tuple[int, int] | None:
             f.write(pickle.dumps(out))
     finally:
         os._exit(0)
-
-
-def _own_offsets() -> None:
-    """Give the (forked) caller's read-only files file offsets of their own.
-
-    A forked process shares its parent's open files, and so their offsets: matplotlib's fonts read their
-    glyphs through a seek and a read on a file opened once (the mathtext fonts' are kept from figure to
-    figure), and a drawer seeking in DejaVuSans.ttf while the kernel read from it made the kernel load a
-    glyph from the wrong place ("FT_Load_Glyph failed: invalid outline", one cell in three). Each such file is
-    opened again (the same file, checked by its inode) and put in place of the shared one, at its offset."""
-    for name in os.listdir(_FDS):
-        try:
-            fd = int(name)
-            if fcntl.fcntl(fd, fcntl.F_GETFL) & os.O_ACCMODE != os.O_RDONLY:
-                continue
-            st = os.fstat(fd)
-            if not stat.S_ISREG(st.st_mode):
-                continue
-            path = os.readlink(os.path.join(_FDS, name))
-            new = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
-        except (OSError, ValueError):  # gone, or the listing's own descriptor
-            continue
-        try:
-            again = os.fstat(new)
-            if (again.st_dev, again.st_ino) == (st.st_dev, st.st_ino):
-                os.lseek(new, os.lseek(fd, 0, os.SEEK_CUR), os.SEEK_SET)
-                os.dup2(new, fd, inheritable=os.get_inheritable(fd))
-        finally:
-            os.close(new)
 
 
 def _collect_drawer(drawer) -> list | None:

@@ -6,6 +6,7 @@ report's text is built. It sends only plain data (:mod:`derive.core.curves`, :cl
 """
 from __future__ import annotations
 
+import fcntl
 import gc
 import io
 import multiprocessing as mp
@@ -13,6 +14,7 @@ import os
 import pickle
 import queue
 import signal
+import stat
 import sys
 import threading
 from pathlib import Path
@@ -21,7 +23,7 @@ from ..errors import STORAGE, DeriveError, RenderError
 from .plots import Frame, Part, _finish, _kind, _mpl, _warm_mathtext, draw
 from ..stopping import deferred
 
-__all__ = ["Painter"]
+__all__ = ["Painter", "own_file_offsets", "FDS"]
 
 _COST = {"afc": 9, "phase_response": 9, "transmissibility": 7, "phase": 7, "reduction": 9, "time": 6, "criterion": 6,
          "schematic": 2, "stiffness": 6, "schemes": 6, "sweep_map": 20, "tolerance": 4}  # relative drawing times, measured on the paper's figures
@@ -75,6 +77,40 @@ def _failure(message: str | tuple) -> Exception:
     return OSError(*message) if isinstance(message, tuple) else RenderError(message)
 
 
+#: the folder listing a process's open files (Linux): :func:`own_file_offsets` needs it
+FDS = "/proc/self/fd"
+
+
+def own_file_offsets() -> None:
+    """Give the (forked) caller's read-only files file offsets of their own.
+
+    A forked process shares its parent's open files, and so their offsets: matplotlib's fonts read their
+    glyphs through a seek and a read on a file opened once (the mathtext fonts' are kept from figure to
+    figure), and a notebook's drawer seeking in DejaVuSans.ttf while the kernel read from it made the kernel
+    load a glyph from the wrong place ("FT_Load_Glyph failed: invalid outline", one cell in three); a
+    report's drawers share the figure process's fonts the same way. Each such file is
+    opened again (the same file, checked by its inode) and put in place of the shared one, at its offset."""
+    for name in os.listdir(FDS):
+        try:
+            fd = int(name)
+            if fcntl.fcntl(fd, fcntl.F_GETFL) & os.O_ACCMODE != os.O_RDONLY:
+                continue
+            st = os.fstat(fd)
+            if not stat.S_ISREG(st.st_mode):
+                continue
+            path = os.readlink(os.path.join(FDS, name))
+            new = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+        except (OSError, ValueError):  # gone, or the listing's own descriptor
+            continue
+        try:
+            again = os.fstat(new)
+            if (again.st_dev, again.st_ino) == (st.st_dev, st.st_ino):
+                os.lseek(new, os.lseek(fd, 0, os.SEEK_CUR), os.SEEK_SET)
+                os.dup2(new, fd, inheritable=os.get_inheritable(fd))
+        finally:
+            os.close(new)
+
+
 def _drawer(job: tuple, share: list[str], w: int) -> None:
     """A forked drawer: draw ``share``, write ("ok", names) or ("error", message) to fd ``w``, and exit."""
 
@@ -84,6 +120,8 @@ def _drawer(job: tuple, share: list[str], w: int) -> None:
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         signal.signal(signal.SIGHUP, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if os.path.isdir(FDS):
+            own_file_offsets()  # the drawers read the fonts they share concurrently
         data, frame, folder, formats = job
         try:
             out = ("ok", [draw(k, data[k], frame, folder, formats) for k in share])
