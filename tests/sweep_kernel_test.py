@@ -1,11 +1,12 @@
 """The sweep's fused compiled loops (issue 23 item 3) against independent oracles: LAPACK's eigenvalues of
-the companion matrix, exact rational arithmetic for the paper's indices, a dense frequency grid for the peak,
-and a plain-Python Newton iteration for the refinement's shortcut."""
+the companion matrix, exact rational arithmetic for the paper's indices, a dense frequency grid and the exact
+maximum (mpmath) for the peak, and numpy's evaluation of the grid's values."""
 from __future__ import annotations
 
 import math
 from fractions import Fraction
 
+import mpmath
 import numpy as np
 import pytest
 
@@ -134,54 +135,107 @@ def test_the_compiled_coefficient_tests_are_the_numpy_ones_and_exact(degree):
         assert hk[d] == (positive and all(v is not None and v > 4 for v in Ox))
 
 
-def _newton_12(P, R, x, lo, hi):
-    """The refinement as it was before its shortcut: Newton's method on P'R - PR', all 12 steps unless one
-    settles, in plain Python floats (the same IEEE operations in the same order)."""
-    def horner(c, u):
-        acc = 0.0
-        for v in reversed(c):
-            acc = acc * u + v
-        return acc
+def _exact_peak(c, num, u0: float, u1: float):
+    """The largest |num(i w) / c(i w)| for u = w^2 in [u0, u1], and its u, in mpmath at 60 digits: the band's ends
+    and every real root of h = P'R - PR' inside it (mpmath's polyroots), P and R the expanded |.|^2 of the
+    float coefficients (exact in rationals)."""
+    mpmath.mp.dps = 60
+    c = [mpmath.mpf(float(x)) for x in c]
+    num = [mpmath.mpf(float(x)) for x in num]
 
-    d1P = [k * P[k] for k in range(1, len(P))] or [0.0]
-    d1R = [k * R[k] for k in range(1, len(R))] or [0.0]
-    d2P = [k * d1P[k] for k in range(1, len(d1P))] or [0.0]
-    d2R = [k * d1R[k] for k in range(1, len(d1R))] or [0.0]
-    for _ in range(12):
-        pv, rv = horner(P, x), horner(R, x)
-        h = horner(d1P, x) * rv - pv * horner(d1R, x)
-        dh = horner(d2P, x) * rv - pv * horner(d2R, x)
-        if dh == 0.0:
-            break
-        step = h / dh
-        if not math.isfinite(step):
-            break
-        nx = min(max(x - step, lo), hi)
-        if abs(nx - x) <= 1e-15 * x:
-            return nx
-        x = nx
-    return x
+    def abs2(p):
+        out = [mpmath.mpf(0)] * len(p)
+        for k in range(len(p)):
+            for l in range(k % 2, len(p), 2):
+                out[(k + l) // 2] += (1 if ((k - l) // 2) % 2 == 0 else -1) * p[k] * p[l]
+        return out
+
+    def der(p):
+        return [k * p[k] for k in range(1, len(p))] or [mpmath.mpf(0)]
+
+    def mul(a, b):
+        out = [mpmath.mpf(0)] * (len(a) + len(b) - 1)
+        for i, x in enumerate(a):
+            for j, y in enumerate(b):
+                out[i + j] += x * y
+        return out
+
+    def ratio(x):
+        z = mpmath.mpc(0, mpmath.sqrt(x))
+        return abs(mpmath.polyval(num[::-1], z) / mpmath.polyval(c[::-1], z))
+
+    P, R = abs2(num), abs2(c)
+    h1, h2 = mul(der(P), R), mul(P, der(R))
+    h = [(h1[i] if i < len(h1) else 0) - (h2[i] if i < len(h2) else 0) for i in range(max(len(h1), len(h2)))]
+    while len(h) > 1 and h[-1] == 0:
+        h.pop()
+    cands = [mpmath.mpf(u0), mpmath.mpf(u1)]
+    if len(h) > 1:
+        for r in mpmath.polyroots(h[::-1], maxsteps=400, extraprec=400):
+            r = mpmath.mpc(r)
+            if abs(r.imag) <= mpmath.mpf(10) ** -40 * abs(r) and u0 <= r.real <= u1:
+                cands.append(r.real)
+    best = max(cands, key=ratio)
+    return ratio(best), best, ratio
 
 
-def test_the_refinement_shortcut_returns_the_twelfth_step_exactly():
-    """The iteration ends alternating between two numbers in rounding's noise; the shortcut returns its
-    12th x without taking the steps: bit for bit the plain iteration's, on the paper's designs."""
+@pytest.mark.parametrize("degree", [2, 3, 4, 6])
+def test_the_refined_peak_is_the_exact_maximum(degree):
+    """The peak's refinement (Newton's method from the vertex of the grid's parabola, stopped in rounding's
+    noise) against the exact maximum (mpmath): the exact value at the frequency found is the maximum to 1e-15
+    (where the maximum is), and the value reported is it to rounding (its evaluation in floats)."""
+    A = _polys(40, degree)
+    NUM = np.stack([A[:, 0], 0.3 * A[:, 1], np.zeros(40)], axis=1)
+    omega = np.geomspace(1e-2, 1e4, 64)
+    ok, *_, value, where, _ = _metrics(A, NUM, omega)
+    assert np.all(ok)
+    for d in range(A.shape[0]):
+        top, at, ratio = _exact_peak(A[d], NUM[d], float(omega[0] ** 2), float(omega[-1] ** 2))
+        assert float((top - ratio(mpmath.mpf(float(where[d])) ** 2)) / top) <= 1e-15, d
+        assert value[d] == pytest.approx(float(top), rel=1e-11), d
+
+
+def test_the_refined_peak_of_the_paper_designs_is_the_exact_maximum():
+    """As above on the paper's topology over its sweep's plane, sharp resonances included (dampers to 0.1 N s/m)."""
     m = derive.preset()
     cp = compile_model(m, grid_omega(m, 64))
-    n = 400
-    params = {"b": RNG.uniform(1e3, 1e5, n), "c1": RNG.uniform(500, 5000, n)}
+    n = 60
+    params = {"b": 10 ** RNG.uniform(-1, 5, n), "b1": 10 ** RNG.uniform(-1, 4, n), "m1": 10 ** RNG.uniform(-3, 0, n),
+              "c1": RNG.uniform(500, 5000, n)}
     base = m.values()
     args = [np.asarray(params[k]) if k in params else float(base[k]) for k in cp.names]
-    a = np.stack([np.broadcast_to(np.asarray(f(*args), float), (n,)) for f in cp.delta])
-    num = np.stack([np.broadcast_to(np.asarray(f(*args), float), (n,)) for f in cp.tr_num])
-    from derive.sweep.compiled import _abs2
+    a = np.stack([np.broadcast_to(np.asarray(f(*args), float), (n,)) for f in cp.delta]).T.copy()
+    num = np.stack([np.broadcast_to(np.asarray(f(*args), float), (n,)) for f in cp.tr_num]).T.copy()
+    ok, *_, value, where, _ = _metrics(a, num, cp.omega)
+    for d in np.flatnonzero(ok):
+        top, at, ratio = _exact_peak(a[d], num[d], float(cp.omega[0] ** 2), float(cp.omega[-1] ** 2))
+        assert float((top - ratio(mpmath.mpf(float(where[d])) ** 2)) / top) <= 1e-15, d
+        assert value[d] == pytest.approx(float(top), rel=1e-11), d
 
-    P, R = _abs2(num).T.copy(), _abs2(a).T.copy()
-    u = cp.omega**2
-    # from the grid's best point and its neighbours (where the search starts): about a third of these runs
-    # end alternating, the rest settle
-    H = np.abs(np.polyval(num[::-1], 1j * cp.omega[:, None]) / np.polyval(a[::-1], 1j * cp.omega[:, None]))
-    for d, kb in enumerate(np.argmax(H, axis=0)):
-        for k in (kb - 1, kb, kb + 1):
-            x0, lo, hi = u[k], u[max(k - 1, 0)], u[min(k + 1, u.size - 1)]
-            assert kernels._refine(P[d], R[d], x0, lo, hi) == _newton_12(list(P[d]), list(R[d]), x0, lo, hi), d
+
+@pytest.mark.parametrize("sizes", [(1, 1, 1, 1), (2, 1, 3, 2), (3, 2, 3, 3), (4, 4, 4, 4), (2, 1, 5, 4), (5, 5, 6, 5)])
+def test_the_grid_values_are_numpys_bit_for_bit(sizes):
+    """The grid's values (one pass with the coefficients padded with zeros up to four per part, part by part
+    beyond) are numpy's evaluation of (E_P^2 + u O_P^2) / (E_R^2 + u O_R^2) by Horner's scheme, exactly; NaN
+    and inf as -1; and the best point is numpy's first maximum."""
+    u = np.geomspace(1e-3, 1e6, 64) ** 2
+    F = u.size
+    for _ in range(30):
+        parts = [RNG.standard_normal(k) * 10 ** RNG.uniform(-3, 3) for k in sizes]
+        vals = []
+        for c in parts:
+            acc = np.full(F, c[-1])
+            for ck in c[-2::-1]:
+                acc = acc * u + ck
+            vals.append(acc)
+        e, o, g, h = vals
+        with np.errstate(all="ignore"):
+            want = (e * e + u * o * o) / (g * g + u * h * h)
+        want = np.where(want < np.inf, want, -1.0)
+        T, scratch = np.empty(F), [np.empty(F) for _ in range(4)]
+        best, k = kernels._grid_best(*parts, u, T, *scratch)
+        assert np.array_equal(T, want)
+        assert (best, k) == (want.max(), int(np.argmax(want)))
+    T, scratch = np.empty(F), [np.empty(F) for _ in range(4)]
+    zero = [np.zeros(k) for k in sizes]  # 0/0 everywhere: no finite value
+    assert kernels._grid_best(*zero, u, T, *scratch) == (-1.0, -1)

@@ -68,12 +68,14 @@ class Compiled:
             return self._evaluate(params, roots=roots, amplitudes=amplitudes, loops=loops)
         out: dict[str, np.ndarray] = {}
         for lo in range(0, size, block):  # each block into its place (no list of blocks to concatenate)
+            into = {k: v[lo: lo + block] for k, v in out.items()}  # the compiled loops write there themselves
             part = self._evaluate({k: v[lo: lo + block] for k, v in params.items()}, roots=roots,
-                                  amplitudes=amplitudes, loops=loops)
+                                  amplitudes=amplitudes, loops=loops, into=into)
             if not out:
                 out = {k: np.empty(size, dtype=v.dtype) for k, v in part.items()}
             for k, v in part.items():
-                out[k][lo: lo + v.size] = v
+                if v is not into.get(k):
+                    out[k][lo: lo + v.size] = v
         return out
 
     def _delta(self, args: list, size: int) -> np.ndarray:
@@ -123,31 +125,34 @@ class Compiled:
         rel = np.abs(lam.real) <= UNSURE * np.abs(lam)
         return np.any(rel & (np.abs(lam.imag) >= self.omega[0]) & (np.abs(lam.imag) <= self.omega[-1]), axis=1)
 
-    def _fused(self, a: np.ndarray, aT: np.ndarray, num: np.ndarray, out: dict) -> np.ndarray:
+    def _fused(self, a: np.ndarray, aT: np.ndarray, num: np.ndarray, out: dict, into: dict | None = None
+               ) -> np.ndarray:
         """The root metrics and the peak into ``out`` by one compiled pass per design
-        (:func:`.kernels.metrics`); the designs it leaves (LAPACK's) by :meth:`_staged`. Returns ``near``."""
+        (:func:`.kernels.metrics`; its outputs written into the arrays ``into`` has for them); the designs it
+        leaves (LAPACK's) by :meth:`_staged`. Returns ``near``."""
         from . import kernels
 
         size = a.shape[1]
         ok, real, near = (np.empty(size, dtype=bool) for _ in range(3))
-        decay, zmin, value, where = (np.empty(size) for _ in range(4))
+        decay, zmin, value, where, aperiodic = _outputs(into, size, "decay_rate", "damping_ratio_min",
+                                                        "peak_transmissibility", "peak_omega", "aperiodic")
         kernels.metrics(aT, np.ascontiguousarray(num.T), self.omega ** 2, self.omega[0], self.omega[-1], UNSURE,
                         ok, real, decay, zmin, value, where, near)
-        out.update({"aperiodic": out["stable"] & real, "decay_rate": decay, "damping_ratio_min": zmin,
-                    "peak_transmissibility": value, "peak_omega": where})
+        out.update({"aperiodic": np.logical_and(out["stable"], real, out=aperiodic), "decay_rate": decay,
+                    "damping_ratio_min": zmin, "peak_transmissibility": value, "peak_omega": where})
         if not np.all(ok):
             left = ~ok
             near[left] = self._staged(a, num, out, left, True)
         return near
 
-    def _evaluate(self, params: dict[str, np.ndarray], *, roots: bool, amplitudes: bool, loops: bool
-                  ) -> dict[str, np.ndarray]:
+    def _evaluate(self, params: dict[str, np.ndarray], *, roots: bool, amplitudes: bool, loops: bool,
+                  into: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
         size = len(next(iter(params.values()))) if params else 1
         args = self._args(params, size)
         with np.errstate(all="ignore"):
             a = self._delta(args, size)
             aT = np.ascontiguousarray(a.T) if loops else None  # one row per design, for the compiled loops
-            out = _coefficient_tests(a) if not loops else _coefficient_loops(aT)
+            out = _coefficient_tests(a) if not loops else _coefficient_loops(aT, into)
             unsure = out.pop("unsure")
             poles: dict[int, float] = {}
             if np.any(unsure):
@@ -156,13 +161,14 @@ class Compiled:
             b = np.broadcast_to(np.asarray(self.red_b(*args), dtype=float), (size,))
             m = args[self.names.index(self.mass_out)]
             bound = np.where(c > 0, 2.0 * np.sqrt(np.abs(c) * m), np.nan)
-            out["criterion_ratio"] = b / bound
+            ratio = into.get("criterion_ratio") if into else None
+            out["criterion_ratio"] = b / bound if ratio is None else np.divide(b, bound, out=ratio)
             out["criterion_11"] = np.nan_to_num(b - bound, nan=-1.0) > 0
             if roots:
                 num = np.stack([np.broadcast_to(np.asarray(f(*args), dtype=float), (size,)) for f in self.tr_num])
                 # near: a computed root on the imaginary axis in the band: is it exactly there (an undamped mode)?
                 if loops:
-                    near = self._fused(a, aT, num, out)
+                    near = self._fused(a, aT, num, out, into)
                 else:
                     near = self._staged(a, num, out, np.ones(size, dtype=bool), False)
                 for k in np.nonzero(near & ~unsure)[0]:
@@ -178,11 +184,19 @@ class Compiled:
                 for col, w, parts_re, parts_im in self.amplitudes:
                     if w not in qabs:  # 1/|Q(i w)| from the real and imaginary parts of Q(i w), once per frequency
                         qr, qi = _at_i_omega(a, w)
-                        qabs[w] = 1.0 / np.sqrt(qr * qr + qi * qi)  # (np.hypot: 8x slower, its range not needed)
+                        q = qr * qr  # (np.hypot: 8x slower, its range not needed); in place: no temporaries
+                        q += qi * qi
+                        qabs[w] = np.divide(1.0, np.sqrt(q, out=q), out=q)
                     # the numerator's parts are often scalars (they depend on values not varied)
                     xr = sum(np.asarray(f(*args), dtype=float) for f in parts_re)
                     xi = sum(np.asarray(f(*args), dtype=float) for f in parts_im)
-                    out[col] = np.broadcast_to(np.sqrt(xr * xr + xi * xi) * qabs[w], (size,))
+                    t = xr * xr
+                    if np.ndim(t):  # the same operations in place, the last into the block's place of the column
+                        t = np.multiply(np.sqrt(np.add(t, xi * xi, out=t), out=t), qabs[w],
+                                        out=into[col] if into and col in into else t)
+                    else:
+                        t = np.sqrt(t + xi * xi) * qabs[w]
+                    out[col] = t if np.shape(t) == (size,) else np.broadcast_to(t, (size,))
         # a design whose Q loses its top power (an inerter or a mass's share 0) or has a non-finite coefficient
         # is another polynomial: its metrics are derive.analyze's, exactly
         odd = (a[-1] == 0) | ~np.all(np.isfinite(a), axis=0)
@@ -262,8 +276,10 @@ def _deriv_rows(c: np.ndarray) -> np.ndarray:
 
 
 def _refine_numpy(P, R, x, lo, hi, parts):
-    """:func:`.kernels._refine` for every design at once (a design stops where the loop would break), and the
-    value there (:func:`_ratio_numpy`)."""
+    """Newton's method of :func:`.kernels._refine` for every design at once, from the grid point itself (the
+    compiled loop starts at the vertex of the grid's parabola and stops in rounding's noise: the same maximum
+    to rounding; a design stops here where a step settles, else after 12), and the value there
+    (:func:`_ratio_numpy`)."""
     d1P, d1R = _deriv_rows(P), _deriv_rows(R)
     d2P, d2R = _deriv_rows(d1P), _deriv_rows(d1R)
     x = x.copy()
@@ -393,14 +409,22 @@ def _coefficient_tests(a: np.ndarray) -> dict[str, np.ndarray]:
             "hutchinson_kurtz": positive & every(Om, 4.0)}
 
 
-def _coefficient_loops(aT: np.ndarray) -> dict[str, np.ndarray]:
+def _outputs(into: dict[str, np.ndarray] | None, size: int, *keys: str) -> list[np.ndarray]:
+    """The arrays of ``into`` for ``keys`` (a block's place in the whole run's columns), new ones where it has
+    none (the first block): a compiled loop writes its outputs there, and nothing is copied afterwards."""
+    into = into or {}
+    return [into[k] if k in into else np.empty(size, dtype=bool if k in _VERDICTS else float) for k in keys]
+
+
+def _coefficient_loops(aT: np.ndarray, into: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
     """:func:`_coefficient_tests` by the compiled loop (:func:`.kernels.coefficient_tests`, one row of ``aT``
-    per design): the same numbers, no arrays between the steps."""
+    per design): the same numbers, no arrays between the steps (the outputs into ``into``'s arrays)."""
     from . import kernels
 
     size = aT.shape[0]
-    stable, unsure, nec, mar, hk = (np.empty(size, dtype=bool) for _ in range(5))
-    W, Om = np.empty(size), np.empty(size)
+    unsure = np.empty(size, dtype=bool)
+    stable, nec, mar, hk, W, Om = _outputs(into, size, "stable", "paper_W_necessary", "paper_W_margin",
+                                           "hutchinson_kurtz", "W_min", "Omega_min")
     kernels.coefficient_tests(aT, UNSURE, stable, unsure, W, Om, nec, mar, hk)
     return {"stable": stable, "unsure": unsure, "W_min": W, "Omega_min": Om, "paper_W_necessary": nec,
             "paper_W_margin": mar, "hutchinson_kurtz": hk}

@@ -11,11 +11,16 @@ generic in the degree and compiled once per machine (numba's cache beside this f
   the roots are many orders of magnitude apart (the paper's are 0.076 ... 3.1e5 1/s). A design that does not
   converge is flagged; the caller gives it to LAPACK instead.
 * :func:`peak` -- the largest P(u)/R(u), u = w^2, on a grid, then Newton's method on the stationarity
-  condition between the grid point's neighbours.
+  condition between the grid point's neighbours, from the vertex of the parabola through the three.
 * :func:`metrics` -- both, and the metrics of the roots, in one pass per design (a sweep's large runs: no
   array between the stages); :func:`coefficient_tests` -- the Routh-Hurwitz, W and Omega tests likewise.
   Each does the operations of its numpy twin in :mod:`.compiled` in the same order: the same numbers, but
-  for a root's modulus (numba's and numpy's complex abs may differ in the last bit, and so a damping ratio).
+  for a root's modulus (numba's and numpy's complex abs may differ in the last bit, and so a damping ratio)
+  and the peak's refinement (numpy's starts at the grid point and takes its 12 steps: the same maximum to
+  rounding).
+
+The small helpers are inlined (``inline="always"``): a call with arrays costs their reference counts, which
+cost more than the work of the smallest loops.
 """
 from __future__ import annotations
 
@@ -36,7 +41,8 @@ def _probe():  # pragma: no cover - only decorated, never run
 def _can_cache() -> bool:
     """Whether numba has a cache location for this file (beside it, NUMBA_CACHE_DIR or the user's cache
     folder): a read-only install with an unusable HOME has none, and ``cache=True`` then raises on import
-    (every sweep from 200,000 designs exited 70). Without one the loops are compiled each run (about 1 s)."""
+    (every sweep from 200,000 designs exited 70). Without one the loops are compiled each run (some
+    15 s on two cores: the inlined helpers make the compile longer, the loops faster)."""
     try:
         njit(cache=True)(_probe)
         return True
@@ -47,7 +53,7 @@ def _can_cache() -> bool:
 CACHE = _can_cache()
 
 
-@njit(cache=CACHE, nogil=True, error_model="numpy")
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
 def _starts(c, z, logs, hull):
     """Aberth's starting points for the polynomial with coefficients c (lowest power first, c[n] != 0):
     on the upper convex hull of (k, log|c_k|), an edge from i to j gives j - i points of modulus
@@ -107,7 +113,7 @@ def _inv(z):
     return complex(x * r, -y * r)
 
 
-@njit(cache=CACHE, nogil=True, error_model="numpy")
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
 def _aberth(c, z, live, iterations):
     """Refine the roots z of c in place; True when every correction fell below a few ulps of its root."""
     n = c.size - 1
@@ -131,12 +137,11 @@ def _aberth(c, z, live, iterations):
                 continue
             if dp == 0.0:
                 dp = complex(_EPS * bound, 0.0)
-            ratio = p * _inv(dp)
             s = complex(0.0, 0.0)
             for j in range(n):
                 if j != i:
                     s += _inv(zi - z[j])
-            w = ratio * _inv(1.0 - ratio * s)
+            w = p * _inv(dp - p * s)  # Aberth's correction (p/p') / (1 - (p/p') s), one division
             z[i] = zi - w
             # Aberth's iteration converges cubically to a simple root: after a correction of 1e-6 the
             # next one is below rounding, so the root is final (a multiple root converges linearly, but is only
@@ -195,50 +200,64 @@ def _ratio(EP, OP, ER, OR, u):
 
 
 @njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
-def _horner_d1(c, x):
-    """c'(x): Horner's scheme on the coefficients k c_k, formed on the way (as a derivative array would hold
-    them: the same numbers, no array to fill per design)."""
-    acc = 0.0
-    for k in range(c.size - 1, 0, -1):
-        acc = acc * x + k * c[k]
-    return acc
+def _horner3(c, x):
+    """c(x), c'(x) and c''(x) / 2 in one Horner pass (the value, then its derivatives carried along)."""
+    n = c.size - 1
+    p, d1, d2 = c[n], 0.0, 0.0
+    for k in range(n - 1, -1, -1):
+        d2 = d2 * x + d1
+        d1 = d1 * x + p
+        p = p * x + c[k]
+    return p, d1, d2
 
 
 @njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
-def _horner_d2(c, x):
-    """c''(x) likewise, on the coefficients (k - 1) (k c_k)."""
-    acc = 0.0
-    for k in range(c.size - 1, 1, -1):
-        acc = acc * x + (k - 1) * (k * c[k])
-    return acc
-
-
-@njit(cache=CACHE, nogil=True, error_model="numpy")
 def _refine(Pd, Rd, x, lo, hi):
     """Newton's method on h = P'R - PR' (h' = P''R - PR'') from x, kept in [lo, hi]; returns x (its value is
-    :func:`_ratio`'s: the expanded P and R only locate the maximum). At most 12 steps; the iteration often
-    ends in rounding's noise alternating between two numbers: then its 12th x is known without the rest."""
-    before = math.nan  # the x before the current one
-    for it in range(12):
-        pv, rv = _horner(Pd, x), _horner(Rd, x)
-        h = _horner_d1(Pd, x) * rv - pv * _horner_d1(Rd, x)
-        dh = _horner_d2(Pd, x) * rv - pv * _horner_d2(Rd, x)
+    :func:`_ratio`'s: the expanded P and R only locate the maximum). At most 12 steps; it stops when a step
+    is below 1e-15 of x, or would be (quadratic convergence predicts the next from the last two), or when,
+    below 1e-11 of x, a step is no smaller than the one before: then the iteration is in rounding's noise about
+    the maximum (quadratic convergence makes every step until then far smaller than the one before), where any
+    further x has the same value to rounding."""
+    last = math.inf  # the step before
+    for _ in range(12):
+        pv, p1, p2 = _horner3(Pd, x)
+        rv, r1, r2 = _horner3(Rd, x)
+        h = p1 * rv - pv * r1
+        dh = 2.0 * (p2 * rv - pv * r2)
         if dh == 0.0:
             break
         step = h / dh
         if not math.isfinite(step):
             break
         nx = min(max(x - step, lo), hi)
-        if abs(nx - x) <= 1e-15 * x:
-            x = nx
-            break
-        if nx == before:  # x_{it+1} == x_{it-1}: the steps alternate for ever (a function of x alone)
-            return nx if (11 - it) % 2 == 0 else x
-        before, x = x, nx
+        moved = abs(nx - x)
+        if moved <= 1e-15 * x:
+            return nx
+        if moved >= last and last <= 1e-11 * x:
+            return x
+        # converging quadratically (this step a thousandth of the last one, or less): the next one would be
+        # about moved^3 / last^2, and below 1e-15 of x it leaves nx as it is
+        if last < math.inf and moved <= 1e-3 * last and moved * moved * moved <= 1e-15 * x * last * last \
+                and lo < nx < hi:
+            return nx
+        last, x = moved, nx
     return x
 
 
-@njit(cache=CACHE, nogil=True, error_model="numpy")
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
+def _vertex(u0, u1, u2, t0, t1, t2):
+    """The vertex of the parabola through the grid's best point (u1, t1) and its neighbours, inside
+    [u0, u2]: Newton's start (u1 when the three do not make a maximum)."""
+    a, b = (u1 - u0) * (t1 - t2), (u1 - u2) * (t1 - t0)
+    den = a - b
+    if not (den != 0.0 and t0 >= 0.0 and t2 >= 0.0):
+        return u1
+    x = u1 - 0.5 * ((u1 - u0) * a - (u1 - u2) * b) / den
+    return x if u0 < x < u2 else u1
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
 def _parts_on_grid(E, O, u, out, accE, accO):
     """out[f] = E(u_f)^2 + u_f O(u_f)^2 on the whole grid (coefficients outside, frequencies inside)."""
     F = u.size
@@ -256,39 +275,104 @@ def _parts_on_grid(E, O, u, out, accE, accO):
         out[f] = accE[f] * accE[f] + u[f] * accO[f] * accO[f]
 
 
-@njit(cache=CACHE, nogil=True, error_model="numpy")
-def _grid_best(EPd, OPd, ERd, ORd, u, accP, accR, accE, accO):
-    """The grid's best point of one design: (value, index), (-1, -1) without a finite one."""
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
+def _coef(c, k):
+    return c[k] if k < c.size else 0.0
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
+def _store(T, f, t):
+    T[f] = t if t < math.inf else -1.0  # NaN and inf never win
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
+def _grid_ratios(EPd, OPd, ERd, ORd, u, T, accP, accR, accE, accO):
+    """T[f] = P(u_f) / R(u_f) from the even and odd parts, |E|^2 + u |O|^2 (see _ratio), -1 for NaN and inf.
+    Parts of up to four coefficients (Q and its numerator to degree 7): one pass over the frequencies, the
+    coefficients in registers, each part padded with leading zeros to the longest one's length (Horner's
+    scheme gives the same numbers: 0 * u + c is c); longer ones part by part (coefficients outside,
+    frequencies inside). Either way loops the compiler vectorises."""
     F = u.size
-    # coefficients outside, frequencies inside (loops the compiler vectorises); the values from the even and
-    # odd parts, |E|^2 + u |O|^2 (see _ratio)
-    _parts_on_grid(EPd, OPd, u, accP, accE, accO)
-    _parts_on_grid(ERd, ORd, u, accR, accE, accO)
-    for f in range(F):  # the divisions apart from the search (no branch in their loop)
-        accE[f] = accP[f] / accR[f]
-    best, kbest = -1.0, -1
-    for f in range(F):
-        t = accE[f]
-        if t > best and t < math.inf:  # NaN and inf never win
-            best, kbest = t, f
-    return best, kbest
+    K = max(EPd.size, OPd.size, ERd.size, ORd.size)
+    if K <= 2:
+        e0, e1, o0, o1 = _coef(EPd, 0), _coef(EPd, 1), _coef(OPd, 0), _coef(OPd, 1)
+        f0, f1, g0, g1 = _coef(ERd, 0), _coef(ERd, 1), _coef(ORd, 0), _coef(ORd, 1)
+        for f in range(F):
+            x = u[f]
+            e, o, q, r = e1 * x + e0, o1 * x + o0, f1 * x + f0, g1 * x + g0
+            _store(T, f, (e * e + x * o * o) / (q * q + x * r * r))
+    elif K == 3:
+        e0, e1, e2 = _coef(EPd, 0), _coef(EPd, 1), _coef(EPd, 2)
+        o0, o1, o2 = _coef(OPd, 0), _coef(OPd, 1), _coef(OPd, 2)
+        f0, f1, f2 = _coef(ERd, 0), _coef(ERd, 1), _coef(ERd, 2)
+        g0, g1, g2 = _coef(ORd, 0), _coef(ORd, 1), _coef(ORd, 2)
+        for f in range(F):
+            x = u[f]
+            e, o = (e2 * x + e1) * x + e0, (o2 * x + o1) * x + o0
+            q, r = (f2 * x + f1) * x + f0, (g2 * x + g1) * x + g0
+            _store(T, f, (e * e + x * o * o) / (q * q + x * r * r))
+    elif K == 4:
+        e0, e1, e2, e3 = _coef(EPd, 0), _coef(EPd, 1), _coef(EPd, 2), _coef(EPd, 3)
+        o0, o1, o2, o3 = _coef(OPd, 0), _coef(OPd, 1), _coef(OPd, 2), _coef(OPd, 3)
+        f0, f1, f2, f3 = _coef(ERd, 0), _coef(ERd, 1), _coef(ERd, 2), _coef(ERd, 3)
+        g0, g1, g2, g3 = _coef(ORd, 0), _coef(ORd, 1), _coef(ORd, 2), _coef(ORd, 3)
+        for f in range(F):
+            x = u[f]
+            e, o = ((e3 * x + e2) * x + e1) * x + e0, ((o3 * x + o2) * x + o1) * x + o0
+            q, r = ((f3 * x + f2) * x + f1) * x + f0, ((g3 * x + g2) * x + g1) * x + g0
+            _store(T, f, (e * e + x * o * o) / (q * q + x * r * r))
+    else:
+        _parts_on_grid(EPd, OPd, u, accP, accE, accO)
+        _parts_on_grid(ERd, ORd, u, accR, accE, accO)
+        for f in range(F):
+            _store(T, f, accP[f] / accR[f])
 
 
-@njit(cache=CACHE, nogil=True, error_model="numpy")
-def _peak_one(Pd, Rd, EPd, OPd, ERd, ORd, u, z, accP, accR, accE, accO):
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
+def _grid_best(EPd, OPd, ERd, ORd, u, T, accP, accR, accE, accO):
+    """The grid's best point of one design: (value, index), (-1, -1) without a finite one; T holds the grid's
+    values (-1 for NaN and inf)."""
+    _grid_ratios(EPd, OPd, ERd, ORd, u, T, accP, accR, accE, accO)
+    F = u.size
+    b0 = b1 = b2 = b3 = -1.0  # the largest in four independent runs (no chain of dependent comparisons)
+    f = 0
+    while f + 4 <= F:
+        b0, b1, b2, b3 = max(b0, T[f]), max(b1, T[f + 1]), max(b2, T[f + 2]), max(b3, T[f + 3])
+        f += 4
+    while f < F:
+        b0 = max(b0, T[f])
+        f += 1
+    best = max(max(b0, b1), max(b2, b3))
+    if not best > -1.0:
+        return -1.0, -1
+    for f in range(F):  # its first index
+        if T[f] == best:
+            return best, f
+    return -1.0, -1
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
+def _peak_one(Pd, Rd, EPd, OPd, ERd, ORd, u, z, T, accP, accR, accE, accO):
     """:func:`peak` of one design (``z`` its roots; the rest scratch arrays): (value, u) or (NaN, NaN)."""
-    best, kbest = _grid_best(EPd, OPd, ERd, ORd, u, accP, accR, accE, accO)
-    return _peak_from(Pd, Rd, EPd, OPd, ERd, ORd, u, z, best, kbest)
+    best, kbest = _grid_best(EPd, OPd, ERd, ORd, u, T, accP, accR, accE, accO)
+    F = u.size
+    t0 = T[kbest - 1] if kbest > 0 else -1.0
+    t2 = T[kbest + 1] if 0 <= kbest < F - 1 else -1.0
+    return _peak_from(Pd, Rd, EPd, OPd, ERd, ORd, u, z, best, kbest, t0, t2)
 
 
-@njit(cache=CACHE, nogil=True, error_model="numpy")
-def _peak_from(Pd, Rd, EPd, OPd, ERd, ORd, u, z, best, kbest):
-    """:func:`peak` of one design from its grid's best point (``best``, index ``kbest``)."""
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
+def _peak_from(Pd, Rd, EPd, OPd, ERd, ORd, u, z, best, kbest, before, after):
+    """:func:`peak` of one design from its grid's best point (``best``, index ``kbest``; ``before`` and
+    ``after`` the values at its neighbours): Newton's method from the vertex of the parabola through the
+    three."""
     F = u.size
     if kbest < 0:
         return math.nan, math.nan
     top, at = best, u[kbest]
-    x = _refine(Pd, Rd, u[kbest], u[max(kbest - 1, 0)], u[min(kbest + 1, F - 1)])
+    k0, k2 = max(kbest - 1, 0), min(kbest + 1, F - 1)
+    x0 = _vertex(u[k0], u[kbest], u[k2], before, best, after) if 0 < kbest < F - 1 else u[kbest]
+    x = _refine(Pd, Rd, x0, u[k0], u[k2])
     t = _ratio(EPd, OPd, ERd, ORd, x)
     if math.isfinite(t) and t > top:
         top, at = t, x
@@ -320,26 +404,25 @@ def peak(P, R, EP, OP, ER, OR, u, lam, value, where):
     ``value[d]`` = the largest value found, ``where[d]`` = its u."""
     size = P.shape[0]
     F = u.size
-    accP, accR, accE, accO = np.empty(F), np.empty(F), np.empty(F), np.empty(F)
+    T, accP, accR, accE, accO = np.empty(F), np.empty(F), np.empty(F), np.empty(F), np.empty(F)
     for d in range(size):
-        value[d], where[d] = _peak_one(P[d], R[d], EP[d], OP[d], ER[d], OR[d], u, lam[d], accP, accR, accE, accO)
+        value[d], where[d] = _peak_one(P[d], R[d], EP[d], OP[d], ER[d], OR[d], u, lam[d], T, accP, accR, accE,
+                                       accO)
 
 
-@njit(cache=CACHE, nogil=True, error_model="numpy")
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
 def _abs2(c, out):
     """out[j]: the coefficient of u^j, u = w^2, in |p(i w)|^2 for the real polynomial c (lowest power first),
     summed in the order of ``compiled._abs2``."""
     m = c.size
     out[:] = 0.0
     for k in range(m):
-        for l in range(m):
-            if (k + l) % 2:
-                continue
-            sign = 1.0 if ((k - l) // 2) % 2 == 0 else -1.0
-            out[(k + l) // 2] += sign * c[k] * c[l]
+        for l in range(k & 1, m, 2):  # k + l even: the others cancel
+            v = c[k] * c[l]
+            out[(k + l) >> 1] += v if ((k - l) >> 1) & 1 == 0 else -v  # Re(i^(k - l))
 
 
-@njit(cache=CACHE, nogil=True, error_model="numpy")
+@njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
 def _even_odd(c, E, O):
     """E, O with p(i w) = E(w^2) + i w O(w^2) (``compiled._even_odd``; O = [0] for a constant)."""
     for i in range(E.size):
@@ -370,7 +453,7 @@ def metrics(A, NUM, u, w_lo, w_hi, unsure, ok, real, decay, zmin, value, where, 
     EP, OP = np.empty((p + 1) // 2), np.empty(max(p // 2, 1))
     ER, OR = np.empty((m + 1) // 2), np.empty(max(m // 2, 1))
     Pd, Rd = np.empty(p), np.empty(m)
-    accP, accR, accE, accO = np.empty(F), np.empty(F), np.empty(F), np.empty(F)
+    T, accP, accR, accE, accO = np.empty(F), np.empty(F), np.empty(F), np.empty(F), np.empty(F)
     for d in range(size):
         c = A[d]
         good = c[n] != 0.0 and c[0] != 0.0  # Q(0) = 0: the iteration leaves a tiny complex root for the zero
@@ -390,7 +473,9 @@ def metrics(A, NUM, u, w_lo, w_hi, unsure, ok, real, decay, zmin, value, where, 
         every, hi, zm, close = True, -math.inf, math.inf, False
         for k in range(n):
             re, im = z[k].real, z[k].imag
-            wn = math.hypot(re, im)
+            wn = math.sqrt(re * re + im * im)  # hypot's care for the range only where a square over- or underflows
+            if not 1e-150 < wn < 1e150:
+                wn = math.hypot(re, im)
             if not abs(im) <= 1e-7 * max(wn, 1e-300):  # complex (as compiled._root_metrics decides)
                 every = False
                 zm = min(zm, -re / (wn if wn > 0 else 1.0))
@@ -404,7 +489,7 @@ def metrics(A, NUM, u, w_lo, w_hi, unsure, ok, real, decay, zmin, value, where, 
         _abs2(c, Rd)
         _even_odd(num, EP, OP)
         _even_odd(c, ER, OR)
-        t, x = _peak_one(Pd, Rd, EP, OP, ER, OR, u, z, accP, accR, accE, accO)
+        t, x = _peak_one(Pd, Rd, EP, OP, ER, OR, u, z, T, accP, accR, accE, accO)
         value[d], where[d] = math.sqrt(t), math.sqrt(x)
 
 
@@ -417,33 +502,35 @@ def coefficient_tests(A, tol, stable, unsure, W_min, Omega_min, W_necessary, W_m
     size, m = A.shape
     n = m - 1
     width = max((n + 2) // 2, (n + 1) // 2)
-    t, c, nxt = np.zeros(width), np.zeros(width), np.zeros(width)
-    s = np.empty(max(n - 1, 1))
+    rows = np.zeros((3, width))  # the Routh array's last two rows and the next (rotated by index: no array
+    s = np.empty(max(n - 1, 1))  # variables swapped, whose reference counts cost more than the arithmetic)
     for d in range(size):
         a = A[d]
         positive = True
         for k in range(m):
             if not a[k] > 0:
                 positive = False
-        t[:] = 0.0
-        c[:] = 0.0
+        it, ic, ix = 0, 1, 2  # t, c, nxt
+        rows[:] = 0.0
         for j in range(width):
             if 2 * j <= n:
-                t[j] = a[n - 2 * j]
+                rows[it, j] = a[n - 2 * j]
             if 2 * j + 1 <= n:
-                c[j] = a[n - 2 * j - 1]
+                rows[ic, j] = a[n - 2 * j - 1]
         ok = positive
         doubt = False
         for _ in range(n):
-            ok = ok and c[0] > 0
-            safe = c[0] if c[0] != 0 else 1.0
+            c0, t0 = rows[ic, 0], rows[it, 0]
+            ok = ok and c0 > 0
+            safe = c0 if c0 != 0 else 1.0
             for j in range(width - 1):
-                nxt[j] = (c[0] * t[j + 1] - t[0] * c[j + 1]) / safe
-            nxt[width - 1] = 0.0
-            scale = (abs(c[0] * t[1]) + abs(t[0] * c[1])) / abs(safe) if width > 1 else 0.0
-            if positive and nxt[0] != 0 and abs(nxt[0]) <= tol * scale:
+                rows[ix, j] = (c0 * rows[it, j + 1] - t0 * rows[ic, j + 1]) / safe
+            rows[ix, width - 1] = 0.0
+            scale = (abs(c0 * rows[it, 1]) + abs(t0 * rows[ic, 1])) / abs(safe) if width > 1 else 0.0
+            x0 = rows[ix, 0]
+            if positive and x0 != 0 and abs(x0) <= tol * scale:
                 doubt = True
-            t, c, nxt = c, nxt, t
+            it, ic, ix = ic, ix, it
         stable[d], unsure[d] = ok, doubt
         for i in range(1, n):
             s[i - 1] = a[i - 1] / a[i + 1] if a[i + 1] != 0 else math.nan

@@ -317,6 +317,10 @@ def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None,
     client = connect(scheduler) if scheduler is not None else None  # before any work, with a deadline
     try:
         run_id = prepare(model, spec, out, force=force)
+        if spec.size >= LOOPS_FROM and client is None and not workers:
+            # numba's start and the compiled loops' load (from its cache) in a thread while SymPy compiles the
+            # model: what of them runs outside the interpreter lock (LLVM) takes the idle core
+            threading.Thread(target=_warm_loops, name="derive-warm", daemon=True).start()
         omega = grid_omega(model, spec.n_omega)
         cp = compile_model(model, omega)
         total = spec.size
@@ -344,27 +348,48 @@ def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None,
             checkpoint()  # a stop recorded meanwhile (e.g. inside a finaliser): no further chunk
 
         # the exact check: a few random designs of the first chunk to do, against derive.analyze (loudly)
-        checked = 0
         first = next(todo, None) if checks else None
-        if first is not None:
+
+        def verify(chunk_: tuple) -> int:
             lo, hi = chunks.bounds(first)
-            chunk_ = _chunk(cp, spec, lo, hi)
             cols = chunk_[0]
             varied = designs(spec, model, lo, lo + 1)
             picks = np.random.default_rng([spec.seed, 99]).choice(hi - lo, size=min(checks, hi - lo), replace=False)
-            checked = check(cp, {a: cols[a] for a in varied}, cols, picks)
+            done_ = check(cp, {a: cols[a] for a in varied}, cols, picks)
             if names:  # and the load-case metrics against derive.analyze's load_cases
                 load_cases.check(model, spec.variant, {a: cols[a] for a in varied}, cols, picks, names)
-            finished(first, chunk_)
-        if client is not None or workers:
-            _on_dask(cp, spec, chunks, todo, finished, workers=workers, client=client, run_id=run_id, out=out)
+            return done_
+
+        checked = 0
+        local = client is None and not workers
+        if first is not None and local and (threads or _cores()) > 1:
+            # the first chunk among the others (no core idle meanwhile); no part is written before it is checked
+            checked = _in_threads(cp, spec, chunks, todo, finished, threads or _cores(), run_id, out,
+                                  first=first, verify=verify)
         else:
-            _in_threads(cp, spec, chunks, todo, finished, threads or _cores(), run_id, out)
+            if first is not None:
+                chunk_ = _chunk(cp, spec, *chunks.bounds(first))
+                checked = verify(chunk_)
+                finished(first, chunk_)
+            if not local:
+                _on_dask(cp, spec, chunks, todo, finished, workers=workers, client=client, run_id=run_id, out=out)
+            else:
+                _in_threads(cp, spec, chunks, todo, finished, threads or _cores(), run_id, out)
     finally:
         if client is not None:
             _quietly(client.close)
     return RunResult(Path(out), total, chunks.count, len(kept), time.perf_counter() - t0, checked, recomputed,
                      removed)
+
+
+def _warm_loops() -> None:
+    """Load the compiled loops a large run calls (:mod:`.kernels`, numba's cache), with its argument types."""
+    from . import kernels
+
+    a, v, b = np.ones((1, 5)), np.empty(1), np.empty(1, dtype=bool)
+    with contextlib.suppress(Exception):  # only ever a head start: the run calls them again
+        kernels.coefficient_tests(a, 1e-9, b, b, v, v, b, b, b)
+        kernels.metrics(a, np.ones((1, 3)), np.geomspace(1.0, 10.0, 8), 1.0, 3.0, 1e-9, b, b, v, v, v, v, b)
 
 
 #: the name of a part the sweep writes: chunk k's is ``part-{k:06d}.parquet`` (:meth:`Chunks.path`)
@@ -414,19 +439,34 @@ def _cores() -> int:
 
 
 def _in_threads(cp: Compiled, spec: SweepSpec, chunks: Chunks, todo, finished, threads: int, run_id: str,
-                out: Path) -> None:
+                out: Path, first: int | None = None, verify: Callable[[tuple], int] | None = None) -> int:
     """The chunks ``todo`` (an iterator) in this process; with several threads each writes its own part. A
-    stop (Ctrl-C, SIGTERM) lets the running chunks finish their parts and starts no other."""
+    stop (Ctrl-C, SIGTERM) lets the running chunks finish their parts and starts no other. With ``first``,
+    that chunk comes first, and ``verify`` (the exact check: it raises on a disagreement) is called on it as
+    soon as it is made, while the others are computed: no part is written before it returns (then this
+    thread writes the first one). Returns ``verify``'s count (0 without)."""
     if threads <= 1:
         for k in todo:
             finished(k, _chunk(cp, spec, *chunks.bounds(k)))
-        return
+        return 0
     import pyarrow.parquet as pq
 
-    def job(k: int) -> int:
-        _write(pq, _table(_chunk(cp, spec, *chunks.bounds(k)), run_id, *chunks.bounds(k), column_units(cp.model)),
-               chunks.path(k), out)
-        return k
+    checked = 0
+    passed = threading.Event()  # the first chunk checked (set, and ``failed`` empty): the parts may be written
+    failed: list = []
+    if first is None:
+        passed.set()
+    else:
+        todo = itertools.chain([first], todo)
+
+    def job(k: int) -> tuple[int, tuple | None]:
+        chunk_ = _chunk(cp, spec, *chunks.bounds(k))
+        if k == first:
+            return k, chunk_
+        passed.wait()
+        if not failed:
+            _write(pq, _table(chunk_, run_id, *chunks.bounds(k), column_units(cp.model)), chunks.path(k), out)
+        return k, None
 
     ex = ThreadPoolExecutor(threads, thread_name_prefix="derive-sweep")
     try:
@@ -442,10 +482,20 @@ def _in_threads(cp: Compiled, spec: SweepSpec, chunks: Chunks, todo, finished, t
             if not running:
                 break
             done, running = wait(running, return_when=FIRST_COMPLETED)
-            for fut in done:
-                finished(fut.result(), None)
+            for fut in sorted(done, key=lambda f: f.result()[0] != first):  # the first one's check before the rest
+                k, chunk_ = fut.result()
+                if k == first:
+                    checked = verify(chunk_)
+                    finished(k, chunk_)
+                    passed.set()
+                else:
+                    finished(k, None)
     finally:
+        if not passed.is_set():  # the check failed or the run was stopped: the waiting chunks write nothing
+            failed.append(True)
+            passed.set()
         ex.shutdown(wait=True, cancel_futures=True)
+    return checked
 
 
 def _write(pq, table, path: Path, out: Path | None = None) -> None:
