@@ -410,7 +410,7 @@ _DRAW = textwrap.dedent("""\
     import derive
     from derive.outputs import figures, plots
     a = derive.analyze(derive.preset("paper"))
-    data, fr = figures.figure_data(a), figures.frame(a)
+    data, fr = figures.figure_data(a, "quick"), figures.frame(a)  # not the design map: not drawn here
     out = Path(sys.argv[1])
     for name in ("afc", "schematic", "phase_v2"):
         plots.draw(name, data[name], fr, out, ("svg", "pdf"))
