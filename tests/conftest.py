@@ -94,17 +94,24 @@ def preset_report(tmp_path_factory):
 @pytest.fixture
 def group_ended():
     """``group_ended(pgid)``: has every process of that process group ended within a few seconds?"""
-    return _group_ended
+    return _ended
 
 
-def _group_ended(pgid: int, seconds: float = 5.0) -> bool:
+@pytest.fixture
+def process_ended():
+    """``process_ended(pid)``: has that one process ended within a few seconds?"""
+    return lambda pid, seconds=5.0: _ended(pid, seconds, group=False)
+
+
+def _ended(pid: int, seconds: float = 5.0, group: bool = True) -> bool:
     import os
     import time
 
+    probe = os.killpg if group else os.kill
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         try:
-            os.killpg(pgid, 0)
+            probe(pid, 0)
         except ProcessLookupError:
             return True
         time.sleep(0.1)

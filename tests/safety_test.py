@@ -496,7 +496,7 @@ def _kernel_of(pid: int) -> int | None:
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 @pytest.mark.parametrize("sig,code,words", [("SIGTERM", 143, "terminated"), ("SIGINT", 130, "interrupted")])
-def test_a_stopped_notebook_execution_is_clean(tmp_path, sig, code, words, group_ended):
+def test_a_stopped_notebook_execution_is_clean(tmp_path, sig, code, words, group_ended, process_ended):
     """Before: exit 4 'notebook execution failed: AssertionError' with a zmq traceback (nbclient's own signal
     handlers replaced derive's, and the kernel wrote its tracebacks to our stderr)."""
     import signal
@@ -521,7 +521,7 @@ def test_a_stopped_notebook_execution_is_clean(tmp_path, sig, code, words, group
     assert p.returncode == code and err.strip() == f"derive: {words}", err
     assert sorted(x.name for x in tmp_path.iterdir()) == []
     assert group_ended(p.pid), "a process of derive's is still running"
-    assert _ended(kernel), "the kernel is still running"
+    assert process_ended(kernel), "the kernel is still running"
 
 
 def _has_loaded(pid: int, library: str) -> bool:
@@ -530,19 +530,6 @@ def _has_loaded(pid: int, library: str) -> bool:
         return library in Path(f"/proc/{pid}/maps").read_text()
     except OSError:
         return False
-
-
-def _ended(pid: int, seconds: float = 5.0) -> bool:
-    import time
-
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return True
-        time.sleep(0.1)
-    return False
 
 
 def test_an_unusable_cache_folder_alone_also_gets_a_private_matplotlib_folder(tmp_path, monkeypatch):

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ..core.model import PRESETS, Model, load, preset, with_values
 from ..errors import ParameterError
-from .painter import FDS, own_file_offsets
+from .painter import FDS, own_file_offsets, reap
 
 __all__ = ["load_params", "show_figures", "NOTEBOOK_DIR", "INLINE"]
 
@@ -170,11 +170,4 @@ def _end_drawer(drawer) -> None:
         os.close(r)
     except OSError:
         pass
-    try:
-        os.kill(pid, signal.SIGKILL)  # done by now, unless something stopped us while it drew
-    except ProcessLookupError:
-        pass
-    try:
-        os.waitpid(pid, 0)
-    except ChildProcessError:
-        pass
+    reap(pid, kill=True)  # done by now, unless something stopped us while it drew

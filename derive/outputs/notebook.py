@@ -29,6 +29,7 @@ from ..core.model import PRESETS, Model, preset_path
 from ..stopping import checkpoint, note_stop, stop_asked
 from .cells import NOTEBOOK_DIR, load_params
 from .kernel import Kernel
+from .painter import reap
 
 __all__ = ["build", "execute", "write_notebook", "load_params", "params_of", "NOTEBOOK_DIR"]
 
@@ -367,17 +368,7 @@ def _prefetch(nb: nbformat.NotebookNode, where: Path) -> int | None:
 def _reap(pid: int | None, kill: bool = False) -> None:
     """Wait for the :func:`_prefetch` process (done long before the kernel is: waited, not killed, so that it
     never leaves a half-written entry behind); with ``kill`` (an error or a stop) end it first."""
-    if pid is None:
-        return
-    if kill:
-        try:
-            os.kill(pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-    try:
-        os.waitpid(pid, 0)
-    except ChildProcessError:
-        pass
+    reap(pid, kill=kill)
 
 
 def write_notebook(model: Model, out: Path, *, run: bool = False, kernel: Kernel | None = None) -> Path:

@@ -23,7 +23,7 @@ from ..errors import STORAGE, DeriveError, RenderError
 from .plots import Frame, Part, _finish, _kind, _mpl, _warm_mathtext, draw
 from ..stopping import deferred
 
-__all__ = ["Painter", "own_file_offsets", "FDS"]
+__all__ = ["Painter", "own_file_offsets", "reap", "FDS"]
 
 _COST = {"afc": 9, "phase_response": 9, "transmissibility": 7, "phase": 7, "reduction": 9, "time": 6, "criterion": 6,
          "schematic": 2, "stiffness": 6, "schemes": 6, "sweep_map": 20, "tolerance": 4}  # relative drawing times, measured on the paper's figures
@@ -151,16 +151,26 @@ def _stop_drawers() -> None:
 
     pids = list(_DRAWERS)
     for pid in pids:
+        reap(pid, kill=True, wait=False)
+    for pid in pids:
+        reap(pid)
+        _DRAWERS.discard(pid)
+
+
+def reap(pid: int | None, kill: bool = False, wait: bool = True) -> None:
+    """Wait for the child ``pid`` (None: nothing); with ``kill``, SIGKILL it first; ``wait=False``: only that."""
+    if pid is None:
+        return
+    if kill:
         try:
             os.kill(pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
-    for pid in pids:
+    if wait:
         try:
             os.waitpid(pid, 0)
         except ChildProcessError:
             pass
-        _DRAWERS.discard(pid)
 
 
 def _draw_all(job: tuple, workers: int, more=None) -> list[str]:
