@@ -171,3 +171,35 @@ def test_a_drawer_moves_no_file_offset_of_the_kernel(tmp_path, own):
         _, status = os.waitpid(pid, 0)
         assert os.waitstatus_to_exitcode(status) == 0
         assert os.lseek(fh.fileno(), 0, os.SEEK_CUR) == (100 if own else 4096)  # shared: moved by the child
+
+
+def test_a_drawer_that_sends_nothing_in_time_is_drawn_by_the_kernel():
+    """A forked drawer that hangs (a lock another thread of the kernel held at the fork): after the deadline its
+    share falls back to the kernel (None) instead of the notebook waiting for ever; a drawer that answers is read."""
+    import pickle
+    import time
+
+    from derive.outputs.cells import _collect_drawer, _end_drawer
+
+    def fork(body):
+        r, w = os.pipe()
+        pid = os.fork()
+        if pid == 0:
+            try:
+                os.close(r)
+                body(w)
+            finally:
+                os._exit(0)
+        os.close(w)
+        return pid, r
+
+    hung = fork(lambda w: time.sleep(60))
+    t = time.monotonic()
+    assert _collect_drawer(hung, seconds=0.5) is None
+    assert time.monotonic() - t < 30
+    _end_drawer(hung)  # killed and reaped
+    with pytest.raises(ChildProcessError):
+        os.waitpid(hung[0], os.WNOHANG)
+    answered = fork(lambda w: os.write(w, pickle.dumps([({"text/plain": "x"}, {}, {})])))
+    assert _collect_drawer(answered, seconds=30) == [({"text/plain": "x"}, {}, {})]
+    _end_drawer(answered)

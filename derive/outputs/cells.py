@@ -12,8 +12,10 @@ import io
 import json
 import os
 import pickle
+import select
 import signal
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -149,13 +151,28 @@ def _fork_drawer(plt, gcf, shell, share) -> tuple[int, int] | None:
         os._exit(0)
 
 
-def _collect_drawer(drawer) -> list | None:
-    """The display messages of a drawer (None: none forked, or its share is to be drawn here)."""
+#: how long a drawer may take before its share is drawn by the kernel instead (a forked copy of a process with
+#: threads could block on a lock another thread held at the fork: never wait on it for ever)
+DRAWER_SECONDS = 300.0
+
+
+def _collect_drawer(drawer, seconds: float | None = None) -> list | None:
+    """The display messages of a drawer (None: none forked, or its share is to be drawn here: it failed, or
+    sent nothing within ``seconds``, default :data:`DRAWER_SECONDS`)."""
     if drawer is None:
         return None
     pid, r = drawer
-    with open(r, "rb", closefd=False) as f:
-        payload = f.read()
+    deadline = time.monotonic() + (DRAWER_SECONDS if seconds is None else seconds)
+    chunks = []
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0 or not select.select([r], [], [], left)[0]:
+            return None  # _end_drawer kills it
+        chunk = os.read(r, 1 << 20)
+        if not chunk:
+            break
+        chunks.append(chunk)
+    payload = b"".join(chunks)
     try:
         return pickle.loads(payload) if payload else None
     except Exception:
