@@ -28,24 +28,27 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["polynomials", "solves", "lanes", "CACHE"]
+__all__ = ["polynomials", "solves", "lanes", "can_cache", "CACHE"]
 
 
 def _probe():  # pragma: no cover - only decorated, never run
     return 0
 
 
-def _can_cache() -> bool:
-    """Whether numba has a cache location for this file (see :func:`derive.sweep.kernels._can_cache`): without
-    one the loops are compiled each run (about 2 s) instead of raising on import."""
+def can_cache(probe) -> bool:
+    """Whether numba has a cache location for the file that defines ``probe`` (a function never run): beside
+    it, NUMBA_CACHE_DIR or the user's cache folder. A read-only install with an unusable HOME has none, and
+    ``cache=True`` then raises on import (every sweep from 200,000 designs exited 70); without one the loops
+    are compiled each run instead (here about 2 s; the sweep's, :mod:`derive.sweep.kernels`, about 20 s of
+    one core)."""
     try:
-        njit(cache=True)(_probe)
+        njit(cache=True)(probe)
         return True
     except RuntimeError:
         return False
 
 
-CACHE = _can_cache()
+CACHE = can_cache(_probe)
 _BLOCK = 256  # frequencies per pass of the polynomial loop: its scratch rows stay in L1
 _LANE_BYTES = 2 << 20  # the solve loop's right-hand sides of all lanes (re and im): about the size of L2
 

@@ -29,6 +29,9 @@ import math
 import numpy as np
 from numba import njit
 
+# absolute: the file is also run copied alone (the test of an install without a cache location)
+from derive.core.kernels_response import can_cache
+
 __all__ = ["roots", "peak", "metrics", "coefficient_tests"]
 
 _EPS = 2.220446049250313e-16
@@ -38,19 +41,7 @@ def _probe():  # pragma: no cover - only decorated, never run
     return 0
 
 
-def _can_cache() -> bool:
-    """Whether numba has a cache location for this file (beside it, NUMBA_CACHE_DIR or the user's cache
-    folder): a read-only install with an unusable HOME has none, and ``cache=True`` then raises on import
-    (every sweep from 200,000 designs exited 70). Without one the loops are compiled each run (some
-    15 s on two cores: the inlined helpers make the compile longer, the loops faster)."""
-    try:
-        njit(cache=True)(_probe)
-        return True
-    except RuntimeError:
-        return False
-
-
-CACHE = _can_cache()
+CACHE = can_cache(_probe)  # a cache location for this file
 
 
 @njit(cache=CACHE, nogil=True, error_model="numpy", inline="always")
