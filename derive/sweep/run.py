@@ -317,10 +317,6 @@ def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None,
     client = connect(scheduler) if scheduler is not None else None  # before any work, with a deadline
     try:
         run_id = prepare(model, spec, out, force=force)
-        if spec.size >= LOOPS_FROM and client is None and not workers:
-            # numba's start and the compiled loops' load (from its cache) in a thread while SymPy compiles the
-            # model: what of them runs outside the interpreter lock (LLVM) takes the idle core
-            threading.Thread(target=_warm_loops, name="derive-warm", daemon=True).start()
         omega = grid_omega(model, spec.n_omega)
         cp = compile_model(model, omega)
         total = spec.size
@@ -380,16 +376,6 @@ def run(model: Model, spec: SweepSpec, out: Path, *, workers: int | None = None,
             _quietly(client.close)
     return RunResult(Path(out), total, chunks.count, len(kept), time.perf_counter() - t0, checked, recomputed,
                      removed)
-
-
-def _warm_loops() -> None:
-    """Load the compiled loops a large run calls (:mod:`.kernels`, numba's cache), with its argument types."""
-    from . import kernels
-
-    a, v, b = np.ones((1, 5)), np.empty(1), np.empty(1, dtype=bool)
-    with contextlib.suppress(Exception):  # only ever a head start: the run calls them again
-        kernels.coefficient_tests(a, 1e-9, b, b, v, v, b, b, b)
-        kernels.metrics(a, np.ones((1, 3)), np.geomspace(1.0, 10.0, 8), 1.0, 3.0, 1e-9, b, b, v, v, v, v, b)
 
 
 #: the name of a part the sweep writes: chunk k's is ``part-{k:06d}.parquet`` (:meth:`Chunks.path`)
