@@ -130,19 +130,20 @@ def test_the_kernel_leaves_nothing_and_a_dead_kernel_is_an_error_not_a_wait(tmp_
 
 @pytest.mark.slow
 def test_the_paper_check_is_computed_beside_the_kernel_only_when_missing(tmp_path, monkeypatch, paper):
-    """The helper process computes the paper check into an empty cache; with the entry there, none is forked."""
-    from derive.audit.paper import report_data
-    from derive.core.cache import MISSING, lookup
+    """The helper process computes the paper check into an empty cache; with the entry there, none is forked.
+    The entry is compared with the check computed here without the cache (report_data would read the entry)."""
+    from derive.audit.paper import _report_data, _report_key, report_data_cached
+    from derive.core.cache import lookup
     from derive.outputs.notebook import _prefetch, _reap
 
     monkeypatch.setenv("DERIVE_CACHE", str(tmp_path / "cache"))
     nb = build(paper, tmp_path)
-    key = f"False|{derive.preset('paper')!r}"
-    assert lookup("check-paper", key) is MISSING
+    assert not report_data_cached(paper)
     pid = _prefetch(nb, tmp_path)
     assert pid is not None
     _reap(pid)
-    assert lookup("check-paper", key) == report_data(derive.analyze(paper))  # the entry the kernel looks up
+    assert report_data_cached(paper)
+    assert lookup(*_report_key(paper, False)) == _report_data(derive.analyze(paper), False)  # what the kernel finds
     assert _prefetch(nb, tmp_path) is None
 
 
